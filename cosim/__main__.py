@@ -1,0 +1,7 @@
+"""Allow ``python -m cosim``."""
+
+import sys
+
+from cosim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""fmus package."""

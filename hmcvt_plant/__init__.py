@@ -1,0 +1,1 @@
+"""hmcvt_plant package."""

@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
+
+Creates ``.venv`` beside this file if needed, installs the project with its test extras
+(skipped when ``pyproject.toml`` is unchanged since the last install), builds the FMUs
+into ``fmus/`` and then runs the requested job inside the venv.
+"""
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+STAMP = VENV / ".install-stamp"
+
+
+def run(*cmd: str | Path) -> None:
+    """Run a command in the project folder, exit with its status on failure."""
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    status = subprocess.call([str(c) for c in cmd], cwd=ROOT)
+    if status != 0:
+        sys.exit(status)
+
+
+def ensure_venv() -> None:
+    """Create the venv and (re)install the project when pyproject.toml changed."""
+    if not (BIN / "python").exists():
+        venv.create(VENV, with_pip=True)
+    digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    if STAMP.exists() and STAMP.read_text() == digest:
+        return
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip")
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test]")
+    STAMP.write_text(digest)
+
+
+def main(argv: list[str]) -> int:
+    jobs = {"study", "test"}
+    if len(argv) < 1 or argv[0] not in jobs:
+        print(f"usage: python3 tasks.py {{{'|'.join(sorted(jobs))}}} [extra arguments]")
+        return 2
+    job, extra = argv[0], argv[1:]
+    ensure_venv()
+    if job == "test":
+        run(BIN / "ruff", "check", ".")
+        run(BIN / "ruff", "format", "--check", ".")
+        run(BIN / "python", "-m", "pytest", "-q", *extra)
+    else:
+        run(BIN / "hmcvt", "build-fmus")
+        run(BIN / "hmcvt", "simulate", *extra)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
