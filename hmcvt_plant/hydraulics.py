@@ -1,0 +1,75 @@
+"""Hydrostatic unit on the motor shaft: flows, torques, relief and charge valves."""
+
+from hmcvt_plant.params import HydraulicParams
+
+__all__ = [
+    "capacitance",
+    "leakage_conductance",
+    "line_pressures",
+    "motor_loss_torque",
+    "pump_flow",
+    "pump_torque",
+    "relief_limited_rate",
+]
+
+
+def capacitance(h: HydraulicParams) -> float:
+    """Return the loop hydraulic capacitance V0 / beta_e [m^3/Pa]."""
+    return h.volume / h.bulk_modulus
+
+
+def leakage_conductance(h: HydraulicParams) -> float:
+    """Return C_t = Cs (q_pmax + q_m) / mu + bleed conductance [m^3/(s*Pa)]."""
+    lam = h.leakage_coefficient * (h.pump_displacement + h.motor_displacement) / h.viscosity
+    return lam + h.bleed_coefficient
+
+
+def pump_flow(sigma_frac: float, engine_speed_rad_s: float, h: HydraulicParams) -> float:
+    """Return the geometric pump flow q_pmax * sigma * w_e / i4 [m^3/s]."""
+    return h.pump_displacement * sigma_frac * engine_speed_rad_s / h.pump_gear_ratio
+
+
+def pump_torque(sigma_frac: float, dp_pa: float, h: HydraulicParams) -> float:
+    """Return the torque the pump takes at its shaft [N*m].
+
+    ``q_pmax * sigma * dp`` plus the mechanical loss ``(1/eta - 1) q_pmax sigma |dp|``,
+    which always opposes the (positive) pump rotation.
+    """
+    ideal = h.pump_displacement * sigma_frac * dp_pa
+    return ideal + (1.0 / h.pump_efficiency - 1.0) * abs(ideal)
+
+
+def motor_loss_torque(
+    dp_pa: float, motor_speed_rad_s: float, direction: int, h: HydraulicParams
+) -> float:
+    """Return the motor loss torque C_f q_m |dp| s + f_m w_m, opposing motion [N*m].
+
+    ``direction`` s (+1 forward, -1 reverse) gives the sign of the Coulomb-type
+    part C_f q_m |dp| (paper eq. 2's C_f term, made dissipative for either sign of dp).
+    """
+    return (
+        h.motor_torque_loss * h.motor_displacement * abs(dp_pa) * direction
+        + h.motor_damping * motor_speed_rad_s
+    )
+
+
+def relief_limited_rate(dp_pa: float, net_flow_m3_s: float, h: HydraulicParams) -> float:
+    """Return the loop net flow left after the cross-port relief valves [m^3/s].
+
+    The ideal relief valves pass exactly the excess flow once |dp| reaches the relief
+    setting, so |dp| never exceeds it; below the setting they are closed.
+    """
+    if dp_pa >= h.relief_pressure and net_flow_m3_s > 0.0:
+        return 0.0
+    if dp_pa <= -h.relief_pressure and net_flow_m3_s < 0.0:
+        return 0.0
+    return net_flow_m3_s
+
+
+def line_pressures(dp_pa: float, h: HydraulicParams) -> tuple[float, float]:
+    """Return (p_A, p_B), the forward and reverse line pressures [Pa].
+
+    The charge pump and check valves hold the low line at the charge pressure, so
+    both lines stay at or above it: p_A = p_c + max(dp, 0), p_B = p_c + max(-dp, 0).
+    """
+    return (h.charge_pressure + max(dp_pa, 0.0), h.charge_pressure + max(-dp_pa, 0.0))

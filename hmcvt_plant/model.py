@@ -1,0 +1,497 @@
+"""The HM0 start-up plant: physical and identified models behind one stepping API."""
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hmcvt_plant import driveline, engine, hydraulics, identified
+from hmcvt_plant.errors import ParameterError, PlantError
+from hmcvt_plant.params import PlantParams
+
+__all__ = [
+    "INPUT_UNITS",
+    "MODELS",
+    "OUTPUT_UNITS",
+    "STATE_NAMES",
+    "ModelConstants",
+    "Plant",
+    "breakaway_surplus",
+    "derivatives",
+    "rk4_step",
+]
+
+#: Plant models: FMU parameter ``plant_model`` is the index in this tuple.
+MODELS = ("physical", "identified")
+
+#: Inputs and their FMI units (docs/conventions.md).
+INPUT_UNITS = {"pedal": "1", "sigma_cmd": "1"}
+
+#: Outputs and their FMI units (docs/conventions.md).
+OUTPUT_UNITS = {
+    "engine_speed": "rad/s",
+    "engine_speed_target": "rad/s",
+    "output_speed": "rad/s",
+    "motor_speed": "rad/s",
+    "speed_ratio": "1",
+    "sigma": "1",
+    "pressure_difference": "Pa",
+    "pump_flow": "m3/s",
+    "motor_flow": "m3/s",
+    "leakage_flow": "m3/s",
+    "engine_torque": "N.m",
+    "pump_torque": "N.m",
+    "vehicle_speed": "m/s",
+    "vehicle_acceleration": "m/s2",
+    "vehicle_jerk": "m/s3",
+    "hm0_end_speed_ratio": "1",
+}
+
+#: States of the physical model, in order.
+STATE_NAMES = ("engine_speed", "engine_torque", "sigma", "pressure_difference", "motor_speed")
+
+_LOCATE_ITERATIONS = 60
+
+
+@dataclass(frozen=True)
+class ModelConstants:
+    """Derived constants of the physical model (SI), computed once from PlantParams."""
+
+    p: PlantParams
+    capacitance: float
+    leakage: float
+    inertia: float
+    resistance: float
+    speed_gain: float
+
+    @classmethod
+    def from_params(cls, p: PlantParams) -> "ModelConstants":
+        """Return the constants for parameter set ``p``."""
+        return cls(
+            p=p,
+            capacitance=hydraulics.capacitance(p.hydraulic),
+            leakage=hydraulics.leakage_conductance(p.hydraulic),
+            inertia=driveline.motor_shaft_inertia(
+                p.hydraulic.motor_inertia, p.driveline, p.vehicle
+            ),
+            resistance=driveline.resistance_torque(p.driveline, p.vehicle),
+            speed_gain=driveline.vehicle_speed_per_motor_speed(p.driveline, p.vehicle),
+        )
+
+
+def derivatives(
+    t: float, x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int
+) -> tuple[float, float, float, float, float]:
+    """Return dx/dt of the physical model.
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the model is autonomous; kept for the (t, x, u, p) convention).
+    x : tuple of 5 float
+        (w_e [rad/s], T_e [N*m], sigma [1], dp [Pa], w_m [rad/s]), see STATE_NAMES.
+    u : tuple of 2 float
+        (pedal [1], sigma_cmd [1]).
+    c : ModelConstants
+    mode : int
+        0 = vehicle stuck (w_m held at 0), +1 / -1 = moving forward / backward.
+
+    Returns
+    -------
+    tuple of 5 float
+        (dw_e/dt, dT_e/dt, dsigma/dt, d(dp)/dt, dw_m/dt) in SI.
+    """
+    w_e, t_e, sig, dp, w_m = x
+    pedal, sig_cmd = u
+    p = c.p
+    e, h = p.engine, p.hydraulic
+    w_t = engine.target_speed(pedal, e)
+    t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
+    t_pump = hydraulics.pump_torque(sig, dp, h)
+    dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
+    dt_e = (t_dem - t_e) / e.torque_lag
+    dsig = (sig_cmd - sig) / h.actuator_time_constant
+    q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
+    ddp = hydraulics.relief_limited_rate(dp, q_net, h) / c.capacitance
+    if mode == 0:
+        dw_m = 0.0
+    else:
+        loss = hydraulics.motor_loss_torque(dp, w_m, mode, h)
+        dw_m = (h.motor_displacement * dp - loss - c.resistance * mode) / c.inertia
+    return dw_e, dt_e, dsig, ddp, dw_m
+
+
+def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
+    """Return (1 - C_f) q_m |dp| - load torque at the motor shaft [N*m].
+
+    A stuck vehicle breaks away when this becomes positive.
+    """
+    h = c.p.hydraulic
+    return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
+
+
+def rk4_step(
+    x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, h_s: float
+) -> tuple[float, ...]:
+    """Return the state after one classical Runge-Kutta (RK4) step of ``h_s`` [s].
+
+    |dp| is projected onto the relief limit afterwards (the ideal relief valve).
+    """
+    k1 = derivatives(0.0, x, u, c, mode)
+    x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
+    k2 = derivatives(0.0, x2, u, c, mode)
+    x3 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k2, strict=True))
+    k3 = derivatives(0.0, x3, u, c, mode)
+    x4 = tuple(xi + h_s * ki for xi, ki in zip(x, k3, strict=True))
+    k4 = derivatives(0.0, x4, u, c, mode)
+    out = [
+        xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
+        for xi, a, b, cc, d in zip(x, k1, k2, k3, k4, strict=True)
+    ]
+    lim = c.p.hydraulic.relief_pressure
+    out[3] = min(max(out[3], -lim), lim)
+    return tuple(out)
+
+
+def _locate(fun: Any, f0: float, f1: float) -> float:
+    """Return theta in [0, 1] with fun(theta) = 0, given f0 = fun(0) <= 0 < f1 = fun(1).
+
+    Illinois regula falsi: superlinear and always bracketed.
+    """
+    a, b, fa, fb = 0.0, 1.0, f0, f1
+    side = 0
+    theta = 1.0
+    for _ in range(_LOCATE_ITERATIONS):
+        theta = (a * fb - b * fa) / (fb - fa)
+        if not a < theta < b:
+            theta = 0.5 * (a + b)
+        ft = fun(theta)
+        if ft > 0.0:
+            b, fb = theta, ft
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = theta, ft
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        if b - a < 1e-15 or ft == 0.0:
+            break
+    return b
+
+
+class Plant:
+    """HM0 start-up plant with the stepping API of docs/conventions.md.
+
+    Parameters
+    ----------
+    p : PlantParams
+    model : {"physical", "identified"}
+        Full nonlinear physical model, or paper eq. 9 simulated exactly (ZOH).
+
+    Notes
+    -----
+    Initial state: sigma = 0, dp = 0, vehicle at rest, engine at the no-load governed
+    speed of ``p.initial.pedal``. At the first step after ``reset()`` the engine is
+    re-initialised to the no-load speed of the pedal then applied, so the plant starts
+    in equilibrium at the start time whatever the pedal.
+    """
+
+    def __init__(self, p: PlantParams, model: str = "physical") -> None:
+        if not isinstance(p, PlantParams):
+            raise ParameterError(f"p must be a PlantParams, got {type(p).__name__}")
+        if model not in MODELS:
+            raise ParameterError(f"plant model must be one of {MODELS}, got {model!r}")
+        self.params = p
+        self.model = model
+        self.constants = ModelConstants.from_params(p)
+        a_mat, b_vec = identified.eq9_state_space()
+        self._id_a = a_mat
+        self._id_b = b_vec
+        self._id_factors = identified.eq9_factors()
+        self._zoh_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self.reset()
+
+    @property
+    def port_spec(self) -> dict[str, dict[str, str]]:
+        """Return ``{"inputs": {name: unit}, "outputs": {name: unit}}``."""
+        return {"inputs": dict(INPUT_UNITS), "outputs": dict(OUTPUT_UNITS)}
+
+    # ------------------------------------------------------------------ state
+    def _initial_state(self, pedal: float) -> list[float]:
+        p = self.params
+        w_e = engine.no_load_speed(pedal, p.engine, p.governor)
+        if self.model == "physical":
+            t_e = engine.governor_torque(
+                w_e, engine.target_speed(pedal, p.engine), p.engine, p.governor
+            )
+            return [w_e, t_e, 0.0, 0.0, 0.0]
+        return [0.0, 0.0, 0.0]
+
+    def reset(self) -> None:
+        """Return to the initial state (time 0, at rest, sigma = 0)."""
+        pedal = self.params.initial.pedal
+        self._time = 0.0
+        self._x = self._initial_state(pedal)
+        self._mode = 0
+        self._u = (pedal, 0.0)
+        self._started = False
+
+    def get_state(self) -> dict[str, Any]:
+        """Return the complete state as plain floats, ints, bools and lists."""
+        return {
+            "model": self.model,
+            "time": self._time,
+            "x": list(self._x),
+            "mode": self._mode,
+            "u": list(self._u),
+            "started": self._started,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state from :meth:`get_state` (bit-identical continuation).
+
+        Raises
+        ------
+        PlantError
+            If the state belongs to the other model or is malformed.
+        """
+        n = 5 if self.model == "physical" else 3
+        try:
+            model = state["model"]
+            x = [float(v) for v in state["x"]]
+            u = tuple(float(v) for v in state["u"])
+            mode = int(state["mode"])
+            time = float(state["time"])
+            started = bool(state["started"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise PlantError(f"malformed plant state: {err}") from err
+        if model != self.model or len(x) != n or len(u) != 2 or mode not in (-1, 0, 1):
+            raise PlantError(
+                f"plant state does not fit a {self.model!r} plant: model {model!r}, "
+                f"{len(x)} states (need {n}), mode {mode} (allowed -1, 0, 1)"
+            )
+        self._time, self._x, self._mode, self._started = time, x, mode, started
+        self._u = (u[0], u[1])
+
+    # ------------------------------------------------------------------ stepping
+    @staticmethod
+    def _input(inputs: dict[str, float], name: str) -> float:
+        if name not in inputs:
+            raise PlantError(f"plant input {name!r} missing; inputs are {sorted(INPUT_UNITS)}")
+        value = inputs[name]
+        try:
+            value = float(value)
+        except (TypeError, ValueError) as err:
+            raise PlantError(f"plant input {name} must be a number [1], got {value!r}") from err
+        if not 0.0 <= value <= 1.0:
+            raise PlantError(f"plant input {name} must be within [0, 1] [1], got {value!r}")
+        return value
+
+    def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
+        """Advance from ``t_s`` to ``t_s + h_s`` with inputs held over the step.
+
+        Parameters
+        ----------
+        t_s : float
+            Start time of the step [s].
+        h_s : float, > 0
+            Communication step [s]; the physical model uses ceil(h_s / max_step)
+            equal RK4 sub-steps, the identified model one exact ZOH step.
+        inputs : dict
+            ``pedal`` and ``sigma_cmd``, each within [0, 1].
+
+        Raises
+        ------
+        PlantError
+            For a bad input or step size, or when the engine stalls (the state is then
+            left at the start of the step).
+        """
+        if not (math.isfinite(h_s) and h_s > 0.0):
+            raise PlantError(f"step size h_s must be finite and > 0 s, got {h_s!r}")
+        if not math.isfinite(t_s):
+            raise PlantError(f"step start time t_s must be finite [s], got {t_s!r}")
+        u = (self._input(inputs, "pedal"), self._input(inputs, "sigma_cmd"))
+        x = self._x
+        if not self._started:
+            x = self._initial_state(u[0])
+        if self.model == "physical":
+            x, mode = self._advance_physical(t_s, h_s, tuple(x), u)
+        else:
+            phi, gamma = self._zoh(h_s)
+            x = list(phi @ np.asarray(x) + gamma * u[1])
+            x = [float(v) for v in x]
+            mode = 0
+        self._x, self._mode, self._u = list(x), mode, u
+        self._started = True
+        self._time = t_s + h_s
+
+    def _zoh(self, h_s: float) -> tuple[np.ndarray, np.ndarray]:
+        if h_s not in self._zoh_cache:
+            if len(self._zoh_cache) > 64:
+                self._zoh_cache.clear()
+            self._zoh_cache[h_s] = identified.zoh_discretize(self._id_a, self._id_b, h_s)
+        return self._zoh_cache[h_s]
+
+    def _advance_physical(
+        self, t_s: float, h_s: float, x: tuple[float, ...], u: tuple[float, float]
+    ) -> tuple[tuple[float, ...], int]:
+        n = max(1, math.ceil(h_s / self.params.numerics.max_step - 1e-9))
+        dt = h_s / n
+        mode = self._mode
+        stall = self.params.engine.stall_speed
+        for k in range(n):
+            x, mode = self._substep(x, u, mode, dt)
+            if not x[0] >= stall:
+                raise PlantError(
+                    f"engine stalled at t = {t_s + (k + 1) * dt:.6g} s: engine_speed "
+                    f"{x[0]!r} rad/s fell below engine_stall_speed {stall!r} rad/s"
+                )
+        return x, mode
+
+    def _substep(
+        self, x: tuple[float, ...], u: tuple[float, float], mode: int, dt: float
+    ) -> tuple[tuple[float, ...], int]:
+        """One sub-step with explicit breakaway and stop events (no chattering)."""
+        c = self.constants
+        if mode == 0:
+            s0 = breakaway_surplus(x, c)
+            if s0 > 0.0:
+                return rk4_step(x, u, c, self._direction(x), dt), self._direction(x)
+            x1 = rk4_step(x, u, c, 0, dt)
+            s1 = breakaway_surplus(x1, c)
+            if s1 <= 0.0:
+                return x1, 0
+            theta = _locate(lambda th: breakaway_surplus(rk4_step(x, u, c, 0, th * dt), c), s0, s1)
+            xb = rk4_step(x, u, c, 0, theta * dt)
+            direction = self._direction(xb)
+            return rk4_step(xb, u, c, direction, (1.0 - theta) * dt), direction
+        x1 = rk4_step(x, u, c, mode, dt)
+        if x1[4] * mode > 0.0:
+            return x1, mode
+        # stopped inside the sub-step: locate w_m = 0, then stay stuck for the rest
+        w0 = x[4] * mode
+
+        def speed(th: float) -> float:
+            return -rk4_step(x, u, c, mode, th * dt)[4] * mode
+
+        theta = _locate(speed, -w0, -x1[4] * mode) if w0 > 0.0 else 0.0
+        xs = list(rk4_step(x, u, c, mode, theta * dt)) if theta > 0.0 else list(x)
+        xs[4] = 0.0
+        rest = (1.0 - theta) * dt
+        if rest <= 0.0:
+            return tuple(xs), 0
+        return self._substep(tuple(xs), u, 0, rest)
+
+    @staticmethod
+    def _direction(x: tuple[float, ...]) -> int:
+        return 1 if x[3] >= 0.0 else -1
+
+    # ------------------------------------------------------------------ outputs
+    def outputs(self) -> dict[str, float]:
+        """Return the outputs at the end of the last step (names of OUTPUT_UNITS, SI)."""
+        if self.model == "physical":
+            return self._outputs_physical()
+        return self._outputs_identified()
+
+    def _outputs_physical(self) -> dict[str, float]:
+        c = self.constants
+        p = self.params
+        e, h, d = p.engine, p.hydraulic, p.driveline
+        x = tuple(self._x)
+        w_e, t_e, sig, dp, w_m = x
+        k = derivatives(self._time, x, self._u, c, self._mode)
+        if self._mode == 0:
+            jerk_m = 0.0
+        else:
+            sgn_dp = 1.0 if dp >= 0.0 else -1.0
+            ddw = (
+                h.motor_displacement * k[3] * (1.0 - h.motor_torque_loss * self._mode * sgn_dp)
+                - h.motor_damping * k[4]
+            )
+            jerk_m = ddw / c.inertia
+        w_o = w_m / d.gear_ratio
+        q_pump = hydraulics.pump_flow(sig, w_e, h)
+        end_ratio = max(0.0, (hydraulics.pump_flow(1.0, w_e, h) - c.leakage * dp)) / (
+            h.motor_displacement * d.gear_ratio * w_e
+        )
+        return {
+            "engine_speed": w_e,
+            "engine_speed_target": engine.target_speed(self._u[0], e),
+            "output_speed": w_o,
+            "motor_speed": w_m,
+            "speed_ratio": w_o / w_e,
+            "sigma": sig,
+            "pressure_difference": dp,
+            "pump_flow": q_pump,
+            "motor_flow": h.motor_displacement * w_m,
+            "leakage_flow": c.leakage * dp,
+            "engine_torque": t_e,
+            "pump_torque": hydraulics.pump_torque(sig, dp, h),
+            "vehicle_speed": c.speed_gain * w_m,
+            "vehicle_acceleration": c.speed_gain * k[4],
+            "vehicle_jerk": c.speed_gain * jerk_m,
+            "hm0_end_speed_ratio": end_ratio,
+        }
+
+    def _outputs_identified(self) -> dict[str, float]:
+        p = self.params
+        e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
+        pedal = self._u[0]
+        sig, eps, eps_dot = self._x
+        _, a, b = self._id_factors
+        eps_ddot = (identified.EQ9_GAIN * sig - eps - b * eps_dot) / a
+        w_e = engine.no_load_speed(pedal, e, p.governor)
+        w_o = eps * w_e
+        wheel = v.wheel_radius / d.final_drive_ratio
+        return {
+            "engine_speed": w_e,
+            "engine_speed_target": engine.target_speed(pedal, e),
+            "output_speed": w_o,
+            "motor_speed": w_o * d.gear_ratio,
+            "speed_ratio": eps,
+            "sigma": sig,
+            "pressure_difference": 0.0,
+            "pump_flow": hydraulics.pump_flow(sig, w_e, h),
+            "motor_flow": h.motor_displacement * w_o * d.gear_ratio,
+            "leakage_flow": 0.0,
+            "engine_torque": e.accessory_torque,
+            "pump_torque": 0.0,
+            "vehicle_speed": wheel * w_o,
+            "vehicle_acceleration": wheel * eps_dot * w_e,
+            "vehicle_jerk": wheel * eps_ddot * w_e,
+            "hm0_end_speed_ratio": identified.EQ9_GAIN,
+        }
+
+    def diagnostics(self) -> dict[str, float]:
+        """Return internal quantities of the physical model that are not FMU outputs.
+
+        Keys: ``relief_flow`` [m^3/s], ``line_pressure_a``, ``line_pressure_b`` [Pa],
+        ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``
+        [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving) and ``time`` [s].
+        """
+        if self.model != "physical":
+            raise PlantError("diagnostics() exists for the physical model only")
+        c = self.constants
+        p = self.params
+        h = p.hydraulic
+        w_e, _, sig, dp, w_m = self._x
+        q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
+        relief = q_net - hydraulics.relief_limited_rate(dp, q_net, h)
+        p_a, p_b = hydraulics.line_pressures(dp, h)
+        w_t = engine.target_speed(self._u[0], p.engine)
+        if self._mode == 0:
+            load = (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
+        else:
+            load = c.resistance * self._mode
+        return {
+            "relief_flow": relief,
+            "line_pressure_a": p_a,
+            "line_pressure_b": p_b,
+            "load_torque": load,
+            "governor_torque": engine.governor_torque(w_e, w_t, p.engine, p.governor),
+            "motion_mode": float(self._mode),
+            "time": self._time,
+        }

@@ -1,0 +1,274 @@
+"""Validated, frozen parameter sets of the HM0 start-up plant and their flat FMU names."""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from hmcvt_plant import units
+from hmcvt_plant.errors import ParameterError
+
+__all__ = [
+    "DrivelineParams",
+    "EngineParams",
+    "GovernorParams",
+    "HydraulicParams",
+    "InitialParams",
+    "NumericsParams",
+    "PlantParams",
+    "VehicleParams",
+    "default_params",
+    "field_metadata",
+    "params_from_flat",
+    "params_to_flat",
+]
+
+_INF = math.inf
+
+
+def _par(
+    default: float,
+    unit: str,
+    description: str,
+    lo: float = -_INF,
+    hi: float = _INF,
+    *,
+    open_lo: bool = False,
+) -> Any:
+    """Return a dataclass field carrying unit, description and allowed range."""
+    meta: dict[str, Any] = {"unit": unit, "description": description}
+    if lo > -_INF:
+        meta["min"] = lo
+    if hi < _INF:
+        meta["max"] = hi
+    if open_lo:
+        meta["exclusive_min"] = True
+    return field(default=default, metadata=meta)
+
+
+def _pos(default: float, unit: str, description: str) -> Any:
+    """Return a field that must be strictly positive."""
+    return _par(default, unit, description, 0.0, open_lo=True)
+
+
+def _range_text(meta: dict[str, Any]) -> str:
+    lo = meta.get("min", -_INF)
+    hi = meta.get("max", _INF)
+    left = "(" if meta.get("exclusive_min", False) or lo == -_INF else "["
+    right = ")" if hi == _INF else "]"
+    return f"{left}{lo:g}, {hi:g}{right}"
+
+
+class _Validated:
+    """Mixin: check every float field against its metadata range."""
+
+    _group = ""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            name = f"{self._group}_{f.name}"
+            meta = f.metadata
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(
+                    f"{name} must be a real number [{meta['unit']}], got {value!r}"
+                )
+            value = float(value)
+            lo = meta.get("min", -_INF)
+            hi = meta.get("max", _INF)
+            low_bad = value <= lo if meta.get("exclusive_min", False) else value < lo
+            if math.isnan(value) or math.isinf(value) or low_bad or value > hi:
+                raise ParameterError(
+                    f"{name} ({meta['description']}) must be finite and within "
+                    f"{_range_text(meta)} {meta['unit']}, got {value!r}"
+                )
+            object.__setattr__(self, f.name, value)
+        self._check()
+
+    def _check(self) -> None:
+        """Cross-field checks of the group (none by default)."""
+
+
+def _order(group: str, lower: str, upper: str, obj: object) -> None:
+    lo = getattr(obj, lower)
+    hi = getattr(obj, upper)
+    if not lo < hi:
+        raise ParameterError(f"{group}_{lower} must be below {group}_{upper} ({hi!r}), got {lo!r}")
+
+
+@dataclass(frozen=True)
+class EngineParams(_Validated):
+    """Diesel engine: full-load torque curve, inertia, torque lag, accessories.
+
+    The full-load curve is piecewise linear through (idle, idle_torque),
+    (peak_speed_low, peak_torque), (peak_speed_high, peak_torque) and
+    (rated_speed, rated_torque), held flat outside; see docs/plant.md.
+    """
+
+    _group = "engine"
+    inertia: float = _pos(1.6, "kg.m2", "engine, flywheel and pump-drive inertia")
+    torque_lag: float = _pos(0.15, "s", "first-order lag of delivered torque")
+    accessory_torque: float = _par(15.0, "N.m", "constant accessory load torque", 0.0)
+    stall_speed: float = _pos(units.rpm_to_rad_s(450.0), "rad/s", "speed below which it stalls")
+    idle_speed: float = _pos(units.rpm_to_rad_s(800.0), "rad/s", "low idle speed")
+    high_idle_speed: float = _pos(units.rpm_to_rad_s(2480.0), "rad/s", "high idle speed")
+    idle_torque: float = _pos(420.0, "N.m", "full-load torque at low idle speed")
+    peak_torque: float = _pos(452.0, "N.m", "peak full-load torque")
+    peak_speed_low: float = _pos(units.rpm_to_rad_s(1300.0), "rad/s", "peak torque band start")
+    peak_speed_high: float = _pos(units.rpm_to_rad_s(1400.0), "rad/s", "peak torque band end")
+    rated_torque: float = _pos(365.0, "N.m", "full-load torque at rated speed")
+    rated_speed: float = _pos(units.rpm_to_rad_s(2300.0), "rad/s", "rated speed")
+
+    def _check(self) -> None:
+        _order("engine", "stall_speed", "idle_speed", self)
+        _order("engine", "idle_speed", "peak_speed_low", self)
+        if self.peak_speed_high < self.peak_speed_low:
+            _order("engine", "peak_speed_low", "peak_speed_high", self)
+        _order("engine", "peak_speed_high", "rated_speed", self)
+        _order("engine", "idle_speed", "high_idle_speed", self)
+
+
+@dataclass(frozen=True)
+class GovernorParams(_Validated):
+    """All-speed governor: n_t = idle + pedal * (high idle - idle), linear droop."""
+
+    _group = "governor"
+    droop: float = _par(
+        0.105, "1", "speed droop at full governor torque / target", 0.0, 1.0, open_lo=True
+    )
+
+
+@dataclass(frozen=True)
+class HydraulicParams(_Validated):
+    """Hydrostatic unit (pump, motor, loop, valves, displacement actuator)."""
+
+    _group = "hydraulic"
+    pump_displacement: float = _pos(units.cc_rev_to_m3_rad(75.0), "m3/rad", "max pump disp. q_pmax")
+    motor_displacement: float = _pos(units.cc_rev_to_m3_rad(75.0), "m3/rad", "motor disp. q_m")
+    pump_gear_ratio: float = _pos(1.0, "1", "engine to pump speed ratio i4")
+    bulk_modulus: float = _pos(1.0e9, "Pa", "effective bulk modulus beta_e")
+    volume: float = _pos(1.22e-3, "m3", "oil volume under compression V0")
+    leakage_coefficient: float = _par(5.0e-9, "1", "laminar leakage coefficient Cs", 0.0)
+    viscosity: float = _pos(0.03, "Pa.s", "oil dynamic viscosity mu")
+    bleed_coefficient: float = _par(7.0e-12, "m3/(s.Pa)", "loop damping bleed conductance", 0.0)
+    motor_torque_loss: float = _par(0.03, "1", "motor torque-loss coefficient C_f", 0.0, 1.0)
+    motor_damping: float = _par(0.05, "N.m.s/rad", "motor viscous damping f_m", 0.0)
+    motor_inertia: float = _par(0.025, "kg.m2", "motor rotor inertia J_m", 0.0)
+    pump_efficiency: float = _par(0.97, "1", "pump mechanical efficiency", 0.0, 1.0, open_lo=True)
+    relief_pressure: float = _pos(42.0e6, "Pa", "relief valve setting (limit of |dp|)")
+    charge_pressure: float = _par(2.5e6, "Pa", "charge pressure (low-side line)", 0.0)
+    actuator_time_constant: float = _pos(0.1041, "s", "displacement actuator lag T (G2)")
+
+
+@dataclass(frozen=True)
+class DrivelineParams(_Validated):
+    """Gear chain i = i5*i6*i11*i13 (motor to output shaft), final drive, wheels."""
+
+    _group = "driveline"
+    gear_ratio: float = _pos(3.75, "1", "motor to output shaft ratio i = i5*i6*i11*i13")
+    final_drive_ratio: float = _pos(20.0, "1", "output shaft to wheel ratio")
+    efficiency: float = _par(0.92, "1", "output shaft to wheel efficiency", 0.0, 1.0, open_lo=True)
+    output_inertia: float = _par(0.2, "kg.m2", "rotating inertia at the output shaft", 0.0)
+
+
+@dataclass(frozen=True)
+class VehicleParams(_Validated):
+    """Tractor mass, wheel radius and the start-up load."""
+
+    _group = "vehicle"
+    mass: float = _pos(6000.0, "kg", "tractor mass")
+    wheel_radius: float = _pos(0.80, "m", "rolling radius")
+    rolling_resistance: float = _par(0.08, "1", "rolling resistance coefficient", 0.0, 1.0)
+    drawbar_force: float = _par(26500.0, "N", "drawbar pull resisting motion", 0.0)
+    bench_torque: float = _par(0.0, "N.m", "bench load torque at the output shaft", 0.0)
+    gravity: float = _pos(9.81, "m/s2", "gravitational acceleration")
+
+
+@dataclass(frozen=True)
+class InitialParams(_Validated):
+    """Initial condition: pedal whose no-load governed speed starts the engine."""
+
+    _group = "initial"
+    pedal: float = _par(0.0, "1", "pedal fixing the outputs before the first step", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class NumericsParams(_Validated):
+    """Fixed-step integrator settings."""
+
+    _group = "numerics"
+    max_step: float = _par(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
+
+
+_GROUPS = {
+    "engine": EngineParams,
+    "governor": GovernorParams,
+    "hydraulic": HydraulicParams,
+    "driveline": DrivelineParams,
+    "vehicle": VehicleParams,
+    "initial": InitialParams,
+    "numerics": NumericsParams,
+}
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """All parameter groups of the plant (SI units)."""
+
+    engine: EngineParams = field(default_factory=EngineParams)
+    governor: GovernorParams = field(default_factory=GovernorParams)
+    hydraulic: HydraulicParams = field(default_factory=HydraulicParams)
+    driveline: DrivelineParams = field(default_factory=DrivelineParams)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    initial: InitialParams = field(default_factory=InitialParams)
+    numerics: NumericsParams = field(default_factory=NumericsParams)
+
+    def __post_init__(self) -> None:
+        for name, cls in _GROUPS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(
+                    f"PlantParams.{name} must be an instance of {cls.__name__}, "
+                    f"got {type(getattr(self, name)).__name__}"
+                )
+
+
+def default_params() -> PlantParams:
+    """Return the default (calibrated) parameter set; see docs/plant.md."""
+    return PlantParams()
+
+
+def params_to_flat(p: PlantParams) -> dict[str, float]:
+    """Return the flat FMU parameter dict ``{"<group>_<field>": value}`` (SI)."""
+    flat: dict[str, float] = {}
+    for group in _GROUPS:
+        obj = getattr(p, group)
+        for f in dataclasses.fields(obj):
+            flat[f"{group}_{f.name}"] = getattr(obj, f.name)
+    return flat
+
+
+def params_from_flat(flat: dict[str, float]) -> PlantParams:
+    """Build a PlantParams from flat names; missing names keep their defaults.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or a value outside its range.
+    """
+    kwargs: dict[str, dict[str, float]] = {g: {} for g in _GROUPS}
+    known = {
+        f"{g}_{f.name}": (g, f.name) for g, c in _GROUPS.items() for f in dataclasses.fields(c)
+    }
+    for key, value in flat.items():
+        if key not in known:
+            raise ParameterError(f"unknown plant parameter {key!r}; known: {sorted(known)}")
+        group, name = known[key]
+        kwargs[group][name] = value
+    return PlantParams(**{g: cls(**kwargs[g]) for g, cls in _GROUPS.items()})
+
+
+def field_metadata() -> dict[str, dict[str, Any]]:
+    """Return ``{flat name: metadata}`` (unit, description, optional min/max)."""
+    return {
+        f"{g}_{f.name}": dict(f.metadata) for g, c in _GROUPS.items() for f in dataclasses.fields(c)
+    }

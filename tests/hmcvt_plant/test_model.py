@@ -1,0 +1,273 @@
+"""Tests of the physical plant: API, equilibrium, numerics and physics checks."""
+
+import dataclasses
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from hmcvt_plant import NumericsParams, ParameterError, Plant, PlantError, engine
+from hmcvt_plant.model import (
+    OUTPUT_UNITS,
+    ModelConstants,
+    breakaway_surplus,
+    derivatives,
+)
+
+CONVENTION_OUTPUTS = {
+    "engine_speed", "engine_speed_target", "output_speed", "motor_speed", "speed_ratio",
+    "sigma", "pressure_difference", "pump_flow", "motor_flow", "leakage_flow",
+    "engine_torque", "pump_torque", "vehicle_speed", "vehicle_acceleration",
+    "vehicle_jerk", "hm0_end_speed_ratio",
+}  # fmt: skip
+SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
+SEGMENT_S = 0.5
+
+
+def staircase(t_s: float) -> float:
+    """sigma_cmd rising by 0.05 every 0.5 s from 0.05, reaching 1 at 9.5 s."""
+    return min(1.0, 0.05 * (np.floor(t_s / SEGMENT_S + 1e-9) + 1.0))
+
+
+def reference_solve_ivp(p, pedal, t_end_s, h_s):
+    """Engine and output speed at multiples of h_s from solve_ivp (DOP853, rtol 1e-10).
+
+    Inputs are held over 0.5 s segments (the staircase); the breakaway is an event.
+    """
+    c = ModelConstants.from_params(p)
+    x = np.array([engine.no_load_speed(pedal, p.engine, p.governor), 0.0, 0.0, 0.0, 0.0])
+    x[1] = p.engine.accessory_torque
+    mode = 0
+    t_out = np.arange(1, round(t_end_s / h_s) + 1) * h_s
+    rows = []
+
+    def event(t, y):
+        return breakaway_surplus(tuple(y), c)
+
+    event.terminal = True
+    event.direction = 1
+    for k in range(round(t_end_s / SEGMENT_S)):
+        t0, t1 = k * SEGMENT_S, (k + 1) * SEGMENT_S
+        u = (pedal, staircase(t0))
+        while True:
+            sel = t_out[(t_out > t0 + 1e-12) & (t_out <= t1 + 1e-12)]
+            sol = solve_ivp(
+                lambda t, y, m=mode, u=u: derivatives(t, tuple(y), u, c, m),
+                (t0, t1), x, method="DOP853", rtol=1e-10, atol=1e-12 * SCALE,
+                t_eval=sel, events=event if mode == 0 else None, dense_output=True,
+            )  # fmt: skip
+            if mode == 0 and sol.status == 1:
+                t0, x, mode = sol.t_events[0][0], sol.y_events[0][0], 1
+                rows.extend(sol.y[:, sol.t < t0].T)
+                continue
+            rows.extend(sol.y.T)
+            x = sol.sol(t1)
+            break
+    y = np.array(rows)
+    return np.c_[y[:, 0], y[:, 4] / p.driveline.gear_ratio]
+
+
+def run_staircase(p, pedal, t_end_s, h_s, simulate):
+    rec = simulate(p, lambda t: pedal, staircase, t_end_s, h_s)
+    return np.c_[rec["engine_speed"], rec["output_speed"]], rec
+
+
+def with_max_step(p, max_step_s):
+    return dataclasses.replace(p, numerics=NumericsParams(max_step=max_step_s))
+
+
+# ---------------------------------------------------------------- API and inputs
+def test_plant_bad_model_string_raises(params):
+    with pytest.raises(ParameterError, match="plant model must be one of"):
+        Plant(params, model="fancy")
+
+
+@pytest.mark.parametrize(
+    ("inputs", "h", "match"),
+    [
+        ({"pedal": 1.3, "sigma_cmd": 0.0}, 0.01, r"pedal must be within \[0, 1\] \[1\], got 1.3"),
+        ({"pedal": 0.5, "sigma_cmd": -0.1}, 0.01, r"sigma_cmd must be within \[0, 1\]"),
+        ({"pedal": 0.5, "sigma_cmd": float("nan")}, 0.01, r"sigma_cmd .* got nan"),
+        ({"pedal": 0.5}, 0.01, r"plant input 'sigma_cmd' missing"),
+        ({"pedal": 0.5, "sigma_cmd": 0.0}, 0.0, r"step size h_s must be finite and > 0 s"),
+    ],
+)
+def test_plant_bad_input_raises_plant_error(params, inputs, h, match):
+    plant = Plant(params)
+    with pytest.raises(PlantError, match=match):
+        plant.step(0.0, h, inputs)
+
+
+def test_plant_outputs_follow_conventions(params):
+    assert set(OUTPUT_UNITS) == CONVENTION_OUTPUTS
+    for model in ("physical", "identified"):
+        plant = Plant(params, model=model)
+        assert set(plant.outputs()) == CONVENTION_OUTPUTS
+        plant.step(0.0, 0.1, {"pedal": 0.5, "sigma_cmd": 0.5})
+        assert all(np.isfinite(v) for v in plant.outputs().values())
+
+
+def test_package_imports_without_scipy():
+    code = (
+        "import sys, hmcvt_plant, hmcvt_plant.linear; "
+        "p = hmcvt_plant.Plant(hmcvt_plant.default_params(), 'identified'); "
+        "p.step(0, 0.1, {'pedal': 0.5, 'sigma_cmd': 1.0}); "
+        "sys.exit('scipy' in sys.modules)"
+    )
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+# ---------------------------------------------------------------- initial state
+@pytest.mark.parametrize("pedal", [0.0, 0.25, 0.5, 0.75, 1.0])
+def test_plant_starts_in_equilibrium(params, pedal):
+    plant = Plant(params)
+    plant.step(0.0, 1.0, {"pedal": pedal, "sigma_cmd": 0.0})
+    x = plant.get_state()["x"]
+    assert x[0] == pytest.approx(
+        engine.no_load_speed(pedal, params.engine, params.governor), rel=1e-14
+    )
+    assert max(abs(v) for v in derivatives(0.0, tuple(x), (pedal, 0.0), plant.constants, 0)) < 1e-9
+    out = plant.outputs()
+    assert out["vehicle_speed"] == 0.0 and out["pressure_difference"] == 0.0
+    assert out["engine_speed"] < out["engine_speed_target"]
+
+
+def test_plant_outputs_before_first_step_use_initial_pedal(params):
+    p = dataclasses.replace(params, initial=dataclasses.replace(params.initial, pedal=0.5))
+    w0 = engine.no_load_speed(0.5, p.engine, p.governor)
+    assert Plant(p).outputs()["engine_speed"] == w0
+
+
+def test_plant_state_round_trip_is_bit_identical(params):
+    def run(plant, t0, n):
+        out = []
+        for k in range(n):
+            t = t0 + 0.055 * k
+            plant.step(t, 0.055, {"pedal": 0.6, "sigma_cmd": min(1.0, t / 6.0)})
+            out.append(plant.outputs())
+        return out
+
+    a = Plant(params)
+    run(a, 0.0, 40)
+    state = pickle.loads(pickle.dumps(a.get_state()))
+    tail_a = run(a, 40 * 0.055, 60)
+    b = Plant(params)
+    b.set_state(state)
+    assert run(b, 40 * 0.055, 60) == tail_a
+    with pytest.raises(PlantError, match="does not fit"):
+        Plant(params, model="identified").set_state(state)
+
+
+# ---------------------------------------------------------------- numerics
+def test_plant_any_step_size_is_covered_by_substeps(params, simulate):
+    fine, _ = run_staircase(params, 0.5, 6.0, 0.005, simulate)
+    coarse, _ = run_staircase(params, 0.5, 6.0, 0.5, simulate)
+    np.testing.assert_allclose(coarse, fine[99::100], rtol=1e-9)
+
+
+def test_plant_matches_solve_ivp_over_30s_start(params, simulate):
+    ref = reference_solve_ivp(params, 0.5, 30.0, 0.05)
+    got, rec = run_staircase(params, 0.5, 30.0, 0.05, simulate)
+    assert rec["vehicle_speed"][-1] > 1.0
+    err = np.max(np.abs(got - ref), axis=0) / np.max(np.abs(ref), axis=0)
+    assert np.all(err < 1e-4), err
+
+
+def test_plant_rk4_convergence_order(params, simulate):
+    ref = reference_solve_ivp(params, 0.5, 8.0, 0.05)
+    errs = []
+    for max_step in (0.01, 0.005, 0.0025):
+        got, _ = run_staircase(with_max_step(params, max_step), 0.5, 8.0, 0.05, simulate)
+        errs.append(np.max(np.abs(got - ref) / np.max(np.abs(ref), axis=0)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.7), (errs, orders)
+
+
+# ---------------------------------------------------------------- physics
+def test_plant_energy_balance_over_a_start(params, simulate):
+    p = params
+    e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
+    r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
+    w0 = engine.no_load_speed(0.5, e, p.governor)
+
+    def series(key, initial=0.0):
+        return np.r_[initial, r[key]]
+
+    t = series("time")
+    w_e, t_e = series("engine_speed", w0), series("engine_torque", e.accessory_torque)
+    dp, w_m, w_o = series("pressure_difference"), series("motor_speed"), series("output_speed")
+    speed, accel = series("vehicle_speed"), series("vehicle_acceleration")
+    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
+    trap = np.trapezoid
+    engine_work = trap(t_e * w_e, t)
+    terms = {
+        "engine kinetic": 0.5 * e.inertia * (w_e[-1] ** 2 - w_e[0] ** 2),
+        "accessories": trap(e.accessory_torque * w_e, t),
+        "pump mechanical": trap(series("pump_torque") * w_e / h.pump_gear_ratio
+                                - dp * series("pump_flow"), t),
+        "leakage": trap(dp * series("leakage_flow"), t),
+        "relief": trap(dp * series("relief_flow"), t),
+        "compression": 0.5 * h.volume / h.bulk_modulus * dp[-1] ** 2,
+        "motor": trap((h.motor_torque_loss * h.motor_displacement * np.abs(dp)
+                       + h.motor_damping * w_m) * w_m, t),
+        "driveline": trap((1.0 / d.efficiency - 1.0) * (force + v.mass * accel) * speed, t),
+        "load": trap(force * speed + v.bench_torque * w_o, t),
+        "vehicle kinetic": 0.5 * v.mass * speed[-1] ** 2 + 0.5 * d.output_inertia * w_o[-1] ** 2
+        + 0.5 * h.motor_inertia * w_m[-1] ** 2,
+    }  # fmt: skip
+    assert terms["load"] > 0.5 * engine_work
+    assert abs(sum(terms.values()) - engine_work) < 0.01 * engine_work
+
+
+def test_plant_relief_limits_dp(params, simulate):
+    r = simulate(params, lambda t: 0.75, lambda t: 1.0, 4.0, 0.01)
+    relief = params.hydraulic.relief_pressure
+    assert r["pressure_difference"].max() <= relief
+    assert r["pressure_difference"].max() == relief
+    assert r["relief_flow"].max() > 0.0
+    assert np.all(r["relief_flow"] >= 0.0)
+
+
+def test_plant_stuck_below_breakaway_without_chattering(params, simulate):
+    r = simulate(params, lambda t: 0.5, lambda t: 0.01, 20.0, 0.01)
+    assert np.all(r["motor_speed"] == 0.0) and np.all(r["motion_mode"] == 0.0)
+    assert np.all(r["vehicle_acceleration"] == 0.0)
+    assert r["pressure_difference"][-1] > 0.5 * r["pressure_difference"].max() > 0.0
+
+
+def test_plant_stops_and_never_rolls_back(params, simulate):
+    r = simulate(params, lambda t: 0.5, lambda t: 0.4 if t < 4.0 else 0.0, 12.0, 0.01)
+    assert r["vehicle_speed"].max() > 0.3
+    assert np.all(r["motor_speed"] >= 0.0)
+    modes = r["motion_mode"]
+    assert np.count_nonzero(np.diff(modes)) == 2  # one breakaway, one stop
+    assert modes[-1] == 0.0 and r["motor_speed"][-1] == 0.0
+
+
+def test_plant_stall_raises_and_keeps_state(params):
+    p = dataclasses.replace(
+        params, vehicle=dataclasses.replace(params.vehicle, drawbar_force=45000.0)
+    )
+    plant = Plant(p)
+    with pytest.raises(PlantError, match=r"engine stalled at t = .* engine_stall_speed"):
+        for k in range(2000):
+            before = plant.get_state()
+            plant.step(0.01 * k, 0.01, {"pedal": 0.25, "sigma_cmd": min(1.0, 0.01 * k / 5.0)})
+    assert plant.get_state() == before
+
+
+def test_plant_hm0_end_speed_ratio_is_reached_at_sigma_one(params, simulate):
+    r = simulate(params, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 16.0, 0.01)
+    assert r["sigma"][-1] == pytest.approx(1.0, abs=1e-6)
+    assert r["speed_ratio"][-1] == pytest.approx(r["hm0_end_speed_ratio"][-1], rel=1e-3)
+
+
+def test_plant_jerk_is_derivative_of_acceleration(params, simulate):
+    r = simulate(params, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 8.0, 0.002)
+    moving = r["motion_mode"] == 1.0
+    t, a, j = r["time"][moving], r["vehicle_acceleration"][moving], r["vehicle_jerk"][moving]
+    a_int = a[0] + np.r_[0.0, np.cumsum(0.5 * (j[1:] + j[:-1]) * np.diff(t))]
+    np.testing.assert_allclose(a_int, a, rtol=0, atol=5e-3 * np.abs(a).max())

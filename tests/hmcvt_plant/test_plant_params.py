@@ -1,0 +1,90 @@
+"""Tests of hmcvt_plant.params and hmcvt_plant.units (basename unique across tests/)."""
+
+import dataclasses
+import math
+
+import pytest
+
+from hmcvt_plant import (
+    EngineParams,
+    HydraulicParams,
+    InitialParams,
+    ParameterError,
+    PlantError,
+    PlantParams,
+    default_params,
+    field_metadata,
+    params_from_flat,
+    params_to_flat,
+    units,
+)
+
+FMI_UNITS = {
+    "1", "s", "rad", "rad/s", "rad/s2", "Pa", "Pa.s", "m3", "m3/rad", "m3/s", "m3/(s.Pa)",
+    "N.m", "N.m.s/rad", "kg.m2", "kg", "m", "m/s", "m/s2", "m/s3", "N", "W", "J", "1/s",
+}  # fmt: skip
+
+
+def test_params_flat_round_trip(params):
+    flat = params_to_flat(params)
+    assert flat["engine_inertia"] == 1.6
+    assert params_from_flat(flat) == params
+    assert all(isinstance(v, float) for v in flat.values())
+
+
+def test_params_metadata_complete_and_fmi_units():
+    meta = field_metadata()
+    assert set(meta) == set(params_to_flat(default_params()))
+    for name, m in meta.items():
+        assert m["unit"] in FMI_UNITS, name
+        assert m["description"], name
+
+
+def test_params_from_flat_partial_and_unknown():
+    p = params_from_flat({"vehicle_mass": 7000.0})
+    assert p.vehicle.mass == 7000.0 and p.engine == default_params().engine
+    with pytest.raises(ParameterError, match="unknown plant parameter 'vehicle_masss'"):
+        params_from_flat({"vehicle_masss": 1.0})
+
+
+@pytest.mark.parametrize(
+    ("factory", "match"),
+    [
+        (
+            lambda: EngineParams(inertia=-1.0),
+            r"engine_inertia .* within \(0, inf\) kg.m2, got -1.0",
+        ),
+        (lambda: EngineParams(inertia=math.nan), r"engine_inertia .* got nan"),
+        (lambda: InitialParams(pedal=1.5), r"initial_pedal .* within \[0, 1\] 1, got 1.5"),
+        (lambda: HydraulicParams(pump_efficiency=0.0), r"hydraulic_pump_efficiency .* \(0, 1\]"),
+        (lambda: HydraulicParams(volume=math.inf), r"hydraulic_volume .* got inf"),
+        (lambda: EngineParams(inertia="big"), r"engine_inertia must be a real number"),
+        (lambda: EngineParams(idle_speed=200.0), r"engine_idle_speed must be below"),
+    ],
+)
+def test_params_bad_value_names_value_and_range(factory, match):
+    with pytest.raises(ParameterError, match=match):
+        factory()
+
+
+def test_params_errors_are_value_errors():
+    assert issubclass(ParameterError, PlantError)
+    assert issubclass(PlantError, ValueError)
+    with pytest.raises(ParameterError, match=r"PlantParams\.engine must be an instance of"):
+        PlantParams(engine=HydraulicParams())
+
+
+def test_params_frozen(params):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        params.engine.inertia = 2.0
+
+
+def test_units_known_values():
+    assert units.rpm_to_rad_s(60.0) == pytest.approx(2.0 * math.pi)
+    assert units.rad_s_to_rpm(units.rpm_to_rad_s(1234.5)) == pytest.approx(1234.5)
+    assert units.pa_to_mpa(units.mpa_to_pa(42.0)) == pytest.approx(42.0)
+    assert units.bar_to_pa(1.0) == 1.0e5 and units.pa_to_bar(2.5e6) == pytest.approx(25.0)
+    assert units.cc_rev_to_m3_rad(2.0e6 * math.pi) == pytest.approx(1.0)
+    assert units.m3_rad_to_cc_rev(units.cc_rev_to_m3_rad(75.0)) == pytest.approx(75.0)
+    assert units.kmh_to_m_s(36.0) == pytest.approx(10.0)
+    assert units.m_s_to_kmh(10.0) == pytest.approx(36.0)
