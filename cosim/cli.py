@@ -3,6 +3,7 @@
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 __all__ = ["main"]
 
@@ -25,6 +26,205 @@ def _build_parser() -> argparse.ArgumentParser:
 
 # Each entry adds one subparser and sets ``handler`` on it; handlers import lazily.
 _SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+
+
+def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt build-fmus [--out DIR] [--update-reference]``."""
+    parser = sub.add_parser(
+        "build-fmus",
+        help="build HmcvtPlant, FuzzyStartController and PedalSource FMUs",
+        description="Build the three FMI 2.0 co-simulation FMUs with pythonfmu.",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("fmus"), help="output folder (default: fmus/)"
+    )
+    parser.add_argument(
+        "--update-reference",
+        action="store_true",
+        help="regenerate fmus/reference/<Model>/ from a fresh build (review the diff)",
+    )
+    parser.set_defaults(handler=_build_fmus)
+
+
+def _build_fmus(args: argparse.Namespace) -> int:
+    from fmus.build import build_all
+
+    built = build_all(args.out, update_reference=args.update_reference)
+    for name, path in built.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+_SUBCOMMANDS.append(_add_build_fmus)
+
+
+def _add_table(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt table [--csv] [--format F] [--centroid C] [--out FILE]``."""
+    parser = sub.add_parser(
+        "table",
+        help="print the fuzzy query table or write the controller as .fis / FCL",
+        description=(
+            "Query table of the displacement-ratio-rate controller (rows I = 0..8, "
+            "columns E = -5..5, output-universe units 0..10), or its MATLAB .fis / "
+            "IEC 61131-7 FCL definition."
+        ),
+    )
+    parser.add_argument("--csv", action="store_true", help="CSV instead of an aligned table")
+    parser.add_argument(
+        "--format",
+        choices=("text", "csv", "fis", "fcl"),
+        default=None,
+        help="output format (default: text, or csv with --csv)",
+    )
+    parser.add_argument(
+        "--centroid",
+        choices=("exact", "discrete"),
+        default="exact",
+        help="exact centroid or MATLAB's 101-point discrete centroid (default: exact)",
+    )
+    parser.add_argument("--out", default=None, help="write to FILE instead of stdout")
+    parser.set_defaults(handler=_table)
+
+
+def _table(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from fuzzy_ctrl import table_text
+
+    if args.csv and args.format not in (None, "csv"):
+        raise UsageError(f"--csv conflicts with --format {args.format}")
+    text = table_text(args.format or ("csv" if args.csv else "text"), centroid=args.centroid)
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        Path(args.out).write_text(text, encoding="utf-8")
+    return 0
+
+
+_SUBCOMMANDS.append(_add_table)
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt simulate [--pedal P ...] [--out DIR] [--json] ...``."""
+    parser = sub.add_parser(
+        "simulate",
+        help="run the paper's start-up study (pedal 25/50/75 %%) and compare with the paper",
+        description=(
+            "Co-simulate the start at each pedal opening (PedalSource -> "
+            "FuzzyStartController -> HmcvtPlant), write CSV time series and figures "
+            "into --out and print start time, engine speed drop and start-quality "
+            "metrics next to the paper's values. Definitions: docs/cosim.md."
+        ),
+    )
+    parser.add_argument(
+        "--pedal",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="P",
+        help="pedal openings within [0, 1] (default: 0.25 0.5 0.75)",
+    )
+    parser.add_argument(
+        "--ssp",
+        type=Path,
+        default=None,
+        help="run this .ssp archive (or .ssd) with our master instead of the study",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("results"), help="results folder (default: results/)"
+    )
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=Path("fmus"),
+        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
+    )
+    parser.add_argument("--json", action="store_true", help="print a JSON list instead")
+    parser.add_argument(
+        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
+    )
+    parser.add_argument(
+        "--step",
+        type=float,
+        default=0.005,
+        help="macro step = plant step [s]; must divide the controller period (default: 0.005)",
+    )
+    parser.add_argument(
+        "--algorithm",
+        choices=("gauss-seidel", "jacobi"),
+        default="gauss-seidel",
+        help="master algorithm (default: gauss-seidel)",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.set_defaults(handler=_simulate)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from cosim.study import study_report
+
+    print(
+        study_report(
+            args.pedal,
+            ssp=args.ssp,
+            out_dir=args.out,
+            fmu_dir=args.fmu_dir,
+            stop_time_s=args.stop_time,
+            step_size_s=args.step,
+            algorithm=args.algorithm,
+            plots=not args.no_plots,
+            as_json=args.json,
+        )
+    )
+    return 0
+
+
+_SUBCOMMANDS.append(_add_simulate)
+
+
+def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt export-ssp --out FILE.ssp [--pedal P] ...``."""
+    parser = sub.add_parser(
+        "export-ssp",
+        help="write the study's system as an SSP 1.0 archive (.ssd + FMUs)",
+        description=(
+            "Write SystemStructure.ssd and the three FMUs (under resources/) as one .ssp "
+            "archive that libcosim, FMPy and other SSP tools open."
+        ),
+    )
+    parser.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
+    parser.add_argument(
+        "--pedal", type=float, default=0.5, help="pedal opening within [0, 1] (default: 0.5)"
+    )
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=Path("fmus"),
+        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
+    )
+    parser.add_argument(
+        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
+    )
+    parser.add_argument(
+        "--step", type=float, default=0.005, help="macro step = plant step [s] (default: 0.005)"
+    )
+    parser.set_defaults(handler=_export_ssp)
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from cosim.study import export_study_ssp
+
+    path = export_study_ssp(
+        args.out,
+        pedal=args.pedal,
+        fmu_dir=args.fmu_dir,
+        stop_time_s=args.stop_time,
+        step_size_s=args.step,
+    )
+    print(path)
+    return 0
+
+
+_SUBCOMMANDS.append(_add_export_ssp)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

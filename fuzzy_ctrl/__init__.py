@@ -1,1 +1,56 @@
-"""fuzzy_ctrl package."""
+"""Fuzzy start controller for the HMCVT (paper section 4), numpy + stdlib only."""
+
+from fuzzy_ctrl import io_fcl, io_fis
+from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController
+from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
+from fuzzy_ctrl.intention import intention_fis
+from fuzzy_ctrl.mamdani import MamdaniFis
+from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
+from fuzzy_ctrl.params import (
+    ControllerParams,
+    ControlParams,
+    IntentionParams,
+    LookupMode,
+    ProtectionParams,
+    ReleaseParams,
+    ShiftParams,
+    default_controller_params,
+    params_from_flat,
+    params_to_flat,
+)
+from fuzzy_ctrl.query_table import QueryTable, format_table, query_table, surface
+from fuzzy_ctrl.rate import rate_fis
+from fuzzy_ctrl.rules import Rule
+from fuzzy_ctrl.table_text import table_text
+
+__all__ = [
+    "INPUT_NAMES",
+    "OUTPUT_NAMES",
+    "ControlParams",
+    "ControllerError",
+    "ControllerParams",
+    "FisFormatError",
+    "IntentionParams",
+    "LinguisticVariable",
+    "LookupMode",
+    "MamdaniFis",
+    "MembershipFunction",
+    "ParameterError",
+    "ProtectionParams",
+    "QueryTable",
+    "ReleaseParams",
+    "Rule",
+    "ShiftParams",
+    "StartController",
+    "default_controller_params",
+    "format_table",
+    "intention_fis",
+    "io_fcl",
+    "io_fis",
+    "params_from_flat",
+    "params_to_flat",
+    "query_table",
+    "rate_fis",
+    "surface",
+    "table_text",
+]

@@ -1,0 +1,392 @@
+"""Build the three self-contained FMUs and their reference results."""
+
+import ast
+import hashlib
+import importlib.util
+import sys
+import tempfile
+import zipfile
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmus.errors import FmuBuildError
+
+__all__ = [
+    "MODELS",
+    "REFERENCE_DIR",
+    "ModelSpec",
+    "build_all",
+    "build_fmu",
+    "reference_inputs",
+    "rewrite_imports",
+    "vendor_name",
+    "write_reference",
+]
+
+#: Reference results, one folder per model (STYLE.md section 7).
+REFERENCE_DIR = Path(__file__).resolve().parent / "reference"
+
+#: Where build_fmu stores the reference files inside the FMU.
+REFERENCE_ARCDIR = "extra/org.fmi-standard.fmi-ls-ref"
+
+_PROJECT = ("hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim")
+_RUNTIME = frozenset(sys.stdlib_module_names) | {"numpy", "pythonfmu"}
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """What goes into one FMU.
+
+    Parameters
+    ----------
+    name : str
+        modelIdentifier, equal to the adapter class name.
+    adapter : str
+        Module name of the adapter inside `fmus` (e.g. ``"pedal"``); the FMU
+        vendors every project module that this module imports, transitively.
+    """
+
+    name: str
+    adapter: str
+
+
+MODELS: dict[str, ModelSpec] = {
+    "HmcvtPlant": ModelSpec("HmcvtPlant", "plant"),
+    "FuzzyStartController": ModelSpec("FuzzyStartController", "controller"),
+    "PedalSource": ModelSpec("PedalSource", "pedal"),
+}
+
+
+def _package_dir(package: str) -> Path:
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        raise FmuBuildError(f"package {package!r} not found; install the project first")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+def _module_file(module: str) -> Path | None:
+    top, *rest = module.split(".")
+    base = _package_dir(top).joinpath(*rest)
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _project_imports(module: str, path: Path) -> set[str]:
+    """Return the project modules that `module` (at `path`) may import."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                base = f"{anchor}.{base}" if base else anchor
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names if _is_module(f"{base}.{a.name}"))
+    return {m for m in found if m.split(".")[0] in _PROJECT}
+
+
+def _is_module(name: str) -> bool:
+    return name.split(".")[0] in _PROJECT and _module_file(name) is not None
+
+
+def _sources(spec: ModelSpec) -> dict[str, bytes]:
+    """Return the files to vendor (relative path -> content).
+
+    These are the project modules reachable by imports from the adapter,
+    their packages' ``__init__.py`` and the libraries' non-Python data files.
+    """
+    todo, seen = [f"fmus.{spec.adapter}"], {}
+    while todo:
+        module = todo.pop()
+        if module in seen:
+            continue
+        if module.split(".")[0] == "cosim":
+            raise FmuBuildError(f"FMU code must not import {module!r}: cosim is host-side")
+        path = _module_file(module)
+        if path is None:
+            raise FmuBuildError(f"module {module!r} not found (needed by {spec.name})")
+        seen[module] = path
+        parts = module.split(".")
+        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
+        todo.extend(_project_imports(module, path))
+    files = {}
+    for module, path in seen.items():
+        root = _package_dir(module.split(".")[0])
+        files[f"{module.split('.')[0]}/{path.relative_to(root).as_posix()}"] = path.read_bytes()
+    for top in {m.split(".")[0] for m in seen} - {"fmus"}:
+        root = _package_dir(top)
+        for path in sorted(root.rglob("*")):
+            if path.is_file() and path.suffix not in (".py", ".pyc"):
+                files[f"{top}/{path.relative_to(root).as_posix()}"] = path.read_bytes()
+    return files
+
+
+def vendor_name(spec: ModelSpec, files: dict[str, bytes]) -> str:
+    """Return the unique top-level package name of a model's vendored code.
+
+    The name carries a hash of the sources, so two FMUs (or two builds of
+    one FMU from different sources) never share a module in `sys.modules`,
+    and a host that has this project installed still runs the FMU's copy.
+    """
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(path.encode() + b"\0" + files[path] + b"\0")
+    return f"hmcvt_fmu_{spec.name.lower()}_{digest.hexdigest()[:10]}"
+
+
+def rewrite_imports(source: str, vendor: str, where: str) -> str:
+    """Prefix imports of project packages with `vendor`; refuse other imports."""
+    tree = ast.parse(source, filename=where)
+    data = source.encode("utf-8")
+    starts = [0]
+    for line in data.splitlines(keepends=True):
+        starts.append(starts[-1] + len(line))
+    edits: list[tuple[int, int, str]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names = [node.module]
+        else:
+            continue
+        tops = {n.split(".")[0] for n in names}
+        foreign = tops - _RUNTIME - set(_PROJECT)
+        if foreign or "cosim" in tops:
+            raise FmuBuildError(
+                f"{where}:{node.lineno} imports {sorted(foreign | (tops & {'cosim'}))}; FMU code "
+                "may import only numpy, the standard library and the vendored packages"
+            )
+        if not tops & set(_PROJECT):
+            continue
+        if isinstance(node, ast.ImportFrom):
+            new = ast.unparse(ast.ImportFrom(f"{vendor}.{node.module}", node.names, 0))
+        else:
+            parts = []
+            for a in node.names:
+                if a.name.split(".")[0] not in _PROJECT:
+                    parts.append(ast.unparse(ast.Import([a])))
+                elif a.asname or "." not in a.name:
+                    alias = a.asname or a.name
+                    parts.append(f"import {vendor}.{a.name} as {alias}")
+                else:
+                    top = a.name.split(".")[0]
+                    parts.append(f"import {vendor}.{a.name}; from {vendor} import {top}")
+            new = "; ".join(parts)
+        begin = starts[node.lineno - 1] + node.col_offset
+        end = starts[node.end_lineno - 1] + node.end_col_offset
+        edits.append((begin, end, new))
+    for begin, end, new in sorted(edits, reverse=True):
+        data = data[:begin] + new.encode("utf-8") + data[end:]
+    return data.decode("utf-8")
+
+
+# pythonfmu 0.7's fmi2Instantiate re-executes this module's code in its own globals and then
+# Py_DECREFs that borrowed dict (PySlaveInstance.cpp, findClass): each execution therefore
+# stores one more reference to the dict, so that it is never freed under the running module.
+_ENTRY = '''"""FMI entry module of {name}, generated by fmus/build.py."""
+
+globals().setdefault("_dict_references", []).append(globals())
+
+from {vendor}.fmus.{adapter} import {name}  # noqa: E402
+
+__all__ = ["{name}"]
+'''
+
+
+def _stage(spec: ModelSpec, staging: Path) -> tuple[Path, Path]:
+    """Write the vendored package and the entry script; return both paths."""
+    files = _sources(spec)
+    vendor = vendor_name(spec, files)
+    for relative, content in files.items():
+        target = staging / vendor / relative
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if target.suffix == ".py":
+            content = rewrite_imports(content.decode("utf-8"), vendor, relative).encode()
+        target.write_bytes(content)
+    (staging / vendor / "__init__.py").write_text(f'"""Vendored code of {spec.name}."""\n')
+    script = staging / f"{vendor}_slave.py"
+    script.write_text(_ENTRY.format(name=spec.name, vendor=vendor, adapter=spec.adapter))
+    return script, staging / vendor
+
+
+def build_fmu(name: str, out_dir: str | Path = "fmus", *, embed_reference: bool = True) -> Path:
+    """Build one FMU with pythonfmu and return its path.
+
+    Parameters
+    ----------
+    name : str
+        A key of `MODELS`.
+    out_dir : path
+        Folder that receives ``<name>.fmu``.
+    embed_reference : bool
+        Copy ``fmus/reference/<name>/`` into the FMU (it must be complete).
+    """
+    from pythonfmu import FmuBuilder
+
+    if name not in MODELS:
+        raise FmuBuildError(f"unknown FMU {name!r}; known: {sorted(MODELS)}")
+    spec, out_dir = MODELS[name], Path(out_dir)
+    reference = _reference_files(name) if embed_reference else {}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    saved_path, saved_modules = list(sys.path), set(sys.modules)
+    with tempfile.TemporaryDirectory(prefix="hmcvt_fmu_") as tmp:
+        script, package = _stage(spec, Path(tmp))
+        try:
+            fmu = FmuBuilder.build_FMU(
+                script,
+                dest=out_dir / f"{name}.fmu",
+                project_files=[package],
+                needsExecutionTool="false",
+                canGetAndSetFMUstate="true",
+                canSerializeFMUstate="true",
+            )
+        finally:
+            sys.path[:] = saved_path
+            for module in set(sys.modules) - saved_modules:
+                if module.startswith("hmcvt_fmu_"):
+                    del sys.modules[module]
+    with zipfile.ZipFile(fmu, "a") as archive:
+        for arcname, path in reference.items():
+            archive.write(path, f"{REFERENCE_ARCDIR}/{arcname}")
+    return Path(fmu)
+
+
+def build_all(
+    out_dir: str | Path = "fmus",
+    *,
+    names: Iterable[str] | None = None,
+    update_reference: bool = False,
+) -> dict[str, Path]:
+    """Build the FMUs; optionally regenerate their reference results first.
+
+    Parameters
+    ----------
+    out_dir : path
+        Folder that receives the ``.fmu`` files.
+    names : iterable of str, optional
+        Keys of `MODELS` (default: all three).
+    update_reference : bool
+        Rebuild ``fmus/reference/<name>/`` from a fresh build (review the diff).
+
+    Returns
+    -------
+    dict
+        modelIdentifier -> path of the FMU.
+    """
+    selected = list(MODELS) if names is None else list(names)
+    built = {}
+    for name in selected:
+        if update_reference:
+            with tempfile.TemporaryDirectory(prefix="hmcvt_ref_") as tmp:
+                write_reference(name, build_fmu(name, tmp, embed_reference=False))
+        built[name] = build_fmu(name, out_dir)
+    return built
+
+
+def _reference_files(name: str) -> dict[str, Path]:
+    """Return the reference files of a model as archive name -> path."""
+    folder = REFERENCE_DIR / name
+    files = {"readme.md": folder / "readme.md", f"{name}_out.csv": folder / f"{name}_out.csv"}
+    if reference_inputs(name) is not None:
+        files[f"{name}_in.csv"] = folder / f"{name}_in.csv"
+    files["fmi-ls-manifest.xml"] = folder / "fmi-ls-ref.xml"
+    missing = [str(p) for p in files.values() if not p.is_file()]
+    if missing:
+        raise FmuBuildError(
+            f"reference files missing: {missing}; run `hmcvt build-fmus --update-reference`"
+        )
+    return files
+
+
+def _plant_inputs() -> np.ndarray:
+    from hmcvt_plant.driver import PedalParams, PedalProfile
+
+    t = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
+    pedal = PedalProfile(PedalParams(profile=1, ramp_opening=0.7)).value(t)
+    sigma = np.interp(t, [0.0, 1.0, 6.0, 10.0], [0.0, 0.0, 0.9, 0.9])
+    return _table(time=t, pedal=pedal, sigma_cmd=sigma)
+
+
+def _controller_inputs() -> np.ndarray:
+    from hmcvt_plant.driver import PedalParams, PedalProfile
+
+    t = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
+    pedal = PedalProfile(PedalParams(profile=1, ramp_opening=0.8)).value(t)
+    target = np.full_like(t, 1800.0 * np.pi / 30.0)
+    dip = np.interp(t, [0.0, 1.0, 2.5, 4.0, 10.0], [0.0, 0.0, -250.0, -60.0, 40.0])
+    ratio = np.interp(t, [0.0, 1.0, 8.0, 10.0], [0.0, 0.0, 0.55, 0.6])
+    return _table(
+        time=t,
+        pedal=pedal,
+        engine_speed=target + dip * np.pi / 30.0,
+        engine_speed_target=target,
+        speed_ratio=ratio,
+    )
+
+
+def _table(**columns: np.ndarray) -> np.ndarray:
+    table = np.zeros(len(columns["time"]), dtype=[(n, float) for n in columns])
+    for n, values in columns.items():
+        table[n] = values
+    return table
+
+
+_REFERENCE_INPUTS: dict[str, Callable[[], np.ndarray]] = {
+    "HmcvtPlant": _plant_inputs,
+    "FuzzyStartController": _controller_inputs,
+}
+
+
+def reference_inputs(name: str) -> np.ndarray | None:
+    """Return the input signals of a model's reference run (None: no inputs)."""
+    make = _REFERENCE_INPUTS.get(name)
+    return None if make is None else make()
+
+
+def write_reference(name: str, fmu: str | Path) -> Path:
+    """Simulate `fmu` (default experiment) and rewrite its reference files.
+
+    ``readme.md`` is written by hand and kept; the CSV files and
+    ``fmi-ls-ref.xml`` are regenerated. Returns the reference folder.
+    """
+    from fmpy import read_model_description, simulate_fmu
+    from fmpy.util import write_csv
+
+    folder = REFERENCE_DIR / name
+    if not (folder / "readme.md").is_file():
+        raise FmuBuildError(f"{folder / 'readme.md'} is missing; write it before the CSV files")
+    inputs = reference_inputs(name)
+    outputs = [
+        v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "output"
+    ]
+    related = []
+    if inputs is not None:
+        write_csv(folder / f"{name}_in.csv", inputs)
+        related.append((f"{name}_in.csv", "input", "Input of the default experiment"))
+    result = simulate_fmu(str(fmu), input=inputs, output=outputs)
+    # Booleans as 0/1: fmpy.util.read_csv reads numbers only
+    write_csv(folder / f"{name}_out.csv", result.astype([(n, float) for n in result.dtype.names]))
+    related.append((f"{name}_out.csv", "result", "Output of the default experiment"))
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<fmiReferences",
+        '    xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"',
+        '    xmlns:fmi-ls="http://fmi-standard.org/fmi-ls-manifest"',
+        '    fmi-ls:fmi-ls-name="org.fmi-standard.fmi-ls-ref"',
+        '    fmi-ls:fmi-ls-version="1.0.0-alpha.1">',
+        *(
+            f'    <Related type="text/csv" source="{src}" role="{role}" description="{text}"/>'
+            for src, role, text in related
+        ),
+        "</fmiReferences>",
+    ]
+    (folder / "fmi-ls-ref.xml").write_text("\n".join(lines) + "\n")
+    return folder

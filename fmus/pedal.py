@@ -1,0 +1,41 @@
+"""FMI 2.0 co-simulation adapter for hmcvt_plant.driver.PedalProfile."""
+
+from collections.abc import Mapping
+from typing import Any
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from fmus._base import HmcvtSlave, Port
+from hmcvt_plant.driver import (
+    PedalParams,
+    PedalProfile,
+    default_pedal_params,
+    pedal_params_from_flat,
+    pedal_params_to_flat,
+)
+
+__all__ = ["PedalSource"]
+
+
+class PedalSource(HmcvtSlave):
+    """The driver: accelerator pedal opening as a step, ramp or table."""
+
+    description = "Driver accelerator pedal profile (step, ramp, piecewise linear)"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+    output_ports = (Port("pedal", "1", "Accelerator pedal opening", min=0.0, max=1.0),)
+
+    def default_params(self) -> PedalParams:
+        """Return the default ramp profile."""
+        return default_pedal_params()
+
+    def flatten(self, params: PedalParams) -> dict[str, Any]:
+        """Return the flat FMU parameters."""
+        return pedal_params_to_flat(params)
+
+    def unflatten(self, flat: Mapping[str, Any]) -> PedalParams:
+        """Return validated PedalParams."""
+        return pedal_params_from_flat(flat)
+
+    def create(self, params: PedalParams, extra: Mapping[str, Any]) -> PedalProfile:
+        """Return a profile that starts at the experiment start time."""
+        return PedalProfile(params, start_time_s=self.start_time)

@@ -1,0 +1,234 @@
+"""Sampled fuzzy start controller: pedal and engine speed to sigma_cmd."""
+
+import math
+
+from fuzzy_ctrl.errors import ControllerError
+from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis
+from fuzzy_ctrl.params import ControllerParams, LookupMode
+from fuzzy_ctrl.query_table import QueryTable, query_table
+from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
+
+__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "StartController"]
+
+#: Input keys of :meth:`StartController.step` (SI; see docs/conventions.md).
+INPUT_NAMES = ("pedal", "engine_speed", "engine_speed_target", "speed_ratio")
+#: Keys of :meth:`StartController.outputs`.
+OUTPUT_NAMES = (
+    "sigma_cmd",
+    "sigma_rate",
+    "intention",
+    "speed_deviation",
+    "start_complete",
+    "c0_release",
+    "c1_engage",
+    "protection_active",
+)
+_STATE_KEYS = (
+    "next_sample",
+    "pedal_filtered",
+    "filter_ready",
+    "sigma_cmd",
+    "sigma_rate",
+    "intention",
+    "speed_deviation",
+    "hold",
+    "backoff",
+    "released",
+    "start_complete",
+    "c0_release",
+    "c1_engage",
+    "overlap_samples",
+    "ratio_window",
+)
+_TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+class StartController:
+    """Fuzzy HM0 start controller, sampled with period ``sample_time_s``.
+
+    Each sample: filter the pedal and identify the intention I; quantize the
+    relative engine-speed deviation to E = k (n_e - n_t)/n_t clamped to [-5, 5];
+    get the rate U(I, E) (table or inference); integrate
+    ``sigma_cmd += scale_factor * U`` clamped to [0, 1]; apply stall protection and
+    pedal release; detect the end of the start. See docs/controller.md.
+
+    Parameters
+    ----------
+    params : ControllerParams
+    """
+
+    def __init__(self, params: ControllerParams) -> None:
+        if not isinstance(params, ControllerParams):
+            raise ControllerError(f"params must be ControllerParams, got {type(params).__name__}")
+        self.params = params
+        self.intention_fis = intention_fis()
+        self.rate_fis = rate_fis()
+        self.table = QueryTable(
+            query_table(self.rate_fis), int(INTENTION_RANGE[0]), int(DEVIATION_RANGE[0])
+        )
+        c, s = params.control, params.shift
+        self.sample_time_s = c.sample_period
+        self._alpha = (
+            1.0
+            if params.intention.pedal_filter_time_constant == 0.0
+            else -math.expm1(-c.sample_period / params.intention.pedal_filter_time_constant)
+        )
+        self._window_len = max(1, round(s.settle_window / c.sample_period)) + 1
+        self._overlap_len = math.ceil(s.overlap / c.sample_period - _TIME_TOL)
+        self.reset()
+
+    def reset(self) -> None:
+        """Return to the initial state: sigma_cmd = 0, no sample taken."""
+        self._s = {
+            "next_sample": 0,
+            "pedal_filtered": 0.0,
+            "filter_ready": False,
+            "sigma_cmd": 0.0,
+            "sigma_rate": 0.0,
+            "intention": 0.0,
+            "speed_deviation": 0.0,
+            "hold": False,
+            "backoff": False,
+            "released": False,
+            "start_complete": False,
+            "c0_release": False,
+            "c1_engage": False,
+            "overlap_samples": 0,
+            "ratio_window": [],
+        }
+
+    def get_state(self) -> dict:
+        """Return the complete state (plain floats, ints, bools, lists)."""
+        state = dict(self._s)
+        state["ratio_window"] = list(self._s["ratio_window"])
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` exactly."""
+        missing = [k for k in _STATE_KEYS if k not in state]
+        if missing:
+            raise ControllerError(f"controller state lacks keys {missing}")
+        self._s = {k: state[k] for k in _STATE_KEYS}
+        self._s["ratio_window"] = list(state["ratio_window"])
+
+    def outputs(self) -> dict[str, float | bool]:
+        """Return the outputs held since the last sample (names in OUTPUT_NAMES)."""
+        s = self._s
+        return {
+            "sigma_cmd": s["sigma_cmd"],
+            "sigma_rate": s["sigma_rate"],
+            "intention": s["intention"],
+            "speed_deviation": s["speed_deviation"],
+            "start_complete": s["start_complete"],
+            "c0_release": s["c0_release"],
+            "c1_engage": s["c1_engage"],
+            "protection_active": s["hold"] or s["backoff"],
+        }
+
+    def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
+        """Run every sample instant k*T within [t_s, t_s + h_s).
+
+        Inputs are held constant over the step (zero-order hold); ``h_s`` may be
+        smaller or larger than the period.
+
+        Parameters
+        ----------
+        t_s : float, >= 0
+            Step start [s].
+        h_s : float, >= 0
+            Step size [s].
+        inputs : dict
+            ``pedal`` [1] within [0, 1], ``engine_speed`` [rad/s] >= 0,
+            ``engine_speed_target`` [rad/s] > 0, ``speed_ratio`` [1].
+        """
+        if not (math.isfinite(t_s) and t_s >= 0.0):
+            raise ControllerError(f"step start time must be finite and >= 0 s, got {t_s}")
+        if not (math.isfinite(h_s) and h_s >= 0.0):
+            raise ControllerError(f"step size must be finite and >= 0 s, got {h_s}")
+        pedal, n_e, n_t, ratio = self._check_inputs(inputs)
+        period = self.sample_time_s
+        k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
+        end = (t_s + h_s) / period - _TIME_TOL
+        while k < end:
+            self._sample(pedal, n_e, n_t, ratio)
+            k += 1
+            self._s["next_sample"] = k
+
+    @staticmethod
+    def _check_inputs(inputs: dict[str, float]) -> tuple[float, float, float, float]:
+        missing = [k for k in INPUT_NAMES if k not in inputs]
+        if missing:
+            raise ControllerError(f"controller inputs lack {missing}; needed are {INPUT_NAMES}")
+        pedal, n_e, n_t, ratio = (float(inputs[k]) for k in INPUT_NAMES)
+        if not (0.0 <= pedal <= 1.0):
+            raise ControllerError(f"pedal must be within [0, 1], got {pedal}")
+        if not (math.isfinite(n_e) and n_e >= 0.0):
+            raise ControllerError(f"engine_speed must be finite and >= 0 rad/s, got {n_e}")
+        if not (math.isfinite(n_t) and n_t > 0.0):
+            raise ControllerError(f"engine_speed_target must be finite and > 0 rad/s, got {n_t}")
+        if not math.isfinite(ratio):
+            raise ControllerError(f"speed_ratio must be finite, got {ratio}")
+        return pedal, n_e, n_t, ratio
+
+    def _rate(self, intention: float, e: float) -> float:
+        mode = self.params.control.lookup_mode
+        if mode is LookupMode.NEAREST:
+            return self.table.nearest(intention, e)
+        if mode is LookupMode.BILINEAR:
+            return self.table.bilinear(intention, e)
+        return float(self.rate_fis.evaluate(intention, e))
+
+    def _sample(self, pedal: float, n_e: float, n_t: float, ratio: float) -> None:
+        s, p, period = self._s, self.params, self.sample_time_s
+        previous = s["pedal_filtered"] if s["filter_ready"] else pedal
+        filtered = previous + self._alpha * (pedal - previous)
+        s["pedal_filtered"], s["filter_ready"] = filtered, True
+        pedal_rate = _clamp((filtered - previous) / period, *PEDAL_RATE_RANGE)
+        intention = float(self.intention_fis.evaluate(pedal, pedal_rate))
+        deviation = (n_e - n_t) / n_t
+        e = _clamp(p.control.quantization_factor * deviation, *DEVIATION_RANGE)
+        pr = p.protection
+        if deviation < pr.hold_deviation:
+            s["hold"] = True
+        elif deviation > pr.release_deviation:
+            s["hold"] = False
+        s["backoff"] = deviation < pr.backoff_deviation
+        s["released"] = pedal < p.release.pedal_threshold
+        sigma = s["sigma_cmd"]
+        if s["start_complete"]:
+            new = sigma
+        elif s["released"]:
+            new = sigma - p.release.sigma_rate * period
+        elif s["backoff"]:
+            new = sigma - pr.backoff_rate * period
+        elif s["hold"]:
+            new = sigma
+        else:
+            new = sigma + p.control.scale_factor * self._rate(intention, e)
+        new = _clamp(new, 0.0, 1.0)
+        s["sigma_rate"] = (new - sigma) / period
+        s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
+        self._update_shift(ratio)
+
+    def _update_shift(self, ratio: float) -> None:
+        s, sp = self._s, self.params.shift
+        window = s["ratio_window"]
+        window.append(ratio)
+        if len(window) > self._window_len:
+            del window[0]
+        if s["start_complete"]:
+            s["overlap_samples"] += 1
+        elif (
+            s["sigma_cmd"] >= 1.0
+            and not s["released"]
+            and len(window) == self._window_len
+            and ratio >= sp.min_speed_ratio
+            and max(abs(r - ratio) for r in window) <= sp.settle_tolerance * abs(ratio)
+        ):
+            s["start_complete"] = s["c1_engage"] = True
+        if s["start_complete"] and s["overlap_samples"] >= self._overlap_len:
+            s["c0_release"] = True

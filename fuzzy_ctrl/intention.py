@@ -1,0 +1,74 @@
+"""Driving-intention FIS: pedal opening and pedal rate to intention."""
+
+from fuzzy_ctrl.mamdani import MamdaniFis
+from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction, evenly_spaced_terms
+from fuzzy_ctrl.rate import INTENTION_RANGE, INTENTION_TERMS
+from fuzzy_ctrl.rules import rules_from_table
+
+__all__ = [
+    "INTENTION_TABLE",
+    "PEDAL_RATE_RANGE",
+    "PEDAL_RATE_TERMS",
+    "PEDAL_TERMS",
+    "VS_PLATEAU_END",
+    "intention_fis",
+]
+
+PEDAL_TERMS = ("VS", "S", "M", "B", "VB")
+#: Filtered pedal rate universe [1/s]: releasing, steady, pressing.
+PEDAL_RATE_RANGE = (-2.0, 2.0)
+PEDAL_RATE_TERMS = ("N", "Z", "P")
+#: End of the VS plateau of the pedal opening [1]; calibrated so that a steady
+#: 25 % pedal gives I = 1.00 (and, by symmetry, 75 % gives I = 7.00).
+VS_PLATEAU_END = 0.2422
+_S_PEAK = 1.0 / 3.0
+
+#: ``INTENTION_TABLE[pedal term][rate term]`` -> intention term: the opening sets
+#: the level, a fast press raises it one level, a fast release lowers it one level.
+INTENTION_TABLE = (
+    ("VS", "VS", "S"),
+    ("VS", "S", "M"),
+    ("S", "M", "B"),
+    ("M", "B", "VB"),
+    ("B", "VB", "VB"),
+)
+
+
+def intention_fis() -> MamdaniFis:
+    """Return the driving-intention identification FIS.
+
+    Inputs ``pedal`` (accelerator opening, 0..1) and ``pedal_rate`` (filtered
+    opening rate, -2..2 1/s); output ``I`` on 0..8 with the paper's sets VS S M B
+    VB (evenly spaced triangles, shoulders at the ends). The pedal sets peak at
+    0, 1/3, 1/2, 2/3 and 1 with plateaus at both ends, symmetric about 1/2, so a
+    steady pedal of 25 / 50 / 75 % gives I = 1.00 / 4.00 / 7.00 (the levels that
+    reproduce the paper's start times, see docs/controller.md).
+
+    Returns
+    -------
+    MamdaniFis
+    """
+    p1, p2 = VS_PLATEAU_END, _S_PEAK
+    pedal = LinguisticVariable(
+        "pedal",
+        (0.0, 1.0),
+        (
+            MembershipFunction("VS", "trapmf", (0.0, 0.0, p1, p2)),
+            MembershipFunction("S", "trimf", (p1, p2, 0.5)),
+            MembershipFunction("M", "trimf", (p2, 0.5, 1.0 - p2)),
+            MembershipFunction("B", "trimf", (0.5, 1.0 - p2, 1.0 - p1)),
+            MembershipFunction("VB", "trapmf", (1.0 - p2, 1.0 - p1, 1.0, 1.0)),
+        ),
+    )
+    rate = LinguisticVariable(
+        "pedal_rate",
+        PEDAL_RATE_RANGE,
+        (
+            MembershipFunction("N", "trapmf", (-2.0, -2.0, -1.0, 0.0)),
+            MembershipFunction("Z", "trimf", (-1.0, 0.0, 1.0)),
+            MembershipFunction("P", "trapmf", (0.0, 1.0, 2.0, 2.0)),
+        ),
+    )
+    out = LinguisticVariable("I", INTENTION_RANGE, evenly_spaced_terms(INTENTION_TERMS, 0.0, 8.0))
+    rules = rules_from_table(INTENTION_TABLE, pedal, rate, out)
+    return MamdaniFis("driving_intention", (pedal, rate), out, rules)

@@ -1,0 +1,224 @@
+"""Controller parameters: frozen dataclasses and flat FMU names."""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from fuzzy_ctrl.errors import ParameterError
+
+__all__ = [
+    "ControlParams",
+    "ControllerParams",
+    "IntentionParams",
+    "LookupMode",
+    "ProtectionParams",
+    "ReleaseParams",
+    "ShiftParams",
+    "default_controller_params",
+    "params_from_flat",
+    "params_to_flat",
+]
+
+
+class LookupMode(IntEnum):
+    """How the on-line controller gets the rate from (I, E)."""
+
+    NEAREST = 0  #: query table at the nearest integer point (the paper's way)
+    BILINEAR = 1  #: query table, bilinear interpolation
+    INFERENCE = 2  #: full Mamdani inference with the exact centroid
+
+    @classmethod
+    def parse(cls, value: "LookupMode | int | str") -> "LookupMode":
+        """Return the mode for an int code or a case-insensitive name."""
+        if isinstance(value, str):
+            try:
+                return cls[value.strip().upper()]
+            except KeyError:
+                pass
+        elif isinstance(value, int | float) and float(value).is_integer():
+            try:
+                return cls(int(value))
+            except ValueError:
+                pass
+        allowed = ", ".join(f"{m.value} = {m.name.lower()}" for m in cls)
+        raise ParameterError(f"control lookup mode must be one of {allowed}; got {value!r}")
+
+
+def _p(default, unit: str, description: str, lo: float | None = None, hi: float | None = None):
+    meta = {"unit": unit, "description": description}
+    if lo is not None:
+        meta["min"] = lo
+    if hi is not None:
+        meta["max"] = hi
+    return field(default=default, metadata=meta)
+
+
+def _check_ranges(obj, group: str) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, IntEnum):
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(f"{group}_{f.name} must be a number, got {value!r}")
+        lo, hi = f.metadata.get("min", -math.inf), f.metadata.get("max", math.inf)
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ParameterError(
+                f"{group}_{f.name} must be within [{lo:g}, {hi:g}] {f.metadata['unit']}, "
+                f"got {value!r}"
+            )
+        object.__setattr__(obj, f.name, float(value))
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """Sampling and the scaling of the displacement-ratio-rate FIS."""
+
+    sample_period: float = _p(0.055, "s", "Control period T; the rate is per period", 0.001, 10.0)
+    lookup_mode: LookupMode = field(
+        default=LookupMode.NEAREST,
+        metadata={
+            "unit": "1",
+            "description": "Rate lookup: 0 = table nearest, 1 = table bilinear, 2 = inference",
+            "min": 0,
+            "max": 2,
+            "enum": tuple(m.name.lower() for m in LookupMode),
+        },
+    )
+    quantization_factor: float = _p(
+        10.0, "1", "Deviation universe units per unit relative speed deviation", 0.001, 1e6
+    )
+    scale_factor: float = _p(
+        0.001, "1", "Displacement-ratio change per period per output-universe unit", 0.0, 1.0
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lookup_mode", LookupMode.parse(self.lookup_mode))
+        _check_ranges(self, "control")
+
+
+@dataclass(frozen=True)
+class IntentionParams:
+    """Pedal-rate filter of the driving-intention identification."""
+
+    pedal_filter_time_constant: float = _p(
+        0.1, "s", "First-order low-pass time constant of the pedal before the rate", 0.0, 10.0
+    )
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "intention")
+
+
+@dataclass(frozen=True)
+class ProtectionParams:
+    """Stall protection outside the fuzzy table (on relative deviation)."""
+
+    hold_deviation: float = _p(
+        -0.3, "1", "Hold sigma_cmd when (n_e - n_t)/n_t falls below this", -1.0, 0.0
+    )
+    release_deviation: float = _p(
+        -0.25, "1", "End the hold when (n_e - n_t)/n_t rises above this", -1.0, 0.0
+    )
+    backoff_deviation: float = _p(
+        -0.4, "1", "Reduce sigma_cmd when (n_e - n_t)/n_t falls below this", -1.0, 0.0
+    )
+    backoff_rate: float = _p(
+        0.1, "1/s", "Rate at which sigma_cmd is reduced in back-off", 0.0, 100.0
+    )
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "protection")
+        if not self.backoff_deviation <= self.hold_deviation <= self.release_deviation:
+            raise ParameterError(
+                "protection thresholds must satisfy backoff_deviation <= hold_deviation <= "
+                f"release_deviation, got {self.backoff_deviation}, {self.hold_deviation}, "
+                f"{self.release_deviation}"
+            )
+
+
+@dataclass(frozen=True)
+class ReleaseParams:
+    """What happens when the driver lets the pedal go during the start."""
+
+    pedal_threshold: float = _p(0.02, "1", "Pedal below this counts as released", 0.0, 1.0)
+    sigma_rate: float = _p(
+        0.5, "1/s", "Rate at which sigma_cmd returns to 0 when released", 0.0, 100.0
+    )
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "release")
+
+
+@dataclass(frozen=True)
+class ShiftParams:
+    """Start-complete detection and the HM0 -> HM1 clutch flags."""
+
+    settle_window: float = _p(
+        0.3, "s", "Window over which the speed ratio must be settled", 0.0, 10.0
+    )
+    settle_tolerance: float = _p(
+        0.02, "1", "Allowed spread of the speed ratio in the window, relative", 0.0, 1.0
+    )
+    min_speed_ratio: float = _p(0.1, "1", "Least speed ratio for a complete start", 0.0, 10.0)
+    overlap: float = _p(0.1, "s", "Delay from c1_engage to c0_release", 0.0, 10.0)
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "shift")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """All parameters of :class:`~fuzzy_ctrl.controller.StartController`."""
+
+    control: ControlParams = field(default_factory=ControlParams)
+    intention: IntentionParams = field(default_factory=IntentionParams)
+    protection: ProtectionParams = field(default_factory=ProtectionParams)
+    release: ReleaseParams = field(default_factory=ReleaseParams)
+    shift: ShiftParams = field(default_factory=ShiftParams)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if not isinstance(getattr(self, f.name), f.default_factory):
+                raise ParameterError(
+                    f"ControllerParams.{f.name} must be a {f.default_factory.__name__}, "
+                    f"got {type(getattr(self, f.name)).__name__}"
+                )
+
+
+def default_controller_params() -> ControllerParams:
+    """Return the documented default parameters (docs/controller.md)."""
+    return ControllerParams()
+
+
+def params_to_flat(p: ControllerParams) -> dict[str, float | int]:
+    """Return ``{"<group>_<field>": value}``; the lookup mode as its int code."""
+    flat: dict[str, float | int] = {}
+    for g in dataclasses.fields(p):
+        group = getattr(p, g.name)
+        for f in dataclasses.fields(group):
+            value = getattr(group, f.name)
+            flat[f"{g.name}_{f.name}"] = int(value) if isinstance(value, IntEnum) else value
+    return flat
+
+
+def params_from_flat(flat: dict[str, float | int | str]) -> ControllerParams:
+    """Build parameters from flat names; missing names keep their defaults.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or a value outside its range.
+    """
+    known = params_to_flat(ControllerParams())
+    unknown = sorted(set(flat) - set(known))
+    if unknown:
+        raise ParameterError(f"unknown controller parameters {unknown}; known are {sorted(known)}")
+    groups = {}
+    for g in dataclasses.fields(ControllerParams):
+        values = {
+            f.name: flat[f"{g.name}_{f.name}"]
+            for f in dataclasses.fields(g.default_factory)
+            if f"{g.name}_{f.name}" in flat
+        }
+        groups[g.name] = g.default_factory(**values)
+    return ControllerParams(**groups)

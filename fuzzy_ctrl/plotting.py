@@ -1,0 +1,75 @@
+"""Control-surface data of both FIS and a plot of it on a given figure."""
+
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from fuzzy_ctrl.intention import intention_fis
+from fuzzy_ctrl.query_table import surface
+from fuzzy_ctrl.rate import rate_fis
+
+__all__ = ["main", "plot_surfaces", "surface_data"]
+
+
+def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Return the control surfaces of both fuzzy systems.
+
+    Returns
+    -------
+    dict
+        ``"intention"``: (pedal [1], pedal rate [1/s], I); ``"rate"``: (I, E, U),
+        each array of shape (n, n), exact centroid.
+    """
+    return {"intention": surface(intention_fis(), n), "rate": surface(rate_fis(), n)}
+
+
+def plot_surfaces(fig, n: int = 41) -> None:
+    """Draw both control surfaces as 3-D plots on a matplotlib figure.
+
+    fuzzy_ctrl never imports matplotlib: the caller makes the figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Empty figure; two 3-D axes are added side by side.
+    n : int
+        Grid points per input.
+    """
+    data = surface_data(n)
+    labels = {
+        "intention": ("pedal opening [1]", "pedal rate [1/s]", "intention I [0..8]"),
+        "rate": ("intention I [0..8]", "speed deviation E [-5..5]", "rate U [0..10]"),
+    }
+    for k, (key, (x1, x2, y)) in enumerate(data.items(), start=1):
+        ax = fig.add_subplot(1, 2, k, projection="3d")
+        ax.plot_surface(x1, x2, y, cmap="viridis", linewidth=0.2, edgecolor="k")
+        ax.set_xlabel(labels[key][0])
+        ax.set_ylabel(labels[key][1])
+        ax.set_zlabel(labels[key][2])
+        ax.set_title(f"{key} FIS (exact centroid)")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write the surfaces figure to the PNG path given as the one argument.
+
+    The documentation script ``python -m fuzzy_ctrl.plotting OUT.png``; the only
+    place matplotlib is imported, and only when this runs.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 1:
+        print("usage: python -m fuzzy_ctrl.plotting OUT.png", file=sys.stderr)
+        return 2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12, 5), layout="constrained")
+    plot_surfaces(fig)
+    fig.savefig(args[0], dpi=110)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

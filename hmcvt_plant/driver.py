@@ -1,0 +1,222 @@
+"""Accelerator pedal profiles of the driver: step, ramp, piecewise linear."""
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hmcvt_plant.errors import ParameterError
+
+__all__ = [
+    "PWL_MAX_POINTS",
+    "PedalParams",
+    "PedalProfile",
+    "default_pedal_params",
+    "pedal_params_from_flat",
+    "pedal_params_to_flat",
+]
+
+#: Number of breakpoints of the piecewise-linear profile (FMI 2.0 has no arrays).
+PWL_MAX_POINTS = 8
+
+STEP, RAMP, PIECEWISE_LINEAR = 0, 1, 2
+
+
+def _meta(unit: str, description: str, low: float | None = None, high: float | None = None):
+    meta: dict[str, Any] = {"unit": unit, "description": description}
+    if low is not None:
+        meta["min"] = low
+    if high is not None:
+        meta["max"] = high
+    return meta
+
+
+@dataclass(frozen=True)
+class PedalParams:
+    """Parameters of the pedal profile; validated on construction.
+
+    Parameters
+    ----------
+    profile : int in {0, 1, 2}
+        0 = step, 1 = ramp, 2 = piecewise linear.
+    initial_opening : float within [0, 1]
+        Opening before the step or the ramp.
+    step_opening, step_time : float
+        Opening [0, 1] after the step and step instant [s], >= 0.
+    ramp_opening, ramp_start_time, ramp_rise_time : float
+        Final opening [0, 1], start [s] and rise time [s] of the ramp;
+        a rise time of 0 is a step at the start time.
+    pwl_points : int within [2, PWL_MAX_POINTS]
+        Number of breakpoints used by the piecewise-linear profile.
+    pwl_time, pwl_opening : tuple of PWL_MAX_POINTS floats
+        Breakpoints [s] (strictly increasing over the used points) and
+        openings [0, 1]; constant before the first and after the last point.
+    """
+
+    profile: int = field(
+        default=RAMP, metadata=_meta("1", "Profile: 0 step, 1 ramp, 2 table", 0, 2)
+    )
+    initial_opening: float = field(
+        default=0.0, metadata=_meta("1", "Pedal opening before the step or ramp", 0.0, 1.0)
+    )
+    step_opening: float = field(
+        default=0.6, metadata=_meta("1", "Pedal opening after the step", 0.0, 1.0)
+    )
+    step_time: float = field(default=1.0, metadata=_meta("s", "Instant of the step", 0.0))
+    ramp_opening: float = field(
+        default=0.6, metadata=_meta("1", "Pedal opening at the end of the ramp", 0.0, 1.0)
+    )
+    ramp_start_time: float = field(default=1.0, metadata=_meta("s", "Start of the ramp", 0.0))
+    ramp_rise_time: float = field(
+        default=2.0, metadata=_meta("s", "Rise time of the ramp (0 = step)", 0.0)
+    )
+    pwl_points: int = field(
+        default=6, metadata=_meta("1", "Breakpoints used by the table", 2, PWL_MAX_POINTS)
+    )
+    pwl_time: tuple[float, ...] = field(
+        default=(0.0, 1.0, 3.0, 6.0, 7.0, 9.0, 11.0, 12.0),
+        metadata=_meta("s", "Table breakpoint time", 0.0),
+    )
+    pwl_opening: tuple[float, ...] = field(
+        default=(0.0, 0.0, 0.5, 0.5, 0.9, 0.2, 0.0, 0.0),
+        metadata=_meta("1", "Table pedal opening", 0.0, 1.0),
+    )
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            values = getattr(self, f.name)
+            for i, value in enumerate(values if isinstance(values, tuple) else (values,), 1):
+                name = f"{f.name}_{i}" if isinstance(values, tuple) else f.name
+                _check(name, value, f.metadata, int if f.type is int else float)
+        for name in ("pwl_time", "pwl_opening"):
+            if len(getattr(self, name)) != PWL_MAX_POINTS:
+                raise ParameterError(
+                    f"{name} must have {PWL_MAX_POINTS} entries, got {len(getattr(self, name))}"
+                )
+        used = self.pwl_time[: self.pwl_points]
+        for i in range(1, len(used)):
+            if not used[i] > used[i - 1]:
+                raise ParameterError(
+                    f"pwl_time_{i + 1} must be > pwl_time_{i} = {used[i - 1]!r} s, got {used[i]!r}"
+                )
+
+
+def _check(name: str, value: Any, meta: Mapping[str, Any], kind: type) -> None:
+    """Raise ParameterError unless `value` is a finite `kind` within its range."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    if kind is int and value != int(value):
+        raise ParameterError(f"{name} must be an integer, got {value!r}")
+    low, high = meta.get("min", -math.inf), meta.get("max", math.inf)
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ParameterError(
+            f"{name} must be within [{low:g}, {high:g}] [{meta['unit']}], got {value!r}"
+        )
+
+
+def default_pedal_params() -> PedalParams:
+    """Return the default profile: ramp 0 -> 0.6 from 1 s over 2 s."""
+    return PedalParams()
+
+
+def pedal_params_to_flat(p: PedalParams) -> dict[str, float | int]:
+    """Return the flat FMU parameters (`pwl_time_1` ... for the tables)."""
+    flat: dict[str, float | int] = {}
+    for f in fields(p):
+        value = getattr(p, f.name)
+        if isinstance(value, tuple):
+            flat.update({f"{f.name}_{i}": v for i, v in enumerate(value, 1)})
+        else:
+            flat[f.name] = value
+    return flat
+
+
+def pedal_params_from_flat(flat: Mapping[str, float | int]) -> PedalParams:
+    """Return validated PedalParams from flat FMU parameters.
+
+    Raises
+    ------
+    ParameterError
+        If a name is missing or unknown, or a value is out of range.
+    """
+    expected = pedal_params_to_flat(default_pedal_params())
+    missing, unknown = set(expected) - set(flat), set(flat) - set(expected)
+    if missing or unknown:
+        raise ParameterError(
+            f"pedal parameters: missing {sorted(missing)}, unknown {sorted(unknown)}"
+        )
+    kwargs: dict[str, Any] = {}
+    for f in fields(PedalParams):
+        if f.type is int:
+            _check(f.name, flat[f.name], f.metadata, int)
+            kwargs[f.name] = int(flat[f.name])
+        elif f.type is float:
+            kwargs[f.name] = flat[f.name]
+        else:
+            kwargs[f.name] = tuple(flat[f"{f.name}_{i}"] for i in range(1, PWL_MAX_POINTS + 1))
+    return PedalParams(**kwargs)
+
+
+class PedalProfile:
+    """Pedal opening as a function of time; library object of PedalSource.
+
+    Follows the simulation-object shape of docs/conventions.md: `step`
+    advances the time, `outputs()` gives ``{"pedal": opening}`` at it.
+
+    Parameters
+    ----------
+    params : PedalParams
+    start_time_s : float
+        Time of the initial output [s].
+    """
+
+    def __init__(self, params: PedalParams, start_time_s: float = 0.0) -> None:
+        if not isinstance(params, PedalParams):
+            raise ParameterError(f"params must be PedalParams, got {type(params).__name__}")
+        _check("start_time_s", start_time_s, {"unit": "s"}, float)
+        self.params = params
+        self.start_time_s = float(start_time_s)
+        self._time_s = self.start_time_s
+
+    def value(self, t_s: ArrayLike) -> float | np.ndarray:
+        """Return the pedal opening [1] at time(s) `t_s` [s]."""
+        p, t = self.params, np.asarray(t_s, dtype=float)
+        if p.profile == STEP:
+            y = np.where(t >= p.step_time, p.step_opening, p.initial_opening)
+        elif p.profile == RAMP and p.ramp_rise_time == 0.0:
+            y = np.where(t >= p.ramp_start_time, p.ramp_opening, p.initial_opening)
+        elif p.profile == RAMP:
+            frac = np.clip((t - p.ramp_start_time) / p.ramp_rise_time, 0.0, 1.0)
+            y = p.initial_opening + (p.ramp_opening - p.initial_opening) * frac
+        else:
+            n = p.pwl_points
+            y = np.interp(t, p.pwl_time[:n], p.pwl_opening[:n])
+        return float(y) if y.ndim == 0 else y
+
+    def reset(self) -> None:
+        """Return to the start time."""
+        self._time_s = self.start_time_s
+
+    def step(self, t_s: float, h_s: float, inputs: Mapping[str, float] | None = None) -> None:
+        """Advance from `t_s` to `t_s + h_s` [s]; the profile has no inputs."""
+        if inputs:
+            raise ParameterError(f"PedalProfile has no inputs, got {sorted(inputs)}")
+        _check("t_s", t_s, {"unit": "s"}, float)
+        _check("h_s", h_s, {"unit": "s", "min": 0.0}, float)
+        self._time_s = t_s + h_s
+
+    def outputs(self) -> dict[str, float]:
+        """Return ``{"pedal": opening}`` at the end of the last step."""
+        return {"pedal": self.value(self._time_s)}
+
+    def get_state(self) -> dict[str, float]:
+        """Return the complete state (the current time)."""
+        return {"time_s": self._time_s}
+
+    def set_state(self, state: Mapping[str, float]) -> None:
+        """Restore a state from `get_state`."""
+        _check("time_s", state["time_s"], {"unit": "s"}, float)
+        self._time_s = float(state["time_s"])

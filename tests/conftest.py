@@ -1,0 +1,19 @@
+"""Shared pytest fixtures."""
+
+from pathlib import Path
+
+import pytest
+
+__all__ = ["built_fmus"]
+
+# pyproject's pytest `pythonpath = ["."]` keeps the project root on sys.path, so the real
+# (regular) packages win over the tests/<package>/ folders, which are namespace packages.
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Build the three FMUs once per test session; name -> path of the .fmu."""
+    pytest.importorskip("fmpy")
+    from fmus.build import build_all
+
+    return build_all(tmp_path_factory.mktemp("fmus"))

@@ -1,0 +1,121 @@
+"""Fixtures that open the built FMUs through fmpy only."""
+
+from collections.abc import Callable, Iterator, Mapping
+from ctypes import byref
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.logging import addLoggerProxy
+
+__all__ = ["Instance"]
+
+
+class Instance:
+    """One FMU instance with a capturing FMI logger and name-based access.
+
+    Parameters
+    ----------
+    unzipped : Path
+        Extracted FMU folder.
+    name : str
+        Instance name.
+    """
+
+    def __init__(self, unzipped: Path, name: str) -> None:
+        self.md = read_model_description(str(unzipped))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        self.messages: list[tuple[int, str]] = []
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self.callbacks.freeMemory = defaultCallbacks.freeMemory
+        addLoggerProxy(byref(self.callbacks))
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=str(unzipped),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
+
+    def _log(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        self.messages.append((status, message.decode("utf-8")))
+
+    def initialize(self, start_time: float = 0.0, **values: Any) -> "Instance":
+        """Set up, set `values`, enter and exit initialization mode."""
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+        return self
+
+    def set(self, **values: Any) -> None:
+        """Set variables by name with the setter of their type."""
+        for name, value in values.items():
+            v = self.vars[name]
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger}.get(v.type)
+            (setter or self.fmu.setBoolean)([v.valueReference], [value])
+
+    def get(self, name: str) -> float:
+        """Return a variable by name as a float."""
+        v = self.vars[name]
+        getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger}.get(v.type)
+        return float((getter or self.fmu.getBoolean)([v.valueReference])[0])
+
+    def record(self) -> np.ndarray:
+        """Return all outputs, in modelDescription order, as floats."""
+        values = {}
+        for kind, getter in (("Real", self.fmu.getReal), ("Boolean", self.fmu.getBoolean)):
+            names = [n for n in self.outputs if self.vars[n].type == kind]
+            if names:
+                vrs = [self.vars[n].valueReference for n in names]
+                values.update(zip(names, getter(vrs), strict=True))
+        return np.array([float(values[n]) for n in self.outputs])
+
+    def run(
+        self,
+        t0: float,
+        steps: int,
+        h: float,
+        inputs: Callable[[float], Mapping[str, float]] | None = None,
+    ) -> np.ndarray:
+        """Do `steps` steps of `h` from `t0`; return outputs (step, signal)."""
+        rows = []
+        for k in range(steps):
+            t = t0 + k * h
+            if inputs is not None:
+                self.set(**inputs(t))
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            rows.append(self.record())
+        return np.array(rows)
+
+    def errors(self) -> list[str]:
+        """Return the messages logged with status fmi2Error."""
+        return [m for s, m in self.messages if s == 3]
+
+
+@pytest.fixture(scope="session")
+def unzipped(built_fmus: dict[str, Path]) -> dict[str, Path]:
+    """Extract each built FMU once per session."""
+    return {name: Path(extract(str(path))) for name, path in built_fmus.items()}
+
+
+@pytest.fixture
+def instantiate(unzipped: dict[str, Path]) -> Iterator[Callable[..., Instance]]:
+    """Return a factory of FMU instances; frees them after the test."""
+    created: list[Instance] = []
+
+    def make(model: str, name: str = "inst") -> Instance:
+        created.append(Instance(unzipped[model], name))
+        return created[-1]
+
+    yield make
+    for inst in created:
+        inst.fmu.freeInstance()

@@ -1,0 +1,56 @@
+"""fmus.build (vendoring, CLI) and fmus.docs."""
+
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main
+from fmus.build import MODELS, rewrite_imports
+from fmus.errors import FmuBuildError
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "fmus.md"
+
+
+def test_rewrite_imports_prefixes_project_packages_only():
+    source = (
+        "import math\n"
+        "import numpy as np\n"
+        "from hmcvt_plant.model import Plant\n"
+        "import hmcvt_plant.units\n"
+        "import fuzzy_ctrl.mf as mf\n"
+        "from . import errors\n"
+        "def f():\n"
+        "    from fmus._base import (\n"
+        "        Port,\n"
+        "    )\n"
+    )
+    out = rewrite_imports(source, "v_1", "x.py")
+    assert "import math\nimport numpy as np\n" in out
+    assert "from v_1.hmcvt_plant.model import Plant\n" in out
+    assert "import v_1.hmcvt_plant.units; from v_1 import hmcvt_plant\n" in out
+    assert "import v_1.fuzzy_ctrl.mf as mf\n" in out
+    assert "from . import errors\n" in out
+    assert "    from v_1.fmus._base import Port\n" in out
+
+
+@pytest.mark.parametrize(
+    "line", ["import scipy.linalg", "from matplotlib import pyplot", "import cosim"]
+)
+def test_rewrite_imports_refuses_non_runtime_imports(line):
+    with pytest.raises(FmuBuildError, match="may import only numpy"):
+        rewrite_imports(line + "\n", "v_1", "x.py")
+
+
+@pytest.mark.integration
+def test_cli_build_fmus_writes_the_three_fmus(tmp_path, capsys):
+    assert main(["build-fmus", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == sorted(f"{n}.fmu" for n in MODELS)
+    assert "PedalSource" in capsys.readouterr().out
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("name", list(MODELS))
+def test_docs_variable_tables_are_generated_from_the_fmus(built_fmus, name):
+    from fmus.docs import variable_table
+
+    assert variable_table(built_fmus[name]) in DOC.read_text()

@@ -1,0 +1,92 @@
+"""hmcvt_plant.driver: pedal profiles of the PedalSource FMU."""
+
+import numpy as np
+import pytest
+
+from hmcvt_plant.driver import (
+    PWL_MAX_POINTS,
+    PedalParams,
+    PedalProfile,
+    default_pedal_params,
+    pedal_params_from_flat,
+    pedal_params_to_flat,
+)
+from hmcvt_plant.errors import ParameterError
+
+
+def test_pedal_profile_step_switches_at_step_time():
+    profile = PedalProfile(PedalParams(profile=0, initial_opening=0.1, step_time=2.0))
+    assert profile.value([1.999, 2.0, 5.0]).tolist() == [0.1, 0.6, 0.6]
+
+
+def test_pedal_profile_ramp_is_linear_between_start_and_end():
+    profile = PedalProfile(PedalParams(profile=1, ramp_start_time=1.0, ramp_rise_time=2.0))
+    assert profile.value([0.0, 1.0, 2.0, 3.0, 9.0]) == pytest.approx([0, 0, 0.3, 0.6, 0.6])
+
+
+def test_pedal_profile_ramp_without_rise_time_is_a_step():
+    profile = PedalProfile(PedalParams(profile=1, ramp_rise_time=0.0, ramp_opening=0.4))
+    assert profile.value([0.99, 1.0]).tolist() == [0.0, 0.4]
+
+
+def test_pedal_profile_table_interpolates_and_holds_the_ends():
+    p = PedalParams(profile=2, pwl_points=3)
+    profile = PedalProfile(p)
+    assert profile.value([-1.0, 2.0, 3.0, 50.0]) == pytest.approx([0.0, 0.25, 0.5, 0.5])
+
+
+def test_pedal_profile_steps_to_the_end_of_the_step():
+    profile = PedalProfile(default_pedal_params(), start_time_s=1.5)
+    assert profile.outputs() == {"pedal": pytest.approx(0.15)}
+    profile.step(1.5, 0.5, {})
+    state = profile.get_state()
+    assert profile.outputs()["pedal"] == pytest.approx(0.3)
+    profile.step(2.0, 1.0)
+    profile.set_state(state)
+    assert profile.outputs()["pedal"] == pytest.approx(0.3)
+    profile.reset()
+    assert profile.get_state() == {"time_s": 1.5}
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"profile": 3}, r"profile must be within \[0, 2\]"),
+        ({"step_opening": 1.2}, r"step_opening must be within \[0, 1\]"),
+        ({"ramp_rise_time": -1.0}, r"ramp_rise_time must be within \[0, inf\]"),
+        ({"ramp_start_time": float("nan")}, "ramp_start_time"),
+        ({"pwl_points": 9}, r"pwl_points must be within \[2, 8\]"),
+        ({"pwl_time": (0.0, 2.0, 1.0, 3.0, 4.0, 5.0, 6.0, 7.0)}, "pwl_time_3 must be >"),
+        ({"pwl_opening": (0.0,) * 3}, "pwl_opening must have 8 entries"),
+        ({"profile": 1.5}, "profile must be an integer"),
+    ],
+)
+def test_pedal_params_reject_bad_values(changes, match):
+    with pytest.raises(ParameterError, match=match):
+        PedalParams(**changes)
+
+
+def test_pedal_params_flat_round_trip():
+    p = PedalParams(profile=2, pwl_points=4, ramp_opening=0.3)
+    flat = pedal_params_to_flat(p)
+    assert len([k for k in flat if k.startswith("pwl_time_")]) == PWL_MAX_POINTS
+    assert pedal_params_from_flat(flat) == p
+
+
+def test_pedal_params_from_flat_names_missing_and_unknown():
+    flat = pedal_params_to_flat(default_pedal_params())
+    del flat["step_time"]
+    flat["step_tim"] = 1.0
+    with pytest.raises(ParameterError, match=r"missing \['step_time'\], unknown \['step_tim'\]"):
+        pedal_params_from_flat(flat)
+
+
+def test_pedal_profile_rejects_inputs_and_bad_times():
+    profile = PedalProfile(default_pedal_params())
+    with pytest.raises(ParameterError, match="no inputs"):
+        profile.step(0.0, 0.1, {"pedal": 0.5})
+    with pytest.raises(ParameterError, match="h_s must be within"):
+        profile.step(0.0, -0.1)
+    with pytest.raises(ParameterError, match="params must be PedalParams"):
+        PedalProfile({"profile": 1})
+    assert np.isscalar(profile.value(0.5))

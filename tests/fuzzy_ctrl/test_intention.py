@@ -1,0 +1,32 @@
+import numpy as np
+import pytest
+from fuzzy_refs import cpp_fuzzylite_evaluate
+
+from fuzzy_ctrl import io_fcl
+
+
+@pytest.mark.parametrize(("pedal", "level"), [(0.25, 1.0), (0.5, 4.0), (0.75, 7.0)])
+def test_intention_steady_pedal_hits_calibrated_levels(intention, pedal, level):
+    assert intention.evaluate(pedal, 0.0) == pytest.approx(level, abs=0.01)
+
+
+def test_intention_rises_with_pedal_and_stays_in_centroid_limits(intention):
+    pedal = np.linspace(0.0, 1.0, 101)
+    levels = intention.evaluate(pedal, 0.0)
+    assert np.all(np.diff(levels) >= -1e-12)
+    assert levels[0] == pytest.approx(2 / 3) and levels[-1] == pytest.approx(22 / 3)
+
+
+def test_intention_fast_press_raises_and_release_lowers(intention):
+    for pedal in (0.25, 0.5, 0.75):
+        steady = intention.evaluate(pedal, 0.0)
+        assert intention.evaluate(pedal, 2.0) > steady + 0.3
+        assert intention.evaluate(pedal, -2.0) < steady - 0.3
+
+
+def test_intention_fcl_loads_in_cpp_fuzzylite(intention, tmp_path):
+    path = tmp_path / "intention.fcl"
+    io_fcl.write(intention, path)
+    pedal, rate = np.meshgrid(np.linspace(0, 1, 9), np.linspace(-2, 2, 5))
+    ref = cpp_fuzzylite_evaluate(path, "fcl", ("pedal", "pedal_rate"), (pedal, rate), tmp_path)
+    np.testing.assert_allclose(intention.evaluate(pedal, rate), ref, atol=1e-3)

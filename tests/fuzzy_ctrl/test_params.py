@@ -1,0 +1,89 @@
+import dataclasses
+import pickle
+
+import pytest
+
+from fuzzy_ctrl import (
+    ControllerParams,
+    ControlParams,
+    LookupMode,
+    ParameterError,
+    ProtectionParams,
+    default_controller_params,
+    params_from_flat,
+    params_to_flat,
+)
+
+FLAT_NAMES = {
+    "control_sample_period",
+    "control_lookup_mode",
+    "control_quantization_factor",
+    "control_scale_factor",
+    "intention_pedal_filter_time_constant",
+    "protection_hold_deviation",
+    "protection_release_deviation",
+    "protection_backoff_deviation",
+    "protection_backoff_rate",
+    "release_pedal_threshold",
+    "release_sigma_rate",
+    "shift_settle_window",
+    "shift_settle_tolerance",
+    "shift_min_speed_ratio",
+    "shift_overlap",
+}
+
+
+def test_params_flat_names_and_round_trip():
+    p = default_controller_params()
+    flat = params_to_flat(p)
+    assert set(flat) == FLAT_NAMES
+    assert flat["control_sample_period"] == 0.055
+    assert flat["control_lookup_mode"] == 0 and type(flat["control_lookup_mode"]) is int
+    assert params_from_flat(flat) == p
+    assert pickle.loads(pickle.dumps(p)) == p
+
+
+def test_params_every_field_has_unit_and_description():
+    for group in dataclasses.fields(ControllerParams):
+        for f in dataclasses.fields(group.default_factory):
+            assert f.metadata["unit"] in ("1", "s", "1/s")
+            assert f.metadata["description"]
+            assert f.metadata["min"] <= f.metadata["max"]
+
+
+@pytest.mark.parametrize(
+    ("value", "mode"), [(1, LookupMode.BILINEAR), ("inference", LookupMode.INFERENCE), (0.0, 0)]
+)
+def test_lookup_mode_accepts_int_and_name(value, mode):
+    assert params_from_flat({"control_lookup_mode": value}).control.lookup_mode is LookupMode(mode)
+
+
+@pytest.mark.parametrize("value", [3, "cubic", 1.5, None])
+def test_lookup_mode_rejects_unknown(value):
+    with pytest.raises(ParameterError, match="lookup mode must be one of 0 = nearest"):
+        ControlParams(lookup_mode=value)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "match"),
+    [
+        ("control_sample_period", 0.0, r"control_sample_period must be within \[0.001, 10\] s"),
+        ("control_sample_period", float("nan"), "got nan"),
+        ("shift_settle_tolerance", -0.1, "shift_settle_tolerance must be within"),
+        ("release_sigma_rate", "fast", "must be a number"),
+        ("no_such_name", 1.0, "unknown controller parameters"),
+    ],
+)
+def test_params_reject_bad_values(name, value, match):
+    with pytest.raises(ParameterError, match=match):
+        params_from_flat({name: value})
+
+
+def test_protection_thresholds_must_be_ordered():
+    with pytest.raises(ParameterError, match="backoff_deviation <= hold_deviation"):
+        ProtectionParams(hold_deviation=-0.5, backoff_deviation=-0.4)
+
+
+def test_controller_params_rejects_wrong_group_type():
+    with pytest.raises(ParameterError, match="control must be a ControlParams"):
+        ControllerParams(control=ProtectionParams())
