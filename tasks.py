@@ -2,12 +2,15 @@
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
 Creates ``.venv`` beside this file if needed, installs the project with its test extras
-(skipped when ``pyproject.toml`` is unchanged since the last install), builds the FMUs
-into ``fmus/`` and then runs the requested job inside the venv.
+(skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
+the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
+``test`` installs Debian's ``fuzzylite`` CLI where it can (root on Debian), runs ruff and
+then pytest (extra arguments go to pytest; the tests build their own FMUs).
 """
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -39,6 +42,17 @@ def ensure_venv() -> None:
     STAMP.write_text(digest)
 
 
+def ensure_fuzzylite_cli() -> None:
+    """Install Debian's C++ ``fuzzylite`` CLI (a cross-check in the tests) where possible."""
+    if shutil.which("fuzzylite") or not shutil.which("apt-get") or os.geteuid() != 0:
+        return
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "fuzzylite"]):
+        if subprocess.call(cmd, env=env, stdout=subprocess.DEVNULL) != 0:
+            print("note: could not install the fuzzylite CLI; its cross-check tests will skip")
+            return
+
+
 def main(argv: list[str]) -> int:
     jobs = {"study", "test"}
     if len(argv) < 1 or argv[0] not in jobs:
@@ -47,6 +61,7 @@ def main(argv: list[str]) -> int:
     job, extra = argv[0], argv[1:]
     ensure_venv()
     if job == "test":
+        ensure_fuzzylite_cli()
         run(BIN / "ruff", "check", ".")
         run(BIN / "ruff", "format", "--check", ".")
         run(BIN / "python", "-m", "pytest", "-q", *extra)
