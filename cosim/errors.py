@@ -1,0 +1,105 @@
+"""Errors raised by the co-simulation master, the SSP reader and the study."""
+
+__all__ = [
+    "AlgebraicLoopError",
+    "ConfigurationError",
+    "CosimError",
+    "CosimStepError",
+    "SspError",
+    "UnsafeArchiveError",
+]
+
+
+class CosimError(ValueError):
+    """Base class of every error raised by :mod:`cosim`."""
+
+
+class ConfigurationError(CosimError):
+    """The system description is inconsistent (components, connections, steps).
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found, one sentence each.
+    """
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))
+
+    def __reduce__(self):  # picklable across worker processes
+        return (ConfigurationError, (self.problems,))
+
+
+class AlgebraicLoopError(ConfigurationError):
+    """The connections close a loop of direct feedthrough.
+
+    Parameters
+    ----------
+    cycle : list of str
+        The variables of the loop as ``instance.variable``, in signal order.
+    """
+
+    def __init__(self, cycle: list[str]) -> None:
+        self.cycle = list(cycle)
+        path = " -> ".join([*self.cycle, self.cycle[0]]) if self.cycle else "?"
+        super().__init__(
+            [
+                f"algebraic loop: {path}; a fixed-step master needs at least one output "
+                "in the loop without direct feedthrough (empty 'dependencies' in the "
+                "modelDescription)"
+            ]
+        )
+
+    def __reduce__(self):
+        return (AlgebraicLoopError, (self.cycle,))
+
+
+class SspError(CosimError):
+    """An SSP archive or SystemStructure.ssd cannot be read."""
+
+
+class UnsafeArchiveError(SspError):
+    """An archive member would escape the extraction folder or is too large."""
+
+
+class CosimStepError(CosimError, RuntimeError):
+    """An FMU call failed during the run.
+
+    Parameters
+    ----------
+    instance : str
+        Instance name of the failing component.
+    time_s : float
+        Simulation time of the failing call [s].
+    status : int
+        FMI status returned (2 discard, 3 error, 4 fatal).
+    log : list of str
+        The FMU's log messages for this instance, oldest first.
+    function : str
+        The FMI function that failed, e.g. ``fmi2DoStep``.
+    """
+
+    def __init__(
+        self, instance: str, time_s: float, status: int, log: list[str], function: str = ""
+    ) -> None:
+        self.instance = instance
+        self.time_s = time_s
+        self.status = status
+        self.log = list(log)
+        self.function = function
+        labels = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}
+        label = labels.get(status, "illegal status")
+        call = f"{function} " if function else ""
+        text = f"component '{instance}': {call}failed at t = {time_s:.9g} s with status {label}"
+        if self.log:
+            text += "; FMU log:\n  " + "\n  ".join(self.log)
+        else:
+            text += " (the FMU logged nothing)"
+        super().__init__(text)
+
+    def __reduce__(self):
+        return (
+            CosimStepError,
+            (self.instance, self.time_s, self.status, self.log, self.function),
+        )

@@ -1,0 +1,537 @@
+"""SSP 1.0: write a System as SystemStructure.ssd / .ssp; read untrusted ones safely."""
+
+from __future__ import annotations
+
+import math
+import os
+import stat
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from functools import reduce
+from pathlib import Path, PurePosixPath
+from urllib.parse import unquote, urlparse
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from cosim.errors import ConfigurationError, SspError, UnsafeArchiveError
+from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, System, to_ticks
+
+__all__ = [
+    "MAX_MEMBERS",
+    "MAX_UNPACKED_BYTES",
+    "NAMESPACES",
+    "read_ssd",
+    "read_ssp",
+    "safe_extract",
+    "simulate_ssp",
+    "ssd_xml",
+    "write_ssp",
+]
+
+NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+"""XML namespaces of the SSD; ``osp`` is the Open Simulation Platform annotation."""
+
+OSP_ANNOTATION = "com.opensimulationplatform"
+MAX_UNPACKED_BYTES = 1 << 30
+"""Default limit on the unpacked size of an untrusted archive [bytes] (1 GiB)."""
+MAX_MEMBERS = 10_000
+"""Default limit on the number of members of an untrusted archive."""
+
+for _prefix, _uri in NAMESPACES.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _q(tag: str) -> str:
+    prefix, _, name = tag.partition(":")
+    return f"{{{NAMESPACES[prefix]}}}{name}"
+
+
+def _seconds(ticks: int) -> str:
+    return repr(ticks / TICKS_PER_SECOND)
+
+
+def _resource_names(system: System) -> dict[str, str]:
+    """Archive path of each component's FMU: ``resources/<file>``, one per distinct file."""
+    by_file: dict[Path, str] = {}
+    used: set[str] = set()
+    names = {}
+    for comp in system.components:
+        path = Path(comp.fmu).resolve()
+        if path not in by_file:
+            base = path.name if path.name not in used else f"{comp.name}_{path.name}"
+            used.add(base)
+            by_file[path] = f"resources/{base}"
+        names[comp.name] = by_file[path]
+    return names
+
+
+def ssd_xml(system: System) -> bytes:
+    """Return the SystemStructure.ssd of ``system`` (UTF-8 XML).
+
+    The base step of the OSP ``FixedStepAlgorithm`` is the greatest common divisor of
+    the macro step and the components' own steps; each component's own step is an
+    ``osp:StepSizeHint``. Connectors list every input and output of each FMU and the
+    parameters the system sets; the types come from the FMUs' modelDescription.
+
+    Parameters
+    ----------
+    system : System
+        A consistent system (:meth:`System.check`) whose FMU files exist.
+
+    Returns
+    -------
+    bytes
+    """
+    from fmpy import read_model_description
+
+    system.check()
+    exp = system.experiment
+    macro = to_ticks(exp.step_size_s)
+    own = {
+        c.name: macro if c.step_size_s is None else to_ticks(c.step_size_s)
+        for c in system.components
+    }
+    base = reduce(math.gcd, own.values(), macro)
+    sources = _resource_names(system)
+
+    root = ET.Element(_q("ssd:SystemStructureDescription"), name=system.name, version="1.0")
+    sys_el = ET.SubElement(root, _q("ssd:System"), name=system.name)
+    elements = ET.SubElement(sys_el, _q("ssd:Elements"))
+    problems: list[str] = []
+    for comp in system.components:
+        md = read_model_description(str(comp.fmu))
+        variables = {v.name: v for v in md.modelVariables}
+        el = ET.SubElement(
+            elements,
+            _q("ssd:Component"),
+            name=comp.name,
+            type="application/x-fmu-sharedlibrary",
+            source=sources[comp.name],
+        )
+        connectors = ET.SubElement(el, _q("ssd:Connectors"))
+        for var in md.modelVariables:
+            if var.causality in ("input", "output") or var.name in comp.parameters:
+                kind = var.causality if var.causality in ("input", "output") else "parameter"
+                con = ET.SubElement(connectors, _q("ssd:Connector"), name=var.name, kind=kind)
+                ET.SubElement(con, _q(f"ssc:{_ssp_type(var.type)}"))
+        if comp.parameters:
+            bindings = ET.SubElement(el, _q("ssd:ParameterBindings"))
+            binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
+            values = ET.SubElement(binding, _q("ssd:ParameterValues"))
+            pset = ET.SubElement(
+                values, _q("ssv:ParameterSet"), version="1.0", name=f"{comp.name}_parameters"
+            )
+            params = ET.SubElement(pset, _q("ssv:Parameters"))
+            for name, value in comp.parameters.items():
+                if name not in variables:
+                    problems.append(
+                        f"component {comp.name!r}: {md.modelName} has no variable {name!r}"
+                    )
+                    continue
+                typ = _ssp_type(variables[name].type)
+                par = ET.SubElement(params, _q("ssv:Parameter"), name=name)
+                ET.SubElement(par, _q(f"ssv:{typ}"), value=_literal(typ, value))
+        annotations = ET.SubElement(el, _q("ssd:Annotations"))
+        annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
+        ET.SubElement(annotation, _q("osp:StepSizeHint"), value=_seconds(own[comp.name]))
+    if problems:
+        raise ConfigurationError(problems)
+    if system.connections:
+        cons = ET.SubElement(sys_el, _q("ssd:Connections"))
+        for c in system.connections:
+            ET.SubElement(
+                cons,
+                _q("ssd:Connection"),
+                startElement=c.start_component,
+                startConnector=c.start_variable,
+                endElement=c.end_component,
+                endConnector=c.end_variable,
+            )
+    default = ET.SubElement(
+        root,
+        _q("ssd:DefaultExperiment"),
+        startTime=repr(float(exp.start_time_s)),
+        stopTime=repr(float(exp.stop_time_s)),
+    )
+    annotations = ET.SubElement(default, _q("ssd:Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
+    algorithm = ET.SubElement(annotation, _q("osp:Algorithm"))
+    ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=_seconds(base))
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def _ssp_type(fmi_type: str) -> str:
+    return "Integer" if fmi_type == "Enumeration" else fmi_type
+
+
+def _literal(typ: str, value: object) -> str:
+    if typ == "Real":
+        return repr(float(value))
+    if typ == "Integer":
+        return str(int(value))
+    if typ == "Boolean":
+        return "true" if value else "false"
+    return str(value)
+
+
+def write_ssp(system: System, path: str | os.PathLike) -> Path:
+    """Write ``system`` as a complete SSP archive.
+
+    The archive holds ``SystemStructure.ssd`` and the FMUs under ``resources/``;
+    libcosim (``CosimExecution.from_ssp_file``), FMPy and other SSP 1.0 tools open it.
+
+    Parameters
+    ----------
+    system : System
+    path : str or path-like
+        The ``.ssp`` file to write (its folder must exist).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    if path.suffix != ".ssp":
+        raise ConfigurationError([f"an SSP archive must end in '.ssp', got {path.name!r}"])
+    if not path.parent.is_dir():
+        raise ConfigurationError([f"output folder does not exist: {path.parent}"])
+    xml = ssd_xml(system)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", xml)
+        written = set()
+        for comp in system.components:
+            arcname = _resource_names(system)[comp.name]
+            if arcname not in written:
+                zf.write(comp.fmu, arcname, compress_type=zipfile.ZIP_STORED)
+                written.add(arcname)
+    return path
+
+
+def safe_extract(
+    archive: str | os.PathLike,
+    dest: str | os.PathLike,
+    *,
+    max_bytes: int = MAX_UNPACKED_BYTES,
+    max_members: int = MAX_MEMBERS,
+) -> Path:
+    """Extract an untrusted zip archive (an .ssp or .fmu) into ``dest``.
+
+    Refused, before anything is written: absolute member paths, drive letters,
+    ``..`` components, symbolic links, more than ``max_members`` members, or a
+    declared unpacked size above ``max_bytes``. While extracting, the bytes actually
+    written are counted too, so a member that lies about its size is stopped.
+
+    Parameters
+    ----------
+    archive : str or path-like
+    dest : str or path-like
+        Extraction folder (created if needed).
+    max_bytes : int, > 0
+        Limit on the unpacked size [bytes].
+    max_members : int, > 0
+        Limit on the number of members.
+
+    Returns
+    -------
+    Path
+        ``dest``, resolved.
+
+    Raises
+    ------
+    UnsafeArchiveError
+        For any of the reasons above; SspError if the file is not a zip archive.
+    """
+    dest = Path(dest).resolve()
+    try:
+        zf = zipfile.ZipFile(archive)
+    except (zipfile.BadZipFile, OSError) as err:
+        raise SspError(f"{archive} is not a readable zip archive: {err}") from err
+    with zf:
+        members = zf.infolist()
+        if len(members) > max_members:
+            raise UnsafeArchiveError(
+                f"{archive}: {len(members)} members, at most {max_members} allowed"
+            )
+        declared = sum(m.file_size for m in members)
+        if declared > max_bytes:
+            raise UnsafeArchiveError(
+                f"{archive} would unpack to {declared} bytes, at most {max_bytes} allowed"
+            )
+        targets = []
+        for m in members:
+            targets.append((m, _safe_target(archive, dest, m)))
+        dest.mkdir(parents=True, exist_ok=True)
+        written = 0
+        for m, target in targets:
+            if m.is_dir():
+                target.mkdir(parents=True, exist_ok=True)
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with zf.open(m) as src, open(target, "wb") as out:
+                while chunk := src.read(1 << 20):
+                    written += len(chunk)
+                    if written > max_bytes:
+                        raise UnsafeArchiveError(
+                            f"{archive} unpacks to more than {max_bytes} bytes; refused"
+                        )
+                    out.write(chunk)
+    return dest
+
+
+def _safe_target(archive: object, dest: Path, member: zipfile.ZipInfo) -> Path:
+    name = member.filename.replace("\\", "/")
+    pure = PurePosixPath(name)
+    mode = member.external_attr >> 16
+    if stat.S_ISLNK(mode):
+        raise UnsafeArchiveError(f"{archive}: member {name!r} is a symbolic link; refused")
+    if pure.is_absolute() or (len(name) > 1 and name[1] == ":"):
+        raise UnsafeArchiveError(f"{archive}: member {name!r} has an absolute path; refused")
+    if ".." in pure.parts:
+        raise UnsafeArchiveError(
+            f"{archive}: member {name!r} would land outside the extraction folder; refused"
+        )
+    target = (dest / pure).resolve()
+    if not target.is_relative_to(dest):
+        raise UnsafeArchiveError(
+            f"{archive}: member {name!r} would land outside the extraction folder; refused"
+        )
+    return target
+
+
+def read_ssp(
+    path: str | os.PathLike, dest: str | os.PathLike, *, max_bytes: int = MAX_UNPACKED_BYTES
+) -> System:
+    """Extract an SSP archive safely and read its system.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.ssp`` archive (untrusted).
+    dest : str or path-like
+        Extraction folder; the returned components point at FMUs inside it.
+    max_bytes : int
+        Limit on the unpacked size [bytes] (see :func:`safe_extract`).
+
+    Returns
+    -------
+    System
+    """
+    folder = safe_extract(path, dest, max_bytes=max_bytes)
+    ssd = folder / "SystemStructure.ssd"
+    if not ssd.is_file():
+        raise SspError(f"{path} has no SystemStructure.ssd at its top level")
+    return read_ssd(ssd)
+
+
+def read_ssd(path: str | os.PathLike) -> System:
+    """Read a SystemStructure.ssd into a :class:`System`.
+
+    Supported: components (FMUs) with inline parameter values and an optional
+    ``osp:StepSizeHint``, component-to-component connections, and a default
+    experiment whose macro step is the ``osp:FixedStepAlgorithm`` base step. FMU
+    sources must be relative paths inside the SSD's folder.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    System
+
+    Raises
+    ------
+    SspError
+        For malformed or unsupported content, naming the element.
+    """
+    path = Path(path)
+    folder = path.parent.resolve()
+    data = path.read_bytes()
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        raise SspError(f"{path}: DTDs and entities are not allowed in an SSD")
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as err:
+        raise SspError(f"{path} is not well-formed XML: {err}") from err
+    if root.tag != _q("ssd:SystemStructureDescription"):
+        raise SspError(f"{path}: the root element must be ssd:SystemStructureDescription")
+    sys_el = root.find("ssd:System", NAMESPACES)
+    if sys_el is None:
+        raise SspError(f"{path}: no ssd:System element")
+    components = tuple(
+        _read_component(path, folder, el) for el in sys_el.iterfind("ssd:Elements/*", NAMESPACES)
+    )
+    connections = []
+    for el in sys_el.iterfind("ssd:Connections/ssd:Connection", NAMESPACES):
+        attrs = [
+            el.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector")
+        ]
+        if not attrs[0] or not attrs[2]:
+            raise SspError(
+                f"{path}: connection {attrs[1]} -> {attrs[3]}: only "
+                "component-to-component connections are supported"
+            )
+        if el.find("ssc:LinearTransformation", NAMESPACES) is not None or len(el):
+            raise SspError(
+                f"{path}: connection {attrs[0]}.{attrs[1]} -> {attrs[2]}.{attrs[3]}: "
+                "transformations are not supported"
+            )
+        connections.append(Connection(*attrs))
+    experiment = _read_experiment(path, root)
+    return System(
+        sys_el.get("name") or root.get("name") or path.stem,
+        components,
+        tuple(connections),
+        experiment,
+    )
+
+
+def _read_component(path: Path, folder: Path, el: ET.Element) -> Component:
+    if el.tag != _q("ssd:Component"):
+        raise SspError(f"{path}: element {el.tag!r}: only ssd:Component elements are supported")
+    name = el.get("name")
+    source = el.get("source")
+    kind = el.get("type", "application/x-fmu-sharedlibrary")
+    if not name or not source:
+        raise SspError(f"{path}: every ssd:Component needs 'name' and 'source'")
+    if kind != "application/x-fmu-sharedlibrary":
+        raise SspError(f"{path}: component {name!r} has type {kind!r}; only FMUs are supported")
+    fmu = _resolve_source(path, folder, name, source)
+    parameters: dict[str, float | int | bool | str] = {}
+    for binding in el.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NAMESPACES):
+        if binding.get("source"):
+            raise SspError(
+                f"{path}: component {name!r}: external parameter files "
+                "(ParameterBinding source=...) are not supported; use inline values"
+            )
+        for par in binding.iterfind(
+            "ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NAMESPACES
+        ):
+            parameters[par.get("name")] = _parameter_value(path, name, par)
+    step = None
+    hint = el.find(
+        f"ssd:Annotations/ssc:Annotation[@type='{OSP_ANNOTATION}']/osp:StepSizeHint", NAMESPACES
+    )
+    if hint is not None:
+        step = _float(path, f"component {name!r} StepSizeHint", hint.get("value"))
+    return Component(name, fmu, parameters, step)
+
+
+def _resolve_source(path: Path, folder: Path, name: str, source: str) -> Path:
+    url = urlparse(source)
+    if url.scheme not in ("", "file") or url.netloc:
+        raise SspError(
+            f"{path}: component {name!r}: source {source!r} must be a relative path inside the SSP"
+        )
+    rel = unquote(url.path)
+    if url.scheme == "file" or PurePosixPath(rel).is_absolute() or ".." in PurePosixPath(rel).parts:
+        raise SspError(
+            f"{path}: component {name!r}: source {source!r} must be a relative path inside the SSP"
+        )
+    target = (folder / rel).resolve()
+    if not target.is_relative_to(folder):
+        raise SspError(f"{path}: component {name!r}: source {source!r} leaves the SSP folder")
+    return target
+
+
+def _parameter_value(path: Path, comp: str, par: ET.Element) -> float | int | bool | str:
+    for typ in ("Real", "Integer", "Boolean", "String"):
+        el = par.find(f"ssv:{typ}", NAMESPACES)
+        if el is None:
+            continue
+        text = el.get("value")
+        where = f"component {comp!r} parameter {par.get('name')!r}"
+        if text is None:
+            raise SspError(f"{path}: {where} has no value")
+        if typ == "Real":
+            return _float(path, where, text)
+        if typ == "Integer":
+            try:
+                return int(text)
+            except ValueError as err:
+                raise SspError(f"{path}: {where} must be an integer, got {text!r}") from err
+        if typ == "Boolean":
+            if text not in ("true", "false", "1", "0"):
+                raise SspError(f"{path}: {where} must be true or false, got {text!r}")
+            return text in ("true", "1")
+        return text
+    raise SspError(
+        f"{path}: component {comp!r} parameter {par.get('name')!r}: supported "
+        "types are Real, Integer, Boolean, String"
+    )
+
+
+def _float(path: Path, where: str, text: str | None) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError) as err:
+        raise SspError(f"{path}: {where} must be a number, got {text!r}") from err
+
+
+def _read_experiment(path: Path, root: ET.Element) -> Experiment:
+    default = root.find("ssd:DefaultExperiment", NAMESPACES)
+    if default is None:
+        raise SspError(f"{path}: no ssd:DefaultExperiment (start, stop time and base step)")
+    start = _float(path, "DefaultExperiment startTime", default.get("startTime", "0"))
+    if default.get("stopTime") is None:
+        raise SspError(f"{path}: ssd:DefaultExperiment needs a stopTime")
+    stop = _float(path, "DefaultExperiment stopTime", default.get("stopTime"))
+    algo = default.find(
+        f"ssd:Annotations/ssc:Annotation[@type='{OSP_ANNOTATION}']/"
+        "osp:Algorithm/osp:FixedStepAlgorithm",
+        NAMESPACES,
+    )
+    if algo is None:
+        raise SspError(f"{path}: no osp:FixedStepAlgorithm annotation giving the base step")
+    step = _float(path, "FixedStepAlgorithm baseStepSize", algo.get("baseStepSize"))
+    return Experiment(stop_time_s=stop, step_size_s=step, start_time_s=start)
+
+
+def simulate_ssp(
+    path: str | os.PathLike,
+    *,
+    algorithm: str = "gauss-seidel",
+    record: Sequence[str] | None = None,
+    max_bytes: int = MAX_UNPACKED_BYTES,
+) -> np.ndarray:
+    """Run an ``.ssp`` archive (or a SystemStructure.ssd) with our master.
+
+    The archive is untrusted: it is extracted with :func:`safe_extract` into a
+    temporary folder that is removed afterwards.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.ssp`` archive or ``.ssd`` file.
+    algorithm : {"gauss-seidel", "jacobi"}
+    record : sequence of str or None
+        Variables as ``instance.variable``; None records every output.
+    max_bytes : int
+        Limit on the unpacked size [bytes].
+
+    Returns
+    -------
+    numpy.ndarray
+        Structured array, ``time`` first.
+    """
+    from cosim.master import simulate
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigurationError([f"SSP file not found: {path}"])
+    if path.suffix not in (".ssp", ".ssd"):
+        raise ConfigurationError([f"expected an .ssp archive or an .ssd file, got {path.name!r}"])
+    with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
+        system = (
+            read_ssp(path, tmp, max_bytes=max_bytes) if path.suffix == ".ssp" else read_ssd(path)
+        )
+        return simulate(system, algorithm=algorithm, record=record)
