@@ -650,8 +650,9 @@ class Master:
         return types
 
     def _release(self) -> None:
-        # FMI 2.0 allows no call after fmi2Fatal, not even fmi2FreeInstance (for a
-        # pythonfmu FMU it corrupts the interpreter: a later garbage collection crashes).
+        # FMI 2.0 allows no call after fmi2Fatal, not even fmi2FreeInstance. pythonfmu 0.7.0
+        # has already released the instance's Python objects when it reported the fatal
+        # error; fmi2FreeInstance would release them again and a later collection crashes.
         for inst in self._instances.values():
             if inst.instantiated and not inst.fatal:
                 inst.slave.freeInstance()

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
-import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -263,14 +262,17 @@ def run_study(
     pedals: Sequence[float] = PAPER_PEDALS,
     settings: StudySettings | None = None,
     *,
-    workers: int | None = None,
+    workers: int = 1,
 ) -> list[StudyResult]:
-    """Run :func:`run_start` for each pedal opening, each in a fresh process.
+    """Run :func:`run_start` for each pedal opening.
 
-    Every run gets its own worker process (spawned, one task per process): FMUs built
-    with pythonfmu embed Python modules that cannot always be loaded twice into one
-    process, and a crashing FMU then cannot take the caller down. The runs go in
-    parallel on up to ``workers`` processes.
+    By default the runs go one after the other in the calling process, so a plain
+    script or a notebook can call this without an ``if __name__ == "__main__":`` guard.
+    With ``workers`` > 1 they are spread over that many spawned worker processes; that
+    script then needs the guard. It pays off only when the runs outweigh the start-up
+    of a worker (about 1 s). Measured on 2 CPUs (``bench/bench_master.py``): the paper's
+    three 30 s runs take 2.1 s in process and 1.8 s on two workers, twelve runs 8.2 s
+    and 4.4 s.
 
     Parameters
     ----------
@@ -278,8 +280,8 @@ def run_study(
     pedals : sequence of float within [0, 1]
         All are checked before any run starts.
     settings : StudySettings or None
-    workers : int or None, > 0
-        Worker processes; None: one per run, at most the number of CPUs.
+    workers : int, >= 1
+        Number of processes; 1 runs in this process.
 
     Returns
     -------
@@ -290,11 +292,13 @@ def run_study(
         raise ConfigurationError(["give at least one pedal opening"])
     checked = [_check_pedal(p) for p in pedals]
     settings = settings or StudySettings()
-    count = workers or min(len(checked), os.cpu_count() or 1)
-    if count < 1:
-        raise ConfigurationError([f"workers must be >= 1, got {workers}"])
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
+    if workers == 1 or len(checked) == 1:
+        return [run_start(fmus, p, settings) for p in checked]
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(count, mp_context=context, max_tasks_per_child=1) as pool:
+    count = min(workers, len(checked))
+    with ProcessPoolExecutor(count, mp_context=context) as pool:
         futures = [pool.submit(run_start, dict(fmus), p, settings) for p in checked]
         results = []
         for pedal, future in zip(checked, futures, strict=True):
@@ -302,8 +306,8 @@ def run_study(
                 results.append(future.result())
             except BrokenProcessPool as err:
                 raise CosimError(
-                    f"the simulation process of pedal {pedal} died (an FMU crashed the "
-                    "process); run it alone with cosim.study.run_start to see the FMU's log"
+                    f"the worker process of pedal {pedal} died (an FMU crashed the process); "
+                    "run it alone with cosim.study.run_start to see the FMU's log"
                 ) from err
     return results
 

@@ -19,7 +19,7 @@ def main(argv):
     out_dir = Path(argv[2]) if len(argv) > 2 else None
     if out_dir:
         out_dir.mkdir(parents=True, exist_ok=True)
-    results = run_study(find_fmus(fmu_dir), PAPER_PEDALS)  # one worker process per run
+    results = run_study(find_fmus(fmu_dir), PAPER_PEDALS)  # in this process, one by one
     print(comparison_table([r.metrics for r in results]))
     for r in results:
         rec = r.recording  # structured array, "time" first, columns "instance.variable"
@@ -31,5 +31,5 @@ def main(argv):
     return 0
 
 
-if __name__ == "__main__":  # needed: run_study starts worker processes
+if __name__ == "__main__":
     sys.exit(main(sys.argv))

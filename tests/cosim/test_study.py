@@ -1,26 +1,36 @@
 """Integration tests of the study with the real FMUs: paper numbers, CLI, examples, libcosim.
 
-Every run of the real FMUs happens in a fresh process (``run_study`` workers or a
-subprocess): pythonfmu FMUs embed Python modules that are not safe to load twice in
-one process, and the session fixture has already imported them while building.
+The runs share the pytest process, which has built the FMUs and loads each of them many
+times (``tests/fmus/test_reload.py`` covers the loading itself); only the test of a plain
+script and the worker test start other processes.
 """
 
+import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 
 from cosim.cli import main
+from cosim.errors import ConfigurationError
 from cosim.recorder import read_csv
-from cosim.study import PAPER_RESULTS, run_study
+from cosim.study import PAPER_RESULTS, StudySettings, run_study
 
 pytestmark = pytest.mark.integration
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-PYTHON = sys.executable
+
+
+def _example(name: str) -> ModuleType:
+    """Import ``examples/<name>.py`` (not a package) as a module."""
+    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @pytest.fixture(scope="module")
@@ -88,12 +98,7 @@ def test_simulate_json_has_required_keys(fmu_dir, tmp_path, capsys):
 
 def test_plain_fmpy_example_matches_master_exactly(fmu_dir, tmp_path):
     csv = tmp_path / "plain.csv"
-    subprocess.run(
-        [PYTHON, str(EXAMPLES / "plain_fmpy.py"), str(fmu_dir), "0.5", str(csv)],
-        check=True,
-        capture_output=True,
-        timeout=120,
-    )
+    assert _example("plain_fmpy").main(["plain_fmpy.py", str(fmu_dir), "0.5", str(csv)]) == 0
     plain = np.loadtxt(csv, delimiter=",", skiprows=1)
     (ours,) = run_study(dict(_fmus(fmu_dir)), [0.5])
     rec = ours.recording[1:]
@@ -104,15 +109,10 @@ def test_plain_fmpy_example_matches_master_exactly(fmu_dir, tmp_path):
         np.testing.assert_array_equal(plain[:, col], rec[name])
 
 
-def test_study_api_example_runs(fmu_dir, tmp_path):
-    done = subprocess.run(
-        [PYTHON, str(EXAMPLES / "study_api.py"), str(fmu_dir), str(tmp_path)],
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert "paper" in done.stdout and "pedal 0.75" in done.stdout
+def test_study_api_example_runs(fmu_dir, tmp_path, capsys):
+    assert _example("study_api").main(["study_api.py", str(fmu_dir), str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "paper" in out and "pedal 0.75" in out
     assert (tmp_path / "start_pedal50.csv").is_file()
     assert (tmp_path / "fig4_output_speed.png").is_file()
 
@@ -132,17 +132,12 @@ def test_libcosim_runs_exported_ssp_like_our_jacobi_master(fmu_dir, tmp_path):
     ssp = tmp_path / "study.ssp"
     assert main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
     lib_csv = tmp_path / "libcosim.csv"
-    subprocess.run(
-        [PYTHON, str(EXAMPLES / "libcosim_ssp.py"), str(ssp), str(lib_csv)],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
+    assert _example("libcosim_ssp").main(["libcosim_ssp.py", str(ssp), str(lib_csv)]) == 0
     runs = {}
     for algorithm in ("jacobi", "gauss-seidel"):
         out = tmp_path / algorithm
-        cmd = [PYTHON, "-m", "cosim", "simulate", "--ssp", str(ssp), "--out", str(out)]
-        subprocess.run([*cmd, "--algorithm", algorithm], check=True, capture_output=True)
+        argv = ["simulate", "--ssp", str(ssp), "--out", str(out), "--algorithm", algorithm]
+        assert main(argv) == 0
         runs[algorithm] = read_csv(out / "study.csv")[1:]  # libcosim starts after step 1
     theirs, ours = read_csv(lib_csv), runs["jacobi"]
     np.testing.assert_array_equal(theirs["time"], ours["time"])
@@ -159,3 +154,45 @@ def test_libcosim_runs_exported_ssp_like_our_jacobi_master(fmu_dir, tmp_path):
     # Gauss-Seidel differs by design: the plant sees sigma_cmd without delay.
     gs = runs["gauss-seidel"]["plant.output_speed"]
     assert np.max(np.abs(gs - ours["plant.output_speed"])) > 1e-3
+
+
+def test_run_study_in_process_and_on_workers_agree(fmu_dir):
+    settings = StudySettings(stop_time_s=2.0)
+    pedals = [0.3, 0.6, 0.9]
+    here = run_study(_fmus(fmu_dir), pedals, settings)
+    there = run_study(_fmus(fmu_dir), pedals, settings, workers=2)
+    assert [r.pedal for r in there] == pedals
+    for a, b in zip(here, there, strict=True):
+        assert a.recording.dtype == b.recording.dtype
+        for name in a.recording.dtype.names:
+            np.testing.assert_array_equal(a.recording[name], b.recording[name])
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, None])
+def test_run_study_rejects_bad_worker_count(workers):
+    with pytest.raises(ConfigurationError, match="workers must be an integer >= 1"):
+        run_study({}, [0.5], workers=workers)
+
+
+SCRIPT = """
+import sys
+from cosim.study import find_fmus, run_study, StudySettings
+
+for r in run_study(find_fmus(sys.argv[1]), [0.4, 0.7], StudySettings(stop_time_s=1.0)):
+    print(r.pedal, len(r.recording))
+"""
+
+
+def test_run_study_works_from_a_script_without_main_guard(fmu_dir, tmp_path):
+    script = tmp_path / "plain_script.py"
+    script.write_text(SCRIPT)
+    done = subprocess.run(
+        [sys.executable, str(script), str(fmu_dir)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["0.4", "201", "0.7", "201"]

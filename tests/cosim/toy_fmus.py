@@ -120,6 +120,25 @@ class CosimToySampler(Fmi2Slave):
     def to_xml(self, model_options=dict()):
         return _no_feedthrough(super().to_xml(model_options))
 ''',
+    "cosimtoy_nan": _HEADER
+    + '''
+class CosimToyNan(Fmi2Slave):
+    """y = 0, then nan from the step that ends at or after t_nan (a broken sensor)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.t_nan = 0.5
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+        self.register_variable(Real("t_nan", **_par("t_nan")))
+
+    def do_step(self, t, h):
+        self.y = float("nan") if t + h >= self.t_nan - 1e-12 else 0.0
+        return True
+
+    def to_xml(self, model_options=dict()):
+        return _no_feedthrough(super().to_xml(model_options))
+''',
     "cosimtoy_fail": _HEADER
     + '''
 class CosimToyFail(Fmi2Slave):

@@ -1,0 +1,75 @@
+"""The master's error reports with the real plant FMU, in the pytest process."""
+
+import gc
+
+import numpy as np
+import pytest
+
+from cosim.errors import CosimStepError
+from cosim.master import simulate
+from cosim.system import Component, Connection, Experiment, System
+
+pytest.importorskip("fmpy")
+
+pytestmark = pytest.mark.integration
+
+DISCARD = 2
+
+
+def _plant_alone(plant_fmu, stop_s: float, **inputs: float) -> System:
+    return System(
+        "alone",
+        (Component("plant", plant_fmu, inputs),),
+        (),
+        Experiment(stop_time_s=stop_s, step_size_s=0.01),
+    )
+
+
+def test_master_plant_stall_is_discard_naming_plant_time_and_log(built_fmus):
+    system = _plant_alone(built_fmus["HmcvtPlant"], 5.0, pedal=0.0, sigma_cmd=1.0)
+    with pytest.raises(CosimStepError) as info:
+        simulate(system)
+    err = info.value
+    assert (err.instance, err.function, err.status) == ("plant", "fmi2DoStep", DISCARD)
+    assert 0.0 < err.time_s < 5.0
+    assert any("stalled" in line and "[DISCARD]" not in line for line in err.log)
+    assert f"component 'plant': fmi2DoStep failed at t = {err.time_s:.9g} s" in str(err)
+    assert "stalled" in str(err)
+
+
+def test_master_nan_from_a_source_is_rejected_by_the_plant(toys, built_fmus):
+    system = System(
+        "nan",
+        (
+            Component("sensor", toys["CosimToyNan"], {"t_nan": 0.5}),
+            Component("plant", built_fmus["HmcvtPlant"]),
+        ),
+        (Connection("sensor", "y", "plant", "sigma_cmd"),),
+        Experiment(stop_time_s=2.0, step_size_s=0.01),
+    )
+    with pytest.raises(CosimStepError) as info:
+        simulate(system, record=["plant.engine_speed"])
+    err = info.value
+    assert (err.instance, err.function, err.status) == ("plant", "fmi2DoStep", DISCARD)
+    # Gauss-Seidel: the sensor steps 0.49 -> 0.5 to nan, then the plant refuses its step
+    assert err.time_s == pytest.approx(0.49)
+    assert any("sigma_cmd must be a finite number [1], got nan" in line for line in err.log)
+    assert "component 'plant'" in str(err) and "got nan" in str(err)
+
+
+def test_master_runs_again_after_fatal_and_discarded_runs(toys, built_fmus):
+    def fatal() -> None:
+        boiler = Component("boiler", toys["CosimToyFail"], {"t_fail": 0.1})
+        with pytest.raises(CosimStepError, match="status fatal"):
+            simulate(System("f", (boiler,), (), Experiment(stop_time_s=1.0, step_size_s=0.05)))
+
+    plant = _plant_alone(built_fmus["HmcvtPlant"], 1.0, pedal=0.6, sigma_cmd=0.5)
+    first = simulate(plant)
+    for _ in range(3):
+        fatal()
+        with pytest.raises(CosimStepError, match="stalled"):
+            simulate(_plant_alone(built_fmus["HmcvtPlant"], 5.0, pedal=0.0, sigma_cmd=1.0))
+        gc.collect()
+        again = simulate(plant)
+        for name in first.dtype.names:
+            np.testing.assert_array_equal(again[name], first[name])
