@@ -39,6 +39,7 @@ _STATE_KEYS = (
     "c1_engage",
     "overlap_samples",
     "ratio_window",
+    "engine_window",
 )
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
@@ -99,24 +100,46 @@ class StartController:
             "c1_engage": False,
             "overlap_samples": 0,
             "ratio_window": [],
+            "engine_window": [],
         }
 
     def get_state(self) -> dict:
         """Return the complete state (plain floats, ints, bools, lists)."""
         state = dict(self._s)
         state["ratio_window"] = list(self._s["ratio_window"])
+        state["engine_window"] = list(self._s["engine_window"])
         return state
 
     def set_state(self, state: dict) -> None:
-        """Restore a state from :meth:`get_state` exactly."""
+        """Restore a state from :meth:`get_state` exactly.
+
+        Parameters
+        ----------
+        state : dict
+            As returned by :meth:`get_state` (plain values, picklable).
+
+        Raises
+        ------
+        ControllerError
+            If a key is missing.
+        """
         missing = [k for k in _STATE_KEYS if k not in state]
         if missing:
             raise ControllerError(f"controller state lacks keys {missing}")
         self._s = {k: state[k] for k in _STATE_KEYS}
         self._s["ratio_window"] = list(state["ratio_window"])
+        self._s["engine_window"] = list(state["engine_window"])
 
     def outputs(self) -> dict[str, float | bool]:
-        """Return the outputs held since the last sample (names in OUTPUT_NAMES)."""
+        """Return the outputs held since the last sample.
+
+        Returns
+        -------
+        dict
+            OUTPUT_NAMES: ``sigma_cmd`` [1], ``sigma_rate`` [1/s], ``intention`` [1],
+            ``speed_deviation`` [1] (universe units, -5..5), and the bool flags
+            ``start_complete``, ``c0_release``, ``c1_engage``, ``protection_active``.
+        """
         s = self._s
         return {
             "sigma_cmd": s["sigma_cmd"],
@@ -144,6 +167,11 @@ class StartController:
         inputs : dict
             ``pedal`` [1] within [0, 1], ``engine_speed`` [rad/s] >= 0,
             ``engine_speed_target`` [rad/s] > 0, ``speed_ratio`` [1].
+
+        Raises
+        ------
+        ControllerError
+            For a bad time, step size or input (naming value and allowed range).
         """
         if not (math.isfinite(t_s) and t_s >= 0.0):
             raise ControllerError(f"step start time must be finite and >= 0 s, got {t_s}")
@@ -199,9 +227,7 @@ class StartController:
         s["backoff"] = deviation < pr.backoff_deviation
         s["released"] = pedal < p.release.pedal_threshold
         sigma = s["sigma_cmd"]
-        if s["start_complete"]:
-            new = sigma
-        elif s["released"]:
+        if s["released"] and not s["start_complete"]:
             new = sigma - p.release.sigma_rate * period
         elif s["backoff"]:
             new = sigma - pr.backoff_rate * period
@@ -212,14 +238,15 @@ class StartController:
         new = _clamp(new, 0.0, 1.0)
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
-        self._update_shift(ratio)
+        self._update_shift(ratio, n_e)
 
-    def _update_shift(self, ratio: float) -> None:
+    def _update_shift(self, ratio: float, n_e: float) -> None:
         s, sp = self._s, self.params.shift
-        window = s["ratio_window"]
-        window.append(ratio)
-        if len(window) > self._window_len:
-            del window[0]
+        window, engine = s["ratio_window"], s["engine_window"]
+        for values, new in ((window, ratio), (engine, n_e)):
+            values.append(new)
+            if len(values) > self._window_len:
+                del values[0]
         if s["start_complete"]:
             s["overlap_samples"] += 1
         elif (
@@ -228,6 +255,8 @@ class StartController:
             and len(window) == self._window_len
             and ratio >= sp.min_speed_ratio
             and max(abs(r - ratio) for r in window) <= sp.settle_tolerance * abs(ratio)
+            and not (s["hold"] or s["backoff"])
+            and max(abs(n - n_e) for n in engine) <= sp.engine_settle_tolerance * n_e
         ):
             s["start_complete"] = s["c1_engage"] = True
         if s["start_complete"] and s["overlap_samples"] >= self._overlap_len:

@@ -31,13 +31,22 @@ def _points(t: MembershipFunction) -> str:
 
 
 def to_text(fis: MamdaniFis) -> str:
-    """Return ``fis`` as an FCL function block.
+    """Return a FIS as an FCL function block.
 
     Terms are IEC point lists ``(x, mu) ...``; ``RANGE`` is written in FUZZIFY
     too (a fuzzylite / jFuzzyLogic extension that keeps the input ranges), and
     ``ACCU : MAX`` in DEFUZZIFY, where fuzzylite expects it (IEC puts it in the
     RULEBLOCK; :func:`from_text` accepts both). Rule keywords are lower case (FCL
     keywords are case-insensitive; fuzzylite's rule parser needs lower case).
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+
+    Returns
+    -------
+    str
+        FCL text.
     """
     out = fis.output
     lines = [f"FUNCTION_BLOCK {fis.name}", "", "VAR_INPUT"]
@@ -117,7 +126,19 @@ def _block_variable(name: str, body: str) -> LinguisticVariable:
 
 
 def from_text(text: str) -> MamdaniFis:
-    """Parse an FCL function block with one output and MIN/MAX/COG methods.
+    """Parse an FCL function block.
+
+    One output; AND MIN, OR MAX, ACT MIN, ACCU MAX, METHOD COG (MATLAB's Mamdani
+    defaults); terms as point lists or fuzzylite ``Triangle`` / ``Trapezoid``.
+
+    Parameters
+    ----------
+    text : str
+        FCL text.
+
+    Returns
+    -------
+    MamdaniFis
 
     Raises
     ------
@@ -172,10 +193,27 @@ def from_text(text: str) -> MamdaniFis:
 
 
 def write(fis: MamdaniFis, path: str | Path) -> None:
-    """Write ``fis`` to an FCL file."""
+    """Write a FIS to an FCL file.
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+    path : str or Path
+        File to write (UTF-8).
+    """
     Path(path).write_text(to_text(fis), encoding="utf-8")
 
 
 def read(path: str | Path) -> MamdaniFis:
-    """Read an FCL file."""
+    """Read an FCL file.
+
+    Parameters
+    ----------
+    path : str or Path
+        FCL file (UTF-8).
+
+    Returns
+    -------
+    MamdaniFis
+    """
     return from_text(Path(path).read_text(encoding="utf-8"))

@@ -37,7 +37,19 @@ def _variable(section: str, var: LinguisticVariable) -> list[str]:
 
 
 def to_text(fis: MamdaniFis) -> str:
-    """Return ``fis`` as MATLAB ``.fis`` text (Version 2.0, full precision)."""
+    """Return a FIS as MATLAB ``.fis`` text.
+
+    Version 2.0 syntax, parameters at full (repr) precision.
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+
+    Returns
+    -------
+    str
+        ``.fis`` text.
+    """
     lines = [
         "[System]",
         f"Name='{fis.name}'",
@@ -106,7 +118,19 @@ def _read_variable(sec: dict[str, str], label: str) -> LinguisticVariable:
 
 
 def from_text(text: str) -> MamdaniFis:
-    """Parse MATLAB ``.fis`` text (Mamdani, one output, MATLAB default operators).
+    """Parse MATLAB ``.fis`` text.
+
+    Mamdani, one output, MATLAB's default operators; ``%`` comments and
+    comma-separated parameters are accepted.
+
+    Parameters
+    ----------
+    text : str
+        ``.fis`` text.
+
+    Returns
+    -------
+    MamdaniFis
 
     Raises
     ------
@@ -145,10 +169,27 @@ def from_text(text: str) -> MamdaniFis:
 
 
 def write(fis: MamdaniFis, path: str | Path) -> None:
-    """Write ``fis`` to a ``.fis`` file."""
+    """Write a FIS to a ``.fis`` file.
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+    path : str or Path
+        File to write (UTF-8).
+    """
     Path(path).write_text(to_text(fis), encoding="utf-8")
 
 
 def read(path: str | Path) -> MamdaniFis:
-    """Read a ``.fis`` file."""
+    """Read a ``.fis`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.fis`` file (UTF-8).
+
+    Returns
+    -------
+    MamdaniFis
+    """
     return from_text(Path(path).read_text(encoding="utf-8"))

@@ -62,7 +62,7 @@ class MembershipFunction:
 
     @property
     def corners(self) -> tuple[tuple[float, float], ...]:
-        """Corner points ``(x, mu)`` of the piecewise-linear shape, left to right."""
+        """Corner points ``(x, mu)`` of the shape, left to right."""
         if self.kind == "trimf":
             a, b, c = self.params
             return ((a, 0.0), (b, 1.0), (c, 0.0))
@@ -70,7 +70,18 @@ class MembershipFunction:
         return ((a, 0.0), (b, 1.0), (c, 1.0), (d, 0.0))
 
     def __call__(self, x: np.ndarray | float) -> np.ndarray:
-        """Return the membership degree, elementwise, within [0, 1]."""
+        """Return the membership degree, elementwise.
+
+        Parameters
+        ----------
+        x : float or array_like
+            Value(s) in the variable's unit.
+
+        Returns
+        -------
+        ndarray
+            Degree within [0, 1], the shape of ``x``.
+        """
         x = np.asarray(x, dtype=float)
         if self.kind == "trimf":
             a, b, c = self.params
@@ -129,7 +140,22 @@ class LinguisticVariable:
         return tuple(t.name for t in self.terms)
 
     def term_index(self, name: str) -> int:
-        """Return the 0-based index of term ``name``."""
+        """Return the 0-based index of a term.
+
+        Parameters
+        ----------
+        name : str
+            Term label.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        ControllerError
+            If there is no such term (the terms are named).
+        """
         try:
             return self.term_names.index(name)
         except ValueError:
@@ -141,7 +167,7 @@ class LinguisticVariable:
 def evenly_spaced_terms(
     names: tuple[str, ...], low: float, high: float
 ) -> tuple[MembershipFunction, ...]:
-    """Return evenly spaced triangles with shoulders at the range ends.
+    """Return evenly spaced triangles, shoulders at the ends.
 
     Parameters
     ----------

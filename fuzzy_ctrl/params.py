@@ -30,7 +30,22 @@ class LookupMode(IntEnum):
 
     @classmethod
     def parse(cls, value: "LookupMode | int | str") -> "LookupMode":
-        """Return the mode for an int code or a case-insensitive name."""
+        """Return the mode for an int code or a case-insensitive name.
+
+        Parameters
+        ----------
+        value : LookupMode, int or str
+            0 / 1 / 2 or ``"nearest"`` / ``"bilinear"`` / ``"inference"``.
+
+        Returns
+        -------
+        LookupMode
+
+        Raises
+        ------
+        ParameterError
+            For any other value (the allowed ones are named).
+        """
         if isinstance(value, str):
             try:
                 return cls[value.strip().upper()]
@@ -154,10 +169,13 @@ class ShiftParams:
     """Start-complete detection and the HM0 -> HM1 clutch flags."""
 
     settle_window: float = _p(
-        0.3, "s", "Window over which the speed ratio must be settled", 0.0, 10.0
+        0.3, "s", "Window over which speed ratio and engine speed must settle", 0.0, 10.0
     )
     settle_tolerance: float = _p(
         0.02, "1", "Allowed spread of the speed ratio in the window, relative", 0.0, 1.0
+    )
+    engine_settle_tolerance: float = _p(
+        0.005, "1", "Allowed spread of the engine speed in the window, relative", 0.0, 1.0
     )
     min_speed_ratio: float = _p(0.1, "1", "Least speed ratio for a complete start", 0.0, 10.0)
     overlap: float = _p(0.1, "s", "Delay from c1_engage to c0_release", 0.0, 10.0)
@@ -191,7 +209,18 @@ def default_controller_params() -> ControllerParams:
 
 
 def params_to_flat(p: ControllerParams) -> dict[str, float | int]:
-    """Return ``{"<group>_<field>": value}``; the lookup mode as its int code."""
+    """Return the flat FMU parameters of a parameter set.
+
+    Parameters
+    ----------
+    p : ControllerParams
+
+    Returns
+    -------
+    dict of str to float or int
+        ``{"<group>_<field>": value}`` (units in the field metadata); the lookup
+        mode as its int code.
+    """
     flat: dict[str, float | int] = {}
     for g in dataclasses.fields(p):
         group = getattr(p, g.name)
@@ -202,7 +231,18 @@ def params_to_flat(p: ControllerParams) -> dict[str, float | int]:
 
 
 def params_from_flat(flat: dict[str, float | int | str]) -> ControllerParams:
-    """Build parameters from flat names; missing names keep their defaults.
+    """Build parameters from flat FMU names.
+
+    Missing names keep their defaults.
+
+    Parameters
+    ----------
+    flat : dict of str to float, int or str
+        ``{"<group>_<field>": value}``; the lookup mode also by name.
+
+    Returns
+    -------
+    ControllerParams
 
     Raises
     ------

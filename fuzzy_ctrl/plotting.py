@@ -2,6 +2,7 @@
 
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -9,11 +10,19 @@ from fuzzy_ctrl.intention import intention_fis
 from fuzzy_ctrl.query_table import surface
 from fuzzy_ctrl.rate import rate_fis
 
+if TYPE_CHECKING:  # fuzzy_ctrl never imports matplotlib at run time
+    from matplotlib.figure import Figure
+
 __all__ = ["main", "plot_surfaces", "surface_data"]
 
 
 def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Return the control surfaces of both fuzzy systems.
+
+    Parameters
+    ----------
+    n : int, >= 2
+        Grid points per input.
 
     Returns
     -------
@@ -24,7 +33,7 @@ def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndar
     return {"intention": surface(intention_fis(), n), "rate": surface(rate_fis(), n)}
 
 
-def plot_surfaces(fig, n: int = 41) -> None:
+def plot_surfaces(fig: "Figure", n: int = 41) -> None:
     """Draw both control surfaces as 3-D plots on a matplotlib figure.
 
     fuzzy_ctrl never imports matplotlib: the caller makes the figure.
@@ -51,10 +60,20 @@ def plot_surfaces(fig, n: int = 41) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Write the surfaces figure to the PNG path given as the one argument.
+    """Write the surfaces figure to a PNG file.
 
     The documentation script ``python -m fuzzy_ctrl.plotting OUT.png``; the only
     place matplotlib is imported, and only when this runs.
+
+    Parameters
+    ----------
+    argv : sequence of str or None
+        One argument, the PNG path; None: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit code: 0, or 2 for a usage error.
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) != 1:

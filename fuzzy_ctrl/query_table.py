@@ -20,7 +20,7 @@ def _integer_points(low: float, high: float, name: str) -> np.ndarray:
 def query_table(
     fis: MamdaniFis, centroid: str = "exact", n_points: int = MATLAB_POINTS
 ) -> np.ndarray:
-    """Evaluate a two-input FIS at every integer point of its input ranges.
+    """Evaluate a two-input FIS at every integer input point.
 
     Parameters
     ----------
@@ -48,6 +48,15 @@ def surface(
     fis: MamdaniFis, n: int = 41, centroid: str = "exact"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return the control surface of a two-input FIS on an n x n grid.
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+        Two inputs.
+    n : int, >= 2
+        Grid points per input, evenly spaced over its range.
+    centroid : {"exact", "discrete"}
+        As :meth:`MamdaniFis.evaluate`.
 
     Returns
     -------
@@ -114,7 +123,20 @@ class QueryTable:
         self._jmax = values.shape[1] - 1
 
     def nearest(self, x1: float, x2: float) -> float:
-        """Return the entry at the nearest integer inputs (ties round up, clamped)."""
+        """Return the entry at the nearest integer inputs.
+
+        Ties round up; inputs outside the table are clamped to its edge.
+
+        Parameters
+        ----------
+        x1, x2 : float
+            Row and column input (for the rate FIS: I [1] and E [1]).
+
+        Returns
+        -------
+        float
+            Table entry (output-universe units).
+        """
         i = math.floor(x1 - self.row_start + 0.5)
         j = math.floor(x2 - self.col_start + 0.5)
         i = 0 if i < 0 else (self._imax if i > self._imax else i)
@@ -122,7 +144,20 @@ class QueryTable:
         return self.rows[i][j]
 
     def bilinear(self, x1: float, x2: float) -> float:
-        """Return the bilinear interpolation of the table (inputs clamped)."""
+        """Return the bilinear interpolation of the table.
+
+        Inputs outside the table are clamped to its edge.
+
+        Parameters
+        ----------
+        x1, x2 : float
+            Row and column input (for the rate FIS: I [1] and E [1]).
+
+        Returns
+        -------
+        float
+            Interpolated value (output-universe units).
+        """
         u = x1 - self.row_start
         v = x2 - self.col_start
         u = 0.0 if u < 0.0 else (self._imax if u > self._imax else u)

@@ -99,7 +99,21 @@ def parse_rule(
 def format_rule(
     rule: Rule, inputs: tuple[LinguisticVariable, ...], output: LinguisticVariable
 ) -> str:
-    """Return the text form of ``rule`` (inverse of :func:`parse_rule`)."""
+    """Return the text form of a rule.
+
+    The inverse of :func:`parse_rule`.
+
+    Parameters
+    ----------
+    rule : Rule
+    inputs : tuple of LinguisticVariable
+    output : LinguisticVariable
+
+    Returns
+    -------
+    str
+        ``"if I is VS and E is S then U is VS [with w]"``.
+    """
     clauses = []
     for var, code in zip(inputs, rule.antecedent, strict=True):
         if code:

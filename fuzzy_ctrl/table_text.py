@@ -13,7 +13,7 @@ TABLE_FORMATS = ("text", "csv", "fis", "fcl")
 
 
 def table_text(fmt: str = "text", centroid: str = "exact") -> str:
-    """Return the rate controller's query table or its definition as text.
+    """Return the query table or the FIS definition as text.
 
     Parameters
     ----------
@@ -22,6 +22,11 @@ def table_text(fmt: str = "text", centroid: str = "exact") -> str:
         0..10), CSV, MATLAB ``.fis`` or IEC 61131-7 FCL.
     centroid : {"exact", "discrete"}
         Centroid of the table (``"discrete"``: MATLAB's 101 points).
+
+    Returns
+    -------
+    str
+        The text (ends with a newline).
     """
     if fmt not in TABLE_FORMATS:
         raise ControllerError(f"table format must be one of {list(TABLE_FORMATS)}, got {fmt!r}")

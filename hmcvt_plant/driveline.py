@@ -6,20 +6,43 @@ __all__ = ["motor_shaft_inertia", "resistance_torque", "vehicle_speed_per_motor_
 
 
 def motor_shaft_inertia(motor_inertia_kgm2: float, d: DrivelineParams, v: VehicleParams) -> float:
-    """Return J_eq = J_m + (J_o + m r^2 / (i_f^2 eta)) / i^2 [kg*m^2].
+    """Return the inertia J_eq referred to the motor shaft.
 
-    The vehicle mass is referred through the final drive with its efficiency (the
-    driveline carries ``(F + m a) r / (i_f eta)``), then with J_o through i.
+    J_eq = J_m + (J_o + m r^2 / (i_f^2 eta)) / i^2: the vehicle mass is referred through
+    the final drive with its efficiency (the driveline carries ``(F + m a) r / (i_f eta)``),
+    then with J_o through i.
+
+    Parameters
+    ----------
+    motor_inertia_kgm2 : float, >= 0
+        Motor rotor inertia J_m [kg*m^2].
+    d : DrivelineParams
+    v : VehicleParams
+
+    Returns
+    -------
+    float
+        J_eq [kg*m^2].
     """
     j_out = d.output_inertia + v.mass * v.wheel_radius**2 / (d.final_drive_ratio**2 * d.efficiency)
     return motor_inertia_kgm2 + j_out / d.gear_ratio**2
 
 
 def resistance_torque(d: DrivelineParams, v: VehicleParams) -> float:
-    """Return the Coulomb-type load torque at the motor shaft [N*m].
+    """Return the Coulomb-type load torque at the motor shaft.
 
     ((f_r m g + F_drawbar) r / (i_f eta) + T_bench) / i. It opposes motion when
     moving and holds the vehicle up to this value at standstill (no rolling back).
+
+    Parameters
+    ----------
+    d : DrivelineParams
+    v : VehicleParams
+
+    Returns
+    -------
+    float
+        Load torque T_R [N*m], >= 0.
     """
     force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
     t_out = force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) + v.bench_torque
@@ -27,5 +50,16 @@ def resistance_torque(d: DrivelineParams, v: VehicleParams) -> float:
 
 
 def vehicle_speed_per_motor_speed(d: DrivelineParams, v: VehicleParams) -> float:
-    """Return dv/dw_m = r / (i * i_f) [m/rad]."""
+    """Return dv/dw_m = r / (i * i_f).
+
+    Parameters
+    ----------
+    d : DrivelineParams
+    v : VehicleParams
+
+    Returns
+    -------
+    float
+        Vehicle speed per motor speed [m/rad].
+    """
     return v.wheel_radius / (d.gear_ratio * d.final_drive_ratio)

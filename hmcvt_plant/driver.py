@@ -123,7 +123,17 @@ def default_pedal_params() -> PedalParams:
 
 
 def pedal_params_to_flat(p: PedalParams) -> dict[str, float | int]:
-    """Return the flat FMU parameters (`pwl_time_1` ... for the tables)."""
+    """Return the flat FMU parameters of a pedal profile.
+
+    Parameters
+    ----------
+    p : PedalParams
+
+    Returns
+    -------
+    dict of str to float or int
+        Field names; the tables as ``pwl_time_1`` ... ``pwl_opening_8`` ([s], [1]).
+    """
     flat: dict[str, float | int] = {}
     for f in fields(p):
         value = getattr(p, f.name)
@@ -136,6 +146,15 @@ def pedal_params_to_flat(p: PedalParams) -> dict[str, float | int]:
 
 def pedal_params_from_flat(flat: Mapping[str, float | int]) -> PedalParams:
     """Return validated PedalParams from flat FMU parameters.
+
+    Parameters
+    ----------
+    flat : mapping of str to float or int
+        Every name of :func:`pedal_params_to_flat`, times [s], openings [1].
+
+    Returns
+    -------
+    PedalParams
 
     Raises
     ------
@@ -182,7 +201,18 @@ class PedalProfile:
         self._time_s = self.start_time_s
 
     def value(self, t_s: ArrayLike) -> float | np.ndarray:
-        """Return the pedal opening [1] at time(s) `t_s` [s]."""
+        """Return the pedal opening at one or more times.
+
+        Parameters
+        ----------
+        t_s : float or array_like
+            Time(s) [s].
+
+        Returns
+        -------
+        float or ndarray
+            Opening within [0, 1], the shape of ``t_s``.
+        """
         p, t = self.params, np.asarray(t_s, dtype=float)
         if p.profile == STEP:
             y = np.where(t >= p.step_time, p.step_opening, p.initial_opening)
@@ -201,7 +231,17 @@ class PedalProfile:
         self._time_s = self.start_time_s
 
     def step(self, t_s: float, h_s: float, inputs: Mapping[str, float] | None = None) -> None:
-        """Advance from `t_s` to `t_s + h_s` [s]; the profile has no inputs."""
+        """Advance from ``t_s`` to ``t_s + h_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            Step start [s].
+        h_s : float, >= 0
+            Step size [s].
+        inputs : mapping or None
+            Must be empty: the profile has no inputs.
+        """
         if inputs:
             raise ParameterError(f"PedalProfile has no inputs, got {sorted(inputs)}")
         _check("t_s", t_s, {"unit": "s"}, float)
@@ -217,6 +257,12 @@ class PedalProfile:
         return {"time_s": self._time_s}
 
     def set_state(self, state: Mapping[str, float]) -> None:
-        """Restore a state from `get_state`."""
+        """Restore a state from :meth:`get_state`.
+
+        Parameters
+        ----------
+        state : mapping
+            ``{"time_s": time [s]}``.
+        """
         _check("time_s", state["time_s"], {"unit": "s"}, float)
         self._time_s = float(state["time_s"])

@@ -37,7 +37,9 @@ def full_load_torque(speed_rad_s: float, e: EngineParams) -> float:
 
 
 def target_speed(pedal_frac: float, e: EngineParams) -> float:
-    """Return the governor target speed n_t = idle + pedal * (high idle - idle).
+    """Return the governor target speed set by the pedal.
+
+    n_t = idle + pedal * (high idle - idle).
 
     Parameters
     ----------
@@ -81,7 +83,7 @@ def governor_torque(
 
 
 def no_load_speed(pedal_frac: float, e: EngineParams, g: GovernorParams) -> float:
-    """Return the governed speed at which the engine carries only its accessories.
+    """Return the governed speed carrying only the accessories.
 
     Solves ``governor_torque(w) = accessory_torque`` by fixed-point iteration (a
     contraction: the full-load torque varies slowly with speed).

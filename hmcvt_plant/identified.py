@@ -21,7 +21,9 @@ EQ9_DENOMINATOR = (0.00072, 0.01341, 0.16653, 1.0)
 
 
 def eq9_factors() -> tuple[float, float, float]:
-    """Return (T, a, b) with den = (T s + 1)(a s^2 + b s + 1) from the roots of eq. 9.
+    """Return the factors (T, a, b) of the eq. 9 denominator.
+
+    den = (T s + 1)(a s^2 + b s + 1), from the roots of eq. 9.
 
     Returns
     -------
@@ -36,10 +38,16 @@ def eq9_factors() -> tuple[float, float, float]:
 
 
 def eq9_state_space() -> tuple[np.ndarray, np.ndarray]:
-    """Return (A, B) of eq. 9 with states (sigma, eps, d eps/dt), input sigma_cmd.
+    """Return the state-space matrices (A, B) of eq. 9.
 
-    sigma follows the actuator lag 1/(T s + 1); eps follows
-    a eps'' + b eps' + eps = K sigma, so eps/sigma_cmd is eq. 9.
+    States (sigma [1], eps [1], d eps/dt [1/s]), input sigma_cmd [1]. sigma follows the
+    actuator lag 1/(T s + 1); eps follows a eps'' + b eps' + eps = K sigma, so
+    eps/sigma_cmd is eq. 9.
+
+    Returns
+    -------
+    tuple of ndarray
+        A, shape (3, 3) [1/s]; B, shape (3,) [1/s].
     """
     t_act, a, b = eq9_factors()
     a_mat = np.array([[-1.0 / t_act, 0.0, 0.0], [0.0, 0.0, 1.0], [EQ9_GAIN / a, -1.0 / a, -b / a]])
@@ -57,7 +65,9 @@ _PADE_C = [
 
 
 def expm(a: np.ndarray) -> np.ndarray:
-    """Return the matrix exponential by scaling and squaring with a (6, 6) Pade.
+    """Return the matrix exponential of ``a``.
+
+    Scaling and squaring with a (6, 6) Pade approximant (numpy only).
 
     The matrix is scaled by 2**-s so that its infinity norm is at most 0.5, where
     the (6, 6) Pade error is below 1e-16; then squared s times.
@@ -90,7 +100,9 @@ def expm(a: np.ndarray) -> np.ndarray:
 
 
 def zoh_discretize(a: np.ndarray, b: np.ndarray, h_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Return (Phi, Gamma) of x[k+1] = Phi x[k] + Gamma u[k] for a held input.
+    """Return the zero-order-hold discretization (Phi, Gamma).
+
+    x[k+1] = Phi x[k] + Gamma u[k] for an input held over the step.
 
     Uses the augmented matrix exp([[A, B], [0, 0]] h) = [[Phi, Gamma], [0, I]].
 
@@ -100,6 +112,11 @@ def zoh_discretize(a: np.ndarray, b: np.ndarray, h_s: float) -> tuple[np.ndarray
     b : ndarray, shape (n,) or (n, m)
     h_s : float, > 0
         Step size [s].
+
+    Returns
+    -------
+    tuple of ndarray
+        Phi, shape (n, n); Gamma, the shape of ``b``.
     """
     b2 = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
     n, m = b2.shape

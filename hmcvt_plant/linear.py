@@ -22,12 +22,17 @@ __all__ = [
 
 
 def analytic_g1(p: PlantParams) -> tuple[float, float, float, float]:
-    """Return (m1, A, B, C) of G1(s) = m1 / (A s^2 + B s + C), sigma to eps.
+    """Return the coefficients (m1, A, B, C) of G1(s), sigma to eps.
 
-    Consistent derivation on the motor shaft (docs/plant.md), engine speed, charge
-    pressure and load held constant, dp > 0 and w_m > 0:
+    G1(s) = m1 / (A s^2 + B s + C). Consistent derivation on the motor shaft
+    (docs/plant.md), engine speed, charge pressure and load held constant, dp > 0 and
+    w_m > 0:
     m1 = (1 - C_f) q_m q_pmax / (i4 i), A = J_eq V0/beta_e,
     B = J_eq C_t + f_m V0/beta_e, C = f_m C_t + (1 - C_f) q_m^2.
+
+    Parameters
+    ----------
+    p : PlantParams
 
     Returns
     -------
@@ -45,10 +50,20 @@ def analytic_g1(p: PlantParams) -> tuple[float, float, float, float]:
 
 
 def paper_printed_g1(p: PlantParams) -> tuple[float, float, float, float]:
-    """Return (m1, A, B, C) exactly as printed in the paper (eq. 2 mixing shafts).
+    """Return (m1, A, B, C) of G1 exactly as printed in the paper.
 
-    With J_o the output-shaft inertia of the load (vehicle and wheels referred to the
-    output shaft) and C_t the laminar leakage only, as printed.
+    The printed eq. 2 mixes the shafts; here J_o is the output-shaft inertia of the load
+    (vehicle and wheels referred to the output shaft) and C_t the laminar leakage only,
+    as printed.
+
+    Parameters
+    ----------
+    p : PlantParams
+
+    Returns
+    -------
+    tuple of float
+        m1, A, B, C in SI, for comparison with :func:`analytic_g1`.
     """
     c = ModelConstants.from_params(p)
     h, d = p.hydraulic, p.driveline
@@ -66,10 +81,20 @@ def paper_printed_g1(p: PlantParams) -> tuple[float, float, float, float]:
 
 
 def analytic_transfer(p: PlantParams) -> tuple[np.ndarray, np.ndarray]:
-    """Return (num, den) of G(s) = G1(s) G2(s), den normalised to a constant term of 1.
+    """Return (num, den) of G(s) = G1(s) G2(s), like eq. 9.
 
-    G2(s) = 1 / (T s + 1) is the displacement actuator. Coefficients highest power
-    first, as for ``scipy.signal.TransferFunction``.
+    G2(s) = 1 / (T s + 1) is the displacement actuator. den is normalised to a
+    constant term of 1; coefficients highest power first, as for
+    ``scipy.signal.TransferFunction``.
+
+    Parameters
+    ----------
+    p : PlantParams
+
+    Returns
+    -------
+    tuple of ndarray
+        num, shape (1,) [1]; den, shape (4,) [s^3, s^2, s, 1].
     """
     m1, a, b, cc = analytic_g1(p)
     t_act = p.hydraulic.actuator_time_constant
@@ -78,9 +103,22 @@ def analytic_transfer(p: PlantParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 def operating_point(p: PlantParams, pedal_frac: float, sigma_frac: float) -> list[float]:
-    """Return the steady moving state (w_e, T_e, sigma, dp, w_m) at a pedal and sigma.
+    """Return the steady moving state at a pedal and sigma.
 
     Newton iteration on the five steady-state equations (numerical Jacobian).
+
+    Parameters
+    ----------
+    p : PlantParams
+    pedal_frac : float within [0, 1]
+        Accelerator pedal opening.
+    sigma_frac : float within [0, 1]
+        Pump displacement ratio (held: sigma_cmd = sigma).
+
+    Returns
+    -------
+    list of 5 float
+        (w_e [rad/s], T_e [N*m], sigma [1], dp [Pa], w_m [rad/s]).
 
     Raises
     ------
@@ -126,7 +164,7 @@ def linearize(
     u_op: tuple[float, float],
     hold_engine_speed: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Return (A, B, C, D) of the moving physical model by central differences.
+    """Return (A, B, C, D) of the moving model by central differences.
 
     Input sigma_cmd, output eps = w_m / (i w_e).
 
@@ -175,9 +213,21 @@ def _poles_gain(den: np.ndarray, num0: float) -> tuple[np.ndarray, float]:
 
 
 def compare_with_eq9(p: PlantParams) -> dict[str, object]:
-    """Return the analytic G(s) next to eq. 9: coefficients, poles, w_n, zeta, DC gain.
+    """Return the analytic G(s) next to eq. 9.
 
-    Relative errors are ``model / eq9 - 1``; pole errors are |p - p_eq9| / |p_eq9|.
+    Coefficients, poles, w_n, zeta and DC gain of both. Relative errors are
+    ``model / eq9 - 1``; pole errors are |p - p_eq9| / |p_eq9|.
+
+    Parameters
+    ----------
+    p : PlantParams
+
+    Returns
+    -------
+    dict
+        ``den``, ``den_eq9``, ``den_rel_err`` (lists), ``poles``, ``poles_eq9`` [1/s],
+        ``pole_rel_err``, ``dc_gain``, ``dc_gain_eq9``, ``dc_gain_rel_err`` [1],
+        ``omega_n``, ``omega_n_eq9`` [rad/s], ``zeta``, ``zeta_eq9`` [1].
     """
     num, den = analytic_transfer(p)
     ref = np.asarray(EQ9_DENOMINATOR)
@@ -204,7 +254,19 @@ def compare_with_eq9(p: PlantParams) -> dict[str, object]:
 
 
 def eq9_comparison_table(p: PlantParams) -> str:
-    """Return the analytic-model vs eq. 9 comparison as a Markdown table."""
+    """Return the model vs eq. 9 comparison as a Markdown table.
+
+    docs/plant.md section 4 holds this text (a test checks it).
+
+    Parameters
+    ----------
+    p : PlantParams
+
+    Returns
+    -------
+    str
+        Markdown table, one row per coefficient, pole, w_n, zeta and DC gain.
+    """
     r = compare_with_eq9(p)
     rows = ["| quantity | model | eq. 9 | model / eq. 9 - 1 |", "|---|---|---|---|"]
     for k, name in enumerate(("s^3", "s^2", "s^1")):

@@ -67,7 +67,16 @@ class ModelConstants:
 
     @classmethod
     def from_params(cls, p: PlantParams) -> "ModelConstants":
-        """Return the constants for parameter set ``p``."""
+        """Return the constants for a parameter set.
+
+        Parameters
+        ----------
+        p : PlantParams
+
+        Returns
+        -------
+        ModelConstants
+        """
         return cls(
             p=p,
             capacitance=hydraulics.capacitance(p.hydraulic),
@@ -123,9 +132,20 @@ def derivatives(
 
 
 def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
-    """Return (1 - C_f) q_m |dp| - load torque at the motor shaft [N*m].
+    """Return the breakaway surplus torque at the motor shaft.
 
-    A stuck vehicle breaks away when this becomes positive.
+    (1 - C_f) q_m |dp| - T_R; a stuck vehicle breaks away when it becomes positive.
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        State, see STATE_NAMES (only dp [Pa] is used).
+    c : ModelConstants
+
+    Returns
+    -------
+    float
+        Surplus [N*m].
     """
     h = c.p.hydraulic
     return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
@@ -134,9 +154,26 @@ def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
 def rk4_step(
     x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, h_s: float
 ) -> tuple[float, ...]:
-    """Return the state after one classical Runge-Kutta (RK4) step of ``h_s`` [s].
+    """Return the state after one classical Runge-Kutta (RK4) step.
 
     |dp| is projected onto the relief limit afterwards (the ideal relief valve).
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        State at the start, see STATE_NAMES (SI).
+    u : tuple of 2 float
+        (pedal [1], sigma_cmd [1]), held over the step.
+    c : ModelConstants
+    mode : {0, 1, -1}
+        Motion mode (stuck, forward, backward), fixed over the step.
+    h_s : float, > 0
+        Step [s].
+
+    Returns
+    -------
+    tuple of 5 float
+        State at the end (SI).
     """
     k1 = derivatives(0.0, x, u, c, mode)
     x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
@@ -240,7 +277,14 @@ class Plant:
         self._started = False
 
     def get_state(self) -> dict[str, Any]:
-        """Return the complete state as plain floats, ints, bools and lists."""
+        """Return the complete state as plain, picklable values.
+
+        Returns
+        -------
+        dict
+            ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list [1]),
+            ``started``: floats, ints, bools and lists only.
+        """
         return {
             "model": self.model,
             "time": self._time,
@@ -251,7 +295,14 @@ class Plant:
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state from :meth:`get_state` (bit-identical continuation).
+        """Restore a state from :meth:`get_state` exactly.
+
+        The continuation is bit-identical.
+
+        Parameters
+        ----------
+        state : dict
+            As returned by :meth:`get_state`.
 
         Raises
         ------
@@ -291,7 +342,7 @@ class Plant:
         return value
 
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
-        """Advance from ``t_s`` to ``t_s + h_s`` with inputs held over the step.
+        """Advance from ``t_s`` to ``t_s + h_s``, inputs held.
 
         Parameters
         ----------
@@ -391,7 +442,13 @@ class Plant:
 
     # ------------------------------------------------------------------ outputs
     def outputs(self) -> dict[str, float]:
-        """Return the outputs at the end of the last step (names of OUTPUT_UNITS, SI)."""
+        """Return the outputs at the end of the last step.
+
+        Returns
+        -------
+        dict of str to float
+            Keys and units of OUTPUT_UNITS (SI), docs/conventions.md.
+        """
         if self.model == "physical":
             return self._outputs_physical()
         return self._outputs_identified()
@@ -466,7 +523,7 @@ class Plant:
         }
 
     def diagnostics(self) -> dict[str, float]:
-        """Return internal quantities of the physical model that are not FMU outputs.
+        """Return internal quantities that are not FMU outputs.
 
         Keys: ``relief_flow`` [m^3/s], ``line_pressure_a``, ``line_pressure_b`` [Pa],
         ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``

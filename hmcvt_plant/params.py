@@ -233,12 +233,29 @@ class PlantParams:
 
 
 def default_params() -> PlantParams:
-    """Return the default (calibrated) parameter set; see docs/plant.md."""
+    """Return the default (calibrated) parameter set.
+
+    Values and their sources: docs/plant.md section 8.
+
+    Returns
+    -------
+    PlantParams
+    """
     return PlantParams()
 
 
 def params_to_flat(p: PlantParams) -> dict[str, float]:
-    """Return the flat FMU parameter dict ``{"<group>_<field>": value}`` (SI)."""
+    """Return the flat FMU parameters of a parameter set.
+
+    Parameters
+    ----------
+    p : PlantParams
+
+    Returns
+    -------
+    dict of str to float
+        ``{"<group>_<field>": value}`` in SI units (e.g. ``engine_inertia``).
+    """
     flat: dict[str, float] = {}
     for group in _GROUPS:
         obj = getattr(p, group)
@@ -248,7 +265,18 @@ def params_to_flat(p: PlantParams) -> dict[str, float]:
 
 
 def params_from_flat(flat: dict[str, float]) -> PlantParams:
-    """Build a PlantParams from flat names; missing names keep their defaults.
+    """Build a PlantParams from flat FMU parameter names.
+
+    Missing names keep their defaults.
+
+    Parameters
+    ----------
+    flat : dict of str to float
+        ``{"<group>_<field>": value}`` in SI units.
+
+    Returns
+    -------
+    PlantParams
 
     Raises
     ------
@@ -268,7 +296,13 @@ def params_from_flat(flat: dict[str, float]) -> PlantParams:
 
 
 def field_metadata() -> dict[str, dict[str, Any]]:
-    """Return ``{flat name: metadata}`` (unit, description, optional min/max)."""
+    """Return the metadata of every flat parameter name.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{flat name: {"unit", "description", optional "min", "max", "exclusive_min"}}``.
+    """
     return {
         f"{g}_{f.name}": dict(f.metadata) for g, c in _GROUPS.items() for f in dataclasses.fields(c)
     }

@@ -127,6 +127,36 @@ def test_controller_start_waits_for_settled_speed_ratio(ctrl):
     assert ctrl.outputs()["start_complete"]
 
 
+def test_controller_start_waits_for_settled_engine(ctrl):
+    """A lugging engine (falling 1 % per sample) blocks the shift; a steady one allows it."""
+    t, n_e = 0.0, 0.95 * N_T
+    while ctrl.outputs()["sigma_cmd"] < 1.0:
+        ctrl.step(t, 0.055, inputs(pedal=0.75, n_e=n_e, ratio=0.25 * ctrl.outputs()["sigma_cmd"]))
+        t += 0.055
+    for _ in range(20):
+        n_e *= 0.99  # 5.5 % over the 0.3 s window, ratio perfectly settled
+        ctrl.step(t, 0.055, inputs(pedal=0.75, n_e=n_e, ratio=0.25))
+        t += 0.055
+    assert not ctrl.outputs()["start_complete"] and not ctrl.outputs()["protection_active"]
+    for _ in range(7):
+        ctrl.step(t, 0.055, inputs(pedal=0.75, n_e=n_e, ratio=0.25))
+        t += 0.055
+    assert ctrl.outputs()["start_complete"]
+
+
+def test_controller_protection_stays_active_after_the_shift(ctrl):
+    t = run(ctrl, 0.75, 12.0)
+    assert ctrl.outputs()["c0_release"] and ctrl.outputs()["sigma_cmd"] == 1.0
+    ctrl.step(t, 0.055, inputs(pedal=0.0))  # pedal released after the shift: ignored
+    assert ctrl.outputs()["sigma_cmd"] == 1.0
+    ctrl.step(t + 0.055, 0.055, inputs(pedal=0.75, n_e=0.55 * N_T, ratio=0.25))  # lugging
+    assert ctrl.outputs()["protection_active"]
+    assert ctrl.outputs()["sigma_cmd"] == pytest.approx(1.0 - 0.1 * 0.055)
+    assert ctrl.outputs()["start_complete"] and ctrl.outputs()["c0_release"]  # flags latch
+    ctrl.step(t + 0.11, 1.1, inputs(pedal=0.75, ratio=0.25))  # recovered: back to 1
+    assert ctrl.outputs()["sigma_cmd"] == 1.0 and not ctrl.outputs()["protection_active"]
+
+
 def test_controller_no_start_while_vehicle_stands(ctrl):
     run(ctrl, 0.75, 12.0, ratio_gain=0.0)
     assert ctrl.outputs()["sigma_cmd"] == 1.0 and not ctrl.outputs()["start_complete"]

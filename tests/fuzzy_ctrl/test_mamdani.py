@@ -35,7 +35,9 @@ def test_discrete_centroid_converges_to_exact(rate, table_points):
     exact = rate.evaluate(*table_points)
     d101 = rate.evaluate(*table_points, centroid="discrete")
     fine = rate.evaluate(*table_points, centroid="discrete", n_points=40001)
-    assert 0.01 < np.max(np.abs(d101 - exact)) < 0.05
+    # docs/controller.md: max 0.036, mean 0.006 output units on the query table.
+    assert np.max(np.abs(d101 - exact)) == pytest.approx(0.036, abs=0.0005)
+    assert np.mean(np.abs(d101 - exact)) == pytest.approx(0.006, abs=0.0005)
     assert np.max(np.abs(fine - exact)) < 2e-4
 
 

@@ -28,6 +28,7 @@ FLAT_NAMES = {
     "release_sigma_rate",
     "shift_settle_window",
     "shift_settle_tolerance",
+    "shift_engine_settle_tolerance",
     "shift_min_speed_ratio",
     "shift_overlap",
 }

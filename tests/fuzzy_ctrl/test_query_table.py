@@ -1,7 +1,18 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from fuzzy_ctrl import ControllerError, QueryTable, format_table, query_table, surface
+from fuzzy_ctrl import (
+    ControllerError,
+    QueryTable,
+    format_table,
+    query_table,
+    surface,
+    table_text,
+)
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "controller.md"
 
 
 @pytest.fixture
@@ -63,3 +74,7 @@ def test_surface_grid(rate):
     x1, _, y = surface(rate, n=5)
     assert x1.shape == y.shape == (5, 5)
     assert y[2, 2] == pytest.approx(rate.evaluate(4.0, 0.0))
+
+
+def test_query_table_in_docs_is_generated_text():
+    assert table_text() in DOC.read_text()

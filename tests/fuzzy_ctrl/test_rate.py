@@ -4,13 +4,28 @@ import pytest
 from fuzzy_ctrl import query_table
 from fuzzy_ctrl.rate import RATE_TABLE, RATE_TERMS
 
+#: Paper Table 1 transcribed from PAPER.md section 4 (rows I = VS..VB, columns E = VS..VB).
+PAPER_TABLE_1 = """
+VS  VS  S   LS  LS  LS  M
+S   LS  LS  LS  LS  LS  M
+LS  M   M   M   LB  LB  LB
+M   LB  LB  B   B   B   B
+M   LB  B   VB  VB  VB  VB
+"""
+
 
 def test_rate_fis_rules_are_paper_table_1(rate):
+    paper = [line.split() for line in PAPER_TABLE_1.strip().splitlines()]
+    assert [list(row) for row in RATE_TABLE] == paper
+    assert len(rate.rules) == 35
+    seen = set()
     for rule in rate.rules:
         i, e = rule.antecedent
-        assert rate.output.terms[rule.consequent - 1].name == RATE_TABLE[i - 1][e - 1]
-    assert len(rate.rules) == 35
-    assert RATE_TABLE[4] == ("M", "LB", "B", "VB", "VB", "VB", "VB")
+        assert rule.connective == "and" and rule.weight == 1.0
+        assert rate.inputs[0].terms[i - 1].name == ("VS", "S", "M", "B", "VB")[i - 1]
+        assert rate.output.terms[rule.consequent - 1].name == paper[i - 1][e - 1]
+        seen.add((i, e))
+    assert len(seen) == 35  # every cell of the table exactly once
 
 
 def test_rate_fis_sets_are_evenly_spaced_with_shoulders(rate):

@@ -1,5 +1,7 @@
 """Tests of the analytic G1 / G and the numerical linearization against eq. 9."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.signal
@@ -16,6 +18,7 @@ from hmcvt_plant.linear import (
 )
 
 EQ9_POLES = np.roots(EQ9_DENOMINATOR)
+DOC = Path(__file__).resolve().parents[2] / "docs" / "plant.md"
 
 
 @pytest.mark.parametrize(("pedal", "sigma"), [(0.25, 0.3), (0.5, 0.6), (0.75, 1.0)])
@@ -46,7 +49,12 @@ def test_default_params_reproduce_eq9(params):
         nearest = EQ9_POLES[np.argmin(np.abs(EQ9_POLES - pole))]
         assert abs(pole - nearest) <= 0.10 * abs(nearest)
     assert abs(r["dc_gain"] / EQ9_GAIN - 1.0) <= 0.10
-    assert "| DC gain [1] |" in eq9_comparison_table(params)
+
+
+def test_eq9_comparison_table_in_docs_is_generated(params):
+    table = eq9_comparison_table(params)
+    assert "| DC gain [1] |" in table
+    assert table in DOC.read_text()
 
 
 def test_analytic_g1_has_stiffness_term_the_paper_misses(params):

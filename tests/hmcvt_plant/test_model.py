@@ -271,3 +271,33 @@ def test_plant_jerk_is_derivative_of_acceleration(params, simulate):
     t, a, j = r["time"][moving], r["vehicle_acceleration"][moving], r["vehicle_jerk"][moving]
     a_int = a[0] + np.r_[0.0, np.cumsum(0.5 * (j[1:] + j[:-1]) * np.diff(t))]
     np.testing.assert_allclose(a_int, a, rtol=0, atol=5e-3 * np.abs(a).max())
+
+
+def test_plant_check_valves_keep_both_lines_at_charge_pressure(params):
+    """Braking (sigma cut while moving) turns dp negative: the high side swaps to line B."""
+    light = dataclasses.replace(params.vehicle, drawbar_force=0.0)  # coasting, no pull
+    plant = Plant(dataclasses.replace(params, vehicle=light))
+    p_c = params.hydraulic.charge_pressure
+    seen = []
+    for k in range(800):
+        t = 0.01 * k
+        plant.step(t, 0.01, {"pedal": 0.5, "sigma_cmd": 0.5 if t < 4.0 else 0.1})
+        d, dp = plant.diagnostics(), plant.outputs()["pressure_difference"]
+        assert min(d["line_pressure_a"], d["line_pressure_b"]) == p_c
+        assert d["line_pressure_a"] - d["line_pressure_b"] == pytest.approx(dp, abs=1e-6)
+        seen.append(dp)
+    assert max(seen) > 1e6 and min(seen) < -1e6  # both lines were the high side
+    assert plant.outputs()["motor_speed"] >= 0.0
+
+
+def test_plant_bench_torque_is_the_drawbar_equivalent(params, simulate):
+    v, d = params.vehicle, params.driveline
+    bench = v.drawbar_force * v.wheel_radius / (d.final_drive_ratio * d.efficiency)
+    on_bench = dataclasses.replace(
+        params, vehicle=dataclasses.replace(v, drawbar_force=0.0, bench_torque=bench)
+    )
+    a = simulate(params, lambda t: 0.5, lambda t: min(1.0, t / 5.0), 8.0, 0.05)
+    b = simulate(on_bench, lambda t: 0.5, lambda t: min(1.0, t / 5.0), 8.0, 0.05)
+    assert a["vehicle_speed"][-1] > 1.0
+    for key in ("engine_speed", "output_speed", "pressure_difference"):
+        np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-9 * np.abs(a[key]).max())
