@@ -12,6 +12,7 @@ __all__ = [
     "engine_speed_drop",
     "first_time_at_or_above",
     "first_true_time",
+    "held_at_or_above_time",
     "peak_abs",
     "settling_time",
     "start_metrics",
@@ -57,6 +58,29 @@ def first_time_at_or_above(time_s: np.ndarray, values: np.ndarray, level: float)
     t, x = _arrays(time_s, values)
     hit = np.flatnonzero(x >= level)
     return float(t[hit[0]]) if hit.size else float("nan")
+
+
+def held_at_or_above_time(time_s: np.ndarray, values: np.ndarray, level: float) -> float:
+    """Return the sample time from which ``values >= level`` holds to the end.
+
+    Parameters
+    ----------
+    time_s : array of float
+        Sample times [s], strictly increasing.
+    values : array of float
+    level : float
+
+    Returns
+    -------
+    float
+        The time [s]: the first sample after the last one below ``level``; nan if the
+        last sample is below ``level``.
+    """
+    t, x = _arrays(time_s, values)
+    below = np.flatnonzero(x < level)
+    if below.size == 0:
+        return float(t[0])
+    return float(t[below[-1] + 1]) if below[-1] < t.size - 1 else float("nan")
 
 
 def first_true_time(time_s: np.ndarray, flags: np.ndarray) -> float:
@@ -117,8 +141,10 @@ def start_time(
 ) -> float:
     """Return the start time, measured from the pedal step.
 
-    Start time = the later of (``sigma_cmd`` reaches 1) and (the speed ratio enters
-    and stays within ``band_frac`` of its final value), minus the pedal step instant.
+    Start time = the later of (``sigma_cmd`` reaches 1 and stays there) and (the speed
+    ratio enters and stays within ``band_frac`` of its final value), minus the pedal
+    step instant. A start whose command is backed off below 1 again (stall protection)
+    counts only from its last return to 1.
 
     Parameters
     ----------
@@ -139,13 +165,13 @@ def start_time(
     Returns
     -------
     float
-        Start time [s], or nan if sigma_cmd never reaches 1 or the run is too short.
+        Start time [s], or nan if sigma_cmd is below 1 at the end or the run is too short.
     """
     t, _ = _arrays(time_s, sigma_cmd)
     after = t >= pedal_step_time_s
     if not after.any():
         return float("nan")
-    t_sigma = first_time_at_or_above(t[after], np.asarray(sigma_cmd)[after], _SIGMA_FULL)
+    t_sigma = held_at_or_above_time(t[after], np.asarray(sigma_cmd)[after], _SIGMA_FULL)
     t_ratio = settling_time(t[after], np.asarray(speed_ratio)[after], band_frac)
     instant = max(t_sigma, t_ratio)
     if not np.isfinite(instant) or t[-1] - instant < min_hold_s:

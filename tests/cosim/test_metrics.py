@@ -66,6 +66,15 @@ def test_start_time_is_later_of_sigma_and_ratio():
     assert start_time(t, sigma, early_ratio, t_step) == pytest.approx(10.0, abs=1e-9)
 
 
+def test_start_time_counts_from_the_last_return_of_sigma_to_one():
+    t = np.linspace(0.0, 30.0, 3001)
+    sigma = np.clip(t / 5.0, 0.0, 1.0)
+    sigma[(t > 8.0) & (t < 12.0)] = 0.9  # backed off by the stall protection, back at 12 s
+    assert start_time(t, sigma, np.full_like(t, 0.2), 0.0) == pytest.approx(12.0, abs=1e-9)
+    sigma[t >= 12.0] = 0.9  # never back at 1: no start
+    assert math.isnan(start_time(t, sigma, np.full_like(t, 0.2), 0.0))
+
+
 def test_start_time_nan_when_sigma_never_full_or_run_too_short():
     t = np.linspace(0.0, 10.0, 101)
     assert math.isnan(start_time(t, np.full_like(t, 0.5), np.ones_like(t), 0.0))

@@ -157,6 +157,7 @@ def test_robustness_default_protection_prevents_stall(pedal, drawbar_factor):
         assert r["protection_share"] == 0.0
     else:  # no shift; the protection holds sigma_cmd below the HM0 end, engine running
         assert math.isnan(r["c0_release_time_s"])
+        assert math.isnan(r["start_time_s"])  # no start: sigma_cmd does not stay at 1
         assert r["protection_share"] > 0.1
 
 
