@@ -5,7 +5,9 @@ times (``tests/fmus/test_reload.py`` covers the loading itself); only the test o
 script and the worker test start other processes.
 """
 
+import contextlib
 import importlib.util
+import io
 import json
 import subprocess
 import sys
@@ -22,7 +24,8 @@ from cosim.study import PAPER_RESULTS, StudySettings, run_study
 
 pytestmark = pytest.mark.integration
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
 
 
 def _example(name: str) -> ModuleType:
@@ -43,14 +46,22 @@ def fmu_dir(built_fmus) -> Path:
 
 @pytest.fixture(scope="module")
 def study(fmu_dir, tmp_path_factory):
-    """``hmcvt simulate`` with the defaults: (results folder, metrics.json rows)."""
+    """``hmcvt simulate`` with the defaults: (results folder, metrics.json rows, stdout)."""
     out = tmp_path_factory.mktemp("results")
-    assert main(["simulate", "--fmu-dir", str(fmu_dir), "--out", str(out)]) == 0
-    return out, json.loads((out / "metrics.json").read_text())
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["simulate", "--fmu-dir", str(fmu_dir), "--out", str(out)]) == 0
+    return out, json.loads((out / "metrics.json").read_text()), printed.getvalue()
+
+
+def test_study_table_in_readme_is_what_simulate_prints(study):
+    table = study[2].split("\n(")[0].strip("\n")
+    assert table.count("\n") == 4  # two header lines, three pedals
+    assert table in (ROOT / "README.md").read_text()
 
 
 def test_study_reproduces_paper_within_15_percent(study):
-    _, rows = study
+    _, rows, _ = study
     assert [r["pedal"] for r in rows] == [0.25, 0.5, 0.75]
     for row in rows:
         paper_time, paper_drop = PAPER_RESULTS[row["pedal"]]
@@ -63,7 +74,7 @@ def test_study_reproduces_paper_within_15_percent(study):
 
 
 def test_study_start_quality_metrics_are_plausible(study):
-    _, rows = study
+    _, rows, _ = study
     for row in rows:
         assert 0 < row["max_jerk_mps3"] < 17.64  # below the Chinese-practice limit
         assert 0 < row["max_pressure_difference_mpa"] <= 42.0 + 1e-6  # relief pressure
@@ -72,7 +83,7 @@ def test_study_start_quality_metrics_are_plausible(study):
 
 
 def test_study_writes_fmpy_csv_and_figures(study):
-    out, _ = study
+    out, _, _ = study
     for pedal in (25, 50, 75):
         path = out / f"start_pedal{pedal}.csv"
         header = path.read_text().split("\n", 1)[0]

@@ -12,7 +12,8 @@ from fuzzy_ctrl import (
     table_text,
 )
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "controller.md"
+ROOT = Path(__file__).resolve().parents[2]
+DOC = ROOT / "docs" / "controller.md"
 
 
 @pytest.fixture
@@ -76,5 +77,6 @@ def test_surface_grid(rate):
     assert y[2, 2] == pytest.approx(rate.evaluate(4.0, 0.0))
 
 
-def test_query_table_in_docs_is_generated_text():
-    assert table_text() in DOC.read_text()
+@pytest.mark.parametrize("doc", [DOC, ROOT / "README.md"], ids=lambda p: p.name)
+def test_query_table_in_docs_is_generated_text(doc):
+    assert table_text() in doc.read_text()

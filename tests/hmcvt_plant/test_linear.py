@@ -51,10 +51,11 @@ def test_default_params_reproduce_eq9(params):
     assert abs(r["dc_gain"] / EQ9_GAIN - 1.0) <= 0.10
 
 
-def test_eq9_comparison_table_in_docs_is_generated(params):
+@pytest.mark.parametrize("doc", [DOC, DOC.parents[1] / "README.md"], ids=lambda p: p.name)
+def test_eq9_comparison_table_in_docs_is_generated(params, doc):
     table = eq9_comparison_table(params)
     assert "| DC gain [1] |" in table
-    assert table in DOC.read_text()
+    assert table in doc.read_text()
 
 
 def test_analytic_g1_has_stiffness_term_the_paper_misses(params):

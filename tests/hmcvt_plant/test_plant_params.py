@@ -2,6 +2,8 @@
 
 import dataclasses
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -88,3 +90,15 @@ def test_units_known_values():
     assert units.m3_rad_to_cc_rev(units.cc_rev_to_m3_rad(75.0)) == pytest.approx(75.0)
     assert units.kmh_to_m_s(36.0) == pytest.approx(10.0)
     assert units.m_s_to_kmh(10.0) == pytest.approx(36.0)
+
+
+def test_params_every_default_is_documented_in_readme(params):
+    """README's parameter table names every FMU parameter (rows may join ``a / b`` names)."""
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme.split("### Parameters and their sources")[1].split("\n## ")[0]
+    documented = set()
+    for cell in re.findall(r"^\| ([a-z_0-9 /]+) \|", section, re.MULTILINE):
+        first, *rest = (name.strip() for name in cell.split("/"))
+        group = first.split("_")[0]
+        documented |= {first} | {f"{group}_{name}" for name in rest}
+    assert set(params_to_flat(params)) <= documented
