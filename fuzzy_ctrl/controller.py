@@ -1,6 +1,8 @@
 """Sampled fuzzy start controller: pedal and engine speed to sigma_cmd."""
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis
@@ -23,24 +25,28 @@ OUTPUT_NAMES = (
     "c1_engage",
     "protection_active",
 )
-_STATE_KEYS = (
-    "next_sample",
-    "pedal_filtered",
-    "filter_ready",
-    "sigma_cmd",
-    "sigma_rate",
-    "intention",
-    "speed_deviation",
-    "hold",
-    "backoff",
-    "released",
-    "start_complete",
-    "c0_release",
-    "c1_engage",
-    "overlap_samples",
-    "ratio_window",
-    "engine_window",
+#: State after :meth:`StartController.reset`; its keys are the keys of the state.
+_INITIAL_STATE = MappingProxyType(
+    {
+        "next_sample": 0,
+        "pedal_filtered": 0.0,
+        "filter_ready": False,
+        "sigma_cmd": 0.0,
+        "sigma_rate": 0.0,
+        "intention": 0.0,
+        "speed_deviation": 0.0,
+        "hold": False,
+        "backoff": False,
+        "released": False,
+        "start_complete": False,
+        "c0_release": False,
+        "c1_engage": False,
+        "overlap_samples": 0,
+        "ratio_window": (),
+        "engine_window": (),
+    }
 )
+_WINDOWS = ("ratio_window", "engine_window")
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
 
@@ -84,30 +90,19 @@ class StartController:
 
     def reset(self) -> None:
         """Return to the initial state: sigma_cmd = 0, no sample taken."""
-        self._s = {
-            "next_sample": 0,
-            "pedal_filtered": 0.0,
-            "filter_ready": False,
-            "sigma_cmd": 0.0,
-            "sigma_rate": 0.0,
-            "intention": 0.0,
-            "speed_deviation": 0.0,
-            "hold": False,
-            "backoff": False,
-            "released": False,
-            "start_complete": False,
-            "c0_release": False,
-            "c1_engage": False,
-            "overlap_samples": 0,
-            "ratio_window": [],
-            "engine_window": [],
-        }
+        self._restore(_INITIAL_STATE)
+
+    def _restore(self, state: Mapping) -> None:
+        """Take the values of ``state``, with private copies of the windows."""
+        self._s = {k: state[k] for k in _INITIAL_STATE}
+        for k in _WINDOWS:
+            self._s[k] = list(state[k])
 
     def get_state(self) -> dict:
         """Return the complete state (plain floats, ints, bools, lists)."""
         state = dict(self._s)
-        state["ratio_window"] = list(self._s["ratio_window"])
-        state["engine_window"] = list(self._s["engine_window"])
+        for k in _WINDOWS:
+            state[k] = list(self._s[k])
         return state
 
     def set_state(self, state: dict) -> None:
@@ -123,12 +118,10 @@ class StartController:
         ControllerError
             If a key is missing.
         """
-        missing = [k for k in _STATE_KEYS if k not in state]
+        missing = [k for k in _INITIAL_STATE if k not in state]
         if missing:
             raise ControllerError(f"controller state lacks keys {missing}")
-        self._s = {k: state[k] for k in _STATE_KEYS}
-        self._s["ratio_window"] = list(state["ratio_window"])
-        self._s["engine_window"] = list(state["engine_window"])
+        self._restore(state)
 
     def outputs(self) -> dict[str, float | bool]:
         """Return the outputs held since the last sample.

@@ -1,8 +1,8 @@
 """Driving-intention FIS: pedal opening and pedal rate to intention."""
 
 from fuzzy_ctrl.mamdani import MamdaniFis
-from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction, evenly_spaced_terms
-from fuzzy_ctrl.rate import INTENTION_RANGE, INTENTION_TERMS
+from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
+from fuzzy_ctrl.rate import intention_variable
 from fuzzy_ctrl.rules import rules_from_table
 
 __all__ = [
@@ -69,6 +69,6 @@ def intention_fis() -> MamdaniFis:
             MembershipFunction("P", "trapmf", (0.0, 1.0, 2.0, 2.0)),
         ),
     )
-    out = LinguisticVariable("I", INTENTION_RANGE, evenly_spaced_terms(INTENTION_TERMS, 0.0, 8.0))
+    out = intention_variable()
     rules = rules_from_table(INTENTION_TABLE, pedal, rate, out)
     return MamdaniFis("driving_intention", (pedal, rate), out, rules)

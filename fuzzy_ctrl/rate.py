@@ -12,6 +12,7 @@ __all__ = [
     "RATE_RANGE",
     "RATE_TABLE",
     "RATE_TERMS",
+    "intention_variable",
     "rate_fis",
 ]
 
@@ -35,6 +36,25 @@ RATE_TABLE = (
 )
 
 
+def _evenly_spaced(
+    name: str, rng: tuple[float, float], terms: tuple[str, ...]
+) -> LinguisticVariable:
+    """Return a variable of evenly spaced triangles over its whole range."""
+    return LinguisticVariable(name, rng, evenly_spaced_terms(terms, *rng))
+
+
+def intention_variable() -> LinguisticVariable:
+    """Return the driving intention ``I`` on 0..8 with the sets VS S M B VB.
+
+    Output of the intention FIS and first input of the rate FIS.
+
+    Returns
+    -------
+    LinguisticVariable
+    """
+    return _evenly_spaced("I", INTENTION_RANGE, INTENTION_TERMS)
+
+
 def rate_fis() -> MamdaniFis:
     """Return the displacement-ratio-rate controller of the paper.
 
@@ -48,7 +68,7 @@ def rate_fis() -> MamdaniFis:
     -------
     MamdaniFis
     """
-    i = LinguisticVariable("I", INTENTION_RANGE, evenly_spaced_terms(INTENTION_TERMS, 0.0, 8.0))
-    e = LinguisticVariable("E", DEVIATION_RANGE, evenly_spaced_terms(DEVIATION_TERMS, -5.0, 5.0))
-    u = LinguisticVariable("U", RATE_RANGE, evenly_spaced_terms(RATE_TERMS, 0.0, 10.0))
+    i = intention_variable()
+    e = _evenly_spaced("E", DEVIATION_RANGE, DEVIATION_TERMS)
+    u = _evenly_spaced("U", RATE_RANGE, RATE_TERMS)
     return MamdaniFis("displacement_ratio_rate", (i, e), u, rules_from_table(RATE_TABLE, i, e, u))

@@ -2,13 +2,14 @@
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.params import _par
 
 __all__ = [
     "PWL_MAX_POINTS",
@@ -23,15 +24,6 @@ __all__ = [
 PWL_MAX_POINTS = 8
 
 STEP, RAMP, PIECEWISE_LINEAR = 0, 1, 2
-
-
-def _meta(unit: str, description: str, low: float | None = None, high: float | None = None):
-    meta: dict[str, Any] = {"unit": unit, "description": description}
-    if low is not None:
-        meta["min"] = low
-    if high is not None:
-        meta["max"] = high
-    return meta
 
 
 @dataclass(frozen=True)
@@ -56,33 +48,19 @@ class PedalParams:
         openings [0, 1]; constant before the first and after the last point.
     """
 
-    profile: int = field(
-        default=RAMP, metadata=_meta("1", "Profile: 0 step, 1 ramp, 2 table", 0, 2)
+    profile: int = _par(RAMP, "1", "Profile: 0 step, 1 ramp, 2 table", 0, 2)
+    initial_opening: float = _par(0.0, "1", "Pedal opening before the step or ramp", 0.0, 1.0)
+    step_opening: float = _par(0.6, "1", "Pedal opening after the step", 0.0, 1.0)
+    step_time: float = _par(1.0, "s", "Instant of the step", 0.0)
+    ramp_opening: float = _par(0.6, "1", "Pedal opening at the end of the ramp", 0.0, 1.0)
+    ramp_start_time: float = _par(1.0, "s", "Start of the ramp", 0.0)
+    ramp_rise_time: float = _par(2.0, "s", "Rise time of the ramp (0 = step)", 0.0)
+    pwl_points: int = _par(6, "1", "Breakpoints used by the table", 2, PWL_MAX_POINTS)
+    pwl_time: tuple[float, ...] = _par(
+        (0.0, 1.0, 3.0, 6.0, 7.0, 9.0, 11.0, 12.0), "s", "Table breakpoint time", 0.0
     )
-    initial_opening: float = field(
-        default=0.0, metadata=_meta("1", "Pedal opening before the step or ramp", 0.0, 1.0)
-    )
-    step_opening: float = field(
-        default=0.6, metadata=_meta("1", "Pedal opening after the step", 0.0, 1.0)
-    )
-    step_time: float = field(default=1.0, metadata=_meta("s", "Instant of the step", 0.0))
-    ramp_opening: float = field(
-        default=0.6, metadata=_meta("1", "Pedal opening at the end of the ramp", 0.0, 1.0)
-    )
-    ramp_start_time: float = field(default=1.0, metadata=_meta("s", "Start of the ramp", 0.0))
-    ramp_rise_time: float = field(
-        default=2.0, metadata=_meta("s", "Rise time of the ramp (0 = step)", 0.0)
-    )
-    pwl_points: int = field(
-        default=6, metadata=_meta("1", "Breakpoints used by the table", 2, PWL_MAX_POINTS)
-    )
-    pwl_time: tuple[float, ...] = field(
-        default=(0.0, 1.0, 3.0, 6.0, 7.0, 9.0, 11.0, 12.0),
-        metadata=_meta("s", "Table breakpoint time", 0.0),
-    )
-    pwl_opening: tuple[float, ...] = field(
-        default=(0.0, 0.0, 0.5, 0.5, 0.9, 0.2, 0.0, 0.0),
-        metadata=_meta("1", "Table pedal opening", 0.0, 1.0),
+    pwl_opening: tuple[float, ...] = _par(
+        (0.0, 0.0, 0.5, 0.5, 0.9, 0.2, 0.0, 0.0), "1", "Table pedal opening", 0.0, 1.0
     )
 
     def __post_init__(self) -> None:

@@ -4,6 +4,7 @@ from hmcvt_plant.params import HydraulicParams
 
 __all__ = [
     "capacitance",
+    "laminar_leakage_conductance",
     "leakage_conductance",
     "line_pressures",
     "motor_loss_torque",
@@ -28,6 +29,23 @@ def capacitance(h: HydraulicParams) -> float:
     return h.volume / h.bulk_modulus
 
 
+def laminar_leakage_conductance(h: HydraulicParams) -> float:
+    """Return the laminar leakage conductance of pump and motor.
+
+    Cs (q_pmax + q_m) / mu, the leakage of paper eq. 1 (no damping bleed).
+
+    Parameters
+    ----------
+    h : HydraulicParams
+
+    Returns
+    -------
+    float
+        Conductance [m^3/(s*Pa)].
+    """
+    return h.leakage_coefficient * (h.pump_displacement + h.motor_displacement) / h.viscosity
+
+
 def leakage_conductance(h: HydraulicParams) -> float:
     """Return the total leakage conductance C_t.
 
@@ -43,8 +61,7 @@ def leakage_conductance(h: HydraulicParams) -> float:
     float
         C_t [m^3/(s*Pa)].
     """
-    lam = h.leakage_coefficient * (h.pump_displacement + h.motor_displacement) / h.viscosity
-    return lam + h.bleed_coefficient
+    return laminar_leakage_conductance(h) + h.bleed_coefficient
 
 
 def pump_flow(sigma_frac: float, engine_speed_rad_s: float, h: HydraulicParams) -> float:

@@ -1,6 +1,7 @@
 """Linear analysis: analytic G1, G = G1 G2 on the motor shaft, numeric linearization."""
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -19,6 +20,23 @@ __all__ = [
     "operating_point",
     "paper_printed_g1",
 ]
+
+
+#: Typical magnitude of each state (w_e, T_e, sigma, dp, w_m), SI: difference steps and
+#: Newton tolerance are relative to it.
+_STATE_SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
+
+
+def _jacobian(
+    f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, columns: Sequence[int], rel_step: float
+) -> np.ndarray:
+    """Return the columns of df/dx by central differences of rel_step * _STATE_SCALE."""
+    out = []
+    for j in columns:
+        dx = np.zeros(len(x))
+        dx[j] = rel_step * _STATE_SCALE[j]
+        out.append((f(x + dx) - f(x - dx)) / (2.0 * dx[j]))
+    return np.column_stack(out)
 
 
 def analytic_g1(p: PlantParams) -> tuple[float, float, float, float]:
@@ -70,7 +88,7 @@ def paper_printed_g1(p: PlantParams) -> tuple[float, float, float, float]:
     i = d.gear_ratio
     j_o = (c.inertia - h.motor_inertia) * i**2
     j_mix = j_o / i + h.motor_inertia
-    c_t = h.leakage_coefficient * (h.pump_displacement + h.motor_displacement) / h.viscosity
+    c_t = hydraulics.laminar_leakage_conductance(h)
     m1 = (
         h.pump_displacement * (1.0 - h.motor_torque_loss) * h.motor_displacement / h.pump_gear_ratio
     )
@@ -135,20 +153,14 @@ def operating_point(p: PlantParams, pedal_frac: float, sigma_frac: float) -> lis
     dp = c.resistance / ((1.0 - h.motor_torque_loss) * h.motor_displacement)
     w_m = max(hydraulics.pump_flow(sigma_frac, w_e, h) - c.leakage * dp, 0.0) / h.motor_displacement
     x = np.array([w_e, c.resistance, sigma_frac, dp, w_m])
-    scale = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.array(derivatives(0.0, tuple(x), u, c, 1))
+
     for _ in range(50):
-        f = np.array(derivatives(0.0, tuple(x), u, c, 1))
-        jac = np.empty((5, 5))
-        for j in range(5):
-            dx = np.zeros(5)
-            dx[j] = 1e-7 * scale[j]
-            jac[:, j] = (
-                np.array(derivatives(0.0, tuple(x + dx), u, c, 1))
-                - np.array(derivatives(0.0, tuple(x - dx), u, c, 1))
-            ) / (2.0 * dx[j])
-        step = np.linalg.solve(jac, -f)
+        step = np.linalg.solve(_jacobian(f, x, range(5), 1e-7), -f(x))
         x = x + step
-        if np.all(np.abs(step) <= 1e-12 * scale):
+        if np.all(np.abs(step) <= 1e-12 * _STATE_SCALE):
             break
     if not (x[4] > 0.0 and x[0] > p.engine.stall_speed and 0.0 < x[3] < h.relief_pressure):
         raise PlantError(
@@ -186,17 +198,12 @@ def linearize(
     c = ModelConstants.from_params(p)
     idx = [2, 3, 4] if hold_engine_speed else [0, 1, 2, 3, 4]
     x0 = np.asarray(x_op, dtype=float)
-    scale = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
 
     def f(x: np.ndarray, u: tuple[float, float]) -> np.ndarray:
         return np.array(derivatives(0.0, tuple(x), u, c, 1))[idx]
 
     n = len(idx)
-    a_mat = np.empty((n, n))
-    for col, j in enumerate(idx):
-        dx = np.zeros(5)
-        dx[j] = 1e-6 * scale[j]
-        a_mat[:, col] = (f(x0 + dx, u_op) - f(x0 - dx, u_op)) / (2.0 * dx[j])
+    a_mat = _jacobian(lambda x: f(x, u_op), x0, idx, 1e-6)
     du = 1e-6
     b_vec = (f(x0, (u_op[0], u_op[1] + du)) - f(x0, (u_op[0], u_op[1] - du))) / (2.0 * du)
     i = p.driveline.gear_ratio
@@ -268,6 +275,8 @@ def eq9_comparison_table(p: PlantParams) -> str:
         Markdown table, one row per coefficient, pole, w_n, zeta and DC gain.
     """
     r = compare_with_eq9(p)
+    if not all(math.isfinite(v) for v in r["den"]):
+        raise PlantError("analytic transfer function is not finite")
     rows = ["| quantity | model | eq. 9 | model / eq. 9 - 1 |", "|---|---|---|---|"]
     for k, name in enumerate(("s^3", "s^2", "s^1")):
         rows.append(
@@ -286,6 +295,4 @@ def eq9_comparison_table(p: PlantParams) -> str:
     ):
         a, b = r[key], r[key + "_eq9"]
         rows.append(f"| {name} | {a:.4g} | {b:.4g} | {100 * (a / b - 1):+.2f} % |")
-    if not all(math.isfinite(v) for v in r["den"]):
-        raise PlantError("analytic transfer function is not finite")
     return "\n".join(rows)

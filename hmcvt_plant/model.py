@@ -372,8 +372,7 @@ class Plant:
             x, mode = self._advance_physical(t_s, h_s, tuple(x), u)
         else:
             phi, gamma = self._zoh(h_s)
-            x = list(phi @ np.asarray(x) + gamma * u[1])
-            x = [float(v) for v in x]
+            x = (phi @ np.asarray(x) + gamma * u[1]).tolist()
             mode = 0
         self._x, self._mode, self._u = list(x), mode, u
         self._started = True
@@ -410,7 +409,8 @@ class Plant:
         if mode == 0:
             s0 = breakaway_surplus(x, c)
             if s0 > 0.0:
-                return rk4_step(x, u, c, self._direction(x), dt), self._direction(x)
+                direction = self._direction(x)
+                return rk4_step(x, u, c, direction, dt), direction
             x1 = rk4_step(x, u, c, 0, dt)
             s1 = breakaway_surplus(x1, c)
             if s1 <= 0.0:

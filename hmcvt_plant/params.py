@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +28,7 @@ _INF = math.inf
 
 
 def _par(
-    default: float,
+    default: Any,
     unit: str,
     description: str,
     lo: float = -_INF,
@@ -89,10 +90,10 @@ class _Validated:
         """Cross-field checks of the group (none by default)."""
 
 
-def _order(group: str, lower: str, upper: str, obj: object) -> None:
+def _order(group: str, lower: str, upper: str, obj: object, *, strict: bool = True) -> None:
     lo = getattr(obj, lower)
     hi = getattr(obj, upper)
-    if not lo < hi:
+    if not (lo < hi if strict else lo <= hi):
         raise ParameterError(f"{group}_{lower} must be below {group}_{upper} ({hi!r}), got {lo!r}")
 
 
@@ -122,8 +123,7 @@ class EngineParams(_Validated):
     def _check(self) -> None:
         _order("engine", "stall_speed", "idle_speed", self)
         _order("engine", "idle_speed", "peak_speed_low", self)
-        if self.peak_speed_high < self.peak_speed_low:
-            _order("engine", "peak_speed_low", "peak_speed_high", self)
+        _order("engine", "peak_speed_low", "peak_speed_high", self, strict=False)
         _order("engine", "peak_speed_high", "rated_speed", self)
         _order("engine", "idle_speed", "high_idle_speed", self)
 
@@ -232,6 +232,13 @@ class PlantParams:
                 )
 
 
+def _flat_fields() -> Iterator[tuple[str, str, dataclasses.Field]]:
+    """Yield (flat name, group, field) of every parameter, in FMU order."""
+    for group, cls in _GROUPS.items():
+        for f in dataclasses.fields(cls):
+            yield f"{group}_{f.name}", group, f
+
+
 def default_params() -> PlantParams:
     """Return the default (calibrated) parameter set.
 
@@ -256,12 +263,7 @@ def params_to_flat(p: PlantParams) -> dict[str, float]:
     dict of str to float
         ``{"<group>_<field>": value}`` in SI units (e.g. ``engine_inertia``).
     """
-    flat: dict[str, float] = {}
-    for group in _GROUPS:
-        obj = getattr(p, group)
-        for f in dataclasses.fields(obj):
-            flat[f"{group}_{f.name}"] = getattr(obj, f.name)
-    return flat
+    return {name: getattr(getattr(p, group), f.name) for name, group, f in _flat_fields()}
 
 
 def params_from_flat(flat: dict[str, float]) -> PlantParams:
@@ -284,9 +286,7 @@ def params_from_flat(flat: dict[str, float]) -> PlantParams:
         For an unknown name or a value outside its range.
     """
     kwargs: dict[str, dict[str, float]] = {g: {} for g in _GROUPS}
-    known = {
-        f"{g}_{f.name}": (g, f.name) for g, c in _GROUPS.items() for f in dataclasses.fields(c)
-    }
+    known = {name: (group, f.name) for name, group, f in _flat_fields()}
     for key, value in flat.items():
         if key not in known:
             raise ParameterError(f"unknown plant parameter {key!r}; known: {sorted(known)}")
@@ -303,6 +303,4 @@ def field_metadata() -> dict[str, dict[str, Any]]:
     dict of str to dict
         ``{flat name: {"unit", "description", optional "min", "max", "exclusive_min"}}``.
     """
-    return {
-        f"{g}_{f.name}": dict(f.metadata) for g, c in _GROUPS.items() for f in dataclasses.fields(c)
-    }
+    return {name: dict(f.metadata) for name, _, f in _flat_fields()}

@@ -46,3 +46,12 @@ def test_query_table_shape_and_range(rate):
 def test_query_table_rises_with_intention_at_zero_deviation(rate):
     column = query_table(rate)[:, 5]
     assert np.all(np.diff(column) >= -1e-12)
+
+
+def test_rate_intention_variable_is_intention_fis_output(rate):
+    from fuzzy_ctrl import intention_fis
+    from fuzzy_ctrl.rate import INTENTION_RANGE, intention_variable
+
+    i = intention_variable()
+    assert i.range == INTENTION_RANGE and i.term_names == ("VS", "S", "M", "B", "VB")
+    assert rate.inputs[0] == i == intention_fis().output

@@ -71,3 +71,12 @@ def test_full_linearization_is_stable(params):
     a, *_ = linearize(params, x_op, (0.5, 1.0), hold_engine_speed=False)
     assert a.shape == (5, 5)
     assert np.all(np.linalg.eigvals(a).real < 0.0)
+
+
+def test_laminar_leakage_is_total_leakage_without_bleed(params):
+    from hmcvt_plant.hydraulics import laminar_leakage_conductance, leakage_conductance
+
+    h = params.hydraulic
+    lam = h.leakage_coefficient * (h.pump_displacement + h.motor_displacement) / h.viscosity
+    assert laminar_leakage_conductance(h) == lam
+    assert leakage_conductance(h) == lam + h.bleed_coefficient

@@ -102,3 +102,12 @@ def test_params_every_default_is_documented_in_readme(params):
         group = first.split("_")[0]
         documented |= {first} | {f"{group}_{name}" for name in rest}
     assert set(params_to_flat(params)) <= documented
+
+
+def test_engine_params_peak_band_may_be_one_speed():
+    w = EngineParams().peak_speed_low
+    assert EngineParams(peak_speed_high=w).peak_speed_high == w
+    with pytest.raises(
+        ParameterError, match=r"engine_peak_speed_low must be below engine_peak_speed_high"
+    ):
+        EngineParams(peak_speed_high=w - 1.0)
