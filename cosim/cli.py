@@ -87,8 +87,6 @@ def _add_table(sub: argparse._SubParsersAction) -> None:
 
 
 def _table(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from fuzzy_ctrl import table_text
 
     if args.csv and args.format not in (None, "csv"):
@@ -102,6 +100,23 @@ def _table(args: argparse.Namespace) -> int:
 
 
 _SUBCOMMANDS.append(_add_table)
+
+
+def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
+    """Add ``--fmu-dir`` (simulate, export-ssp)."""
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=Path("fmus"),
+        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
+    )
+
+
+def _add_stop_time(parser: argparse.ArgumentParser) -> None:
+    """Add ``--stop-time`` (simulate, export-ssp)."""
+    parser.add_argument(
+        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
+    )
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -133,16 +148,9 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--out", type=Path, default=Path("results"), help="results folder (default: results/)"
     )
-    parser.add_argument(
-        "--fmu-dir",
-        type=Path,
-        default=Path("fmus"),
-        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
-    )
+    _add_fmu_dir(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
-    parser.add_argument(
-        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
-    )
+    _add_stop_time(parser)
     parser.add_argument(
         "--step",
         type=float,
@@ -195,15 +203,8 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--pedal", type=float, default=0.5, help="pedal opening within [0, 1] (default: 0.5)"
     )
-    parser.add_argument(
-        "--fmu-dir",
-        type=Path,
-        default=Path("fmus"),
-        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
-    )
-    parser.add_argument(
-        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
-    )
+    _add_fmu_dir(parser)
+    _add_stop_time(parser)
     parser.add_argument(
         "--step", type=float, default=0.005, help="macro step = plant step [s] (default: 0.005)"
     )

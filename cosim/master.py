@@ -42,6 +42,9 @@ the same macro step. Jacobi: every component sees the outputs from the start of 
 _LOG_LINES = 50
 _FMI2_FATAL = 4
 _SETTABLE = {"parameter", "input"}
+_GET = {t: f"get{t}" for t in ("Real", "Integer", "Boolean", "String")}
+_SET = {t: f"set{t}" for t in ("Real", "Integer", "Boolean", "String")}
+_CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 def output_dependencies(md: ModelDescription) -> dict[str, set[str]]:
@@ -292,43 +295,37 @@ class _Instance:
         self.slave.instantiate(callbacks=callbacks, loggingOn=True)
         self.instantiated = True
 
-    def getter(self, names: Sequence[str]) -> Callable[[], list]:
-        """Return a function reading ``names`` in bulk, in that order."""
-        by_type: dict[str, list[tuple[int, int]]] = {}
-        for pos, name in enumerate(names):
-            var = self.vars[name]
-            by_type.setdefault(var.type, []).append((pos, var.vr))
-        slave = self.slave
-        calls = []
-        for typ, items in by_type.items():
-            fn = {
-                "Real": slave.getReal,
-                "Integer": slave.getInteger,
-                "Boolean": slave.getBoolean,
-                "String": slave.getString,
-            }[typ]
-            calls.append((fn, [p for p, _ in items], [vr for _, vr in items]))
-        count = len(names)
+    def getter(self, names: Sequence[str]) -> tuple[list[str], Callable[[], list]]:
+        """Return a function reading ``names`` in bulk, one FMI call per type.
 
-        def read() -> list:
-            values: list = [None] * count
-            for fn, positions, vrs in calls:
-                for p, v in zip(positions, fn(vrs), strict=True):
-                    values[p] = v
-            return values
+        Returns
+        -------
+        layout : list of str
+            ``names`` grouped by type (first-seen type first): the order of the values.
+        read : callable
+            Returns the current values in the order of ``layout``.
+        """
+        by_type: dict[str, list[str]] = {}
+        for name in names:
+            by_type.setdefault(self.vars[name].type, []).append(name)
+        calls = [
+            (getattr(self.slave, _GET[typ]), [self.vars[n].vr for n in group])
+            for typ, group in by_type.items()
+        ]
+        layout = [n for group in by_type.values() for n in group]
+        if len(calls) == 1:
+            fn, vrs = calls[0]
+            return layout, lambda: fn(vrs)
+        return layout, lambda: [v for fn, vrs in calls for v in fn(vrs)]
 
-        return read
+    def setter(self, name: str) -> Callable[[float | int | bool | str], None]:
+        """Return a function setting ``name`` (converted to its FMI type)."""
+        var = self.vars[name]
+        fn, cast, vrs = getattr(self.slave, _SET[var.type]), _CAST[var.type], [var.vr]
+        return lambda value: fn(vrs, [cast(value)])
 
     def set(self, name: str, value: float | int | bool | str) -> None:
-        var = self.vars[name]
-        if var.type == "Real":
-            self.slave.setReal([var.vr], [float(value)])
-        elif var.type == "Integer":
-            self.slave.setInteger([var.vr], [int(value)])
-        elif var.type == "Boolean":
-            self.slave.setBoolean([var.vr], [bool(value)])
-        else:
-            self.slave.setString([var.vr], [str(value)])
+        self.setter(name)(value)
 
 
 def _load_description(name: str, path: Path) -> _Instance:
@@ -422,15 +419,13 @@ class Master:
         if problems:
             raise ConfigurationError(problems)
         feedthrough = {n: output_dependencies(i.md) for n, i in self._instances.items()}
+        self._feedthrough = feedthrough
         loop = find_algebraic_loop(system.connections, feedthrough)
         if loop:
             raise AlgebraicLoopError(loop)
         exp = system.experiment
         self._macro = to_ticks(exp.step_size_s)
-        self._own = {
-            c.name: self._macro if c.step_size_s is None else to_ticks(c.step_size_s)
-            for c in system.components
-        }
+        self._own = system.step_ticks()
         self.order: list[str] = step_order(
             [c.name for c in system.components], system.connections, feedthrough, self._own
         )
@@ -560,79 +555,100 @@ class Master:
         for inst in insts:
             self._call(inst, start, inst.slave.enterInitializationMode)
 
-        incoming = {n: [] for n in self.order}
-        for con in self.system.connections:
-            incoming[con.end_component].append(con)
-        readers = {n: self._instances[n].getter(self._watched(n)) for n in self.order}
-        positions = {n: {v: i for i, v in enumerate(self._watched(n))} for n in self.order}
+        watched = {n: self._instances[n].getter(self._watched(n)) for n in self.order}
+        readers = {n: read for n, (_, read) in watched.items()}
+        positions = {n: {v: i for i, v in enumerate(layout)} for n, (layout, _) in watched.items()}
         cache: dict[str, list] = {}
-        feeds = {n for n, i in self._instances.items() if any(output_dependencies(i.md).values())}
+        feeds = {n for n, deps in self._feedthrough.items() if any(deps.values())}
         dirty: set[str] = set()  # feedthrough components whose inputs changed
 
         def refresh(name: str, t: int) -> None:
             cache[name] = self._call(self._instances[name], t, readers[name])
             dirty.discard(name)
 
-        def value_of(name: str, variable: str, t: int) -> object:
-            if name in dirty:
-                refresh(name, t)
-            return cache[name][positions[name][variable]]
+        # a connection, resolved once: source, its slot in the cache, destination, setter
+        links = {
+            con: (
+                con.start_component,
+                positions[con.start_component][con.start_variable],
+                self._instances[con.end_component],
+                self._instances[con.end_component].setter(con.end_variable),
+                con.end_component if con.end_component in feeds else None,
+            )
+            for con in self.system.connections
+        }
+        incoming = {n: [] for n in self.order}
+        for con in self.system.connections:
+            incoming[con.end_component].append(links[con])
 
-        def transfer(con: Connection, t: int) -> None:
-            value = value_of(con.start_component, con.start_variable, t)
-            dst = self._instances[con.end_component]
-            self._call(dst, t, dst.set, con.end_variable, value)
-            if con.end_component in feeds:
-                dirty.add(con.end_component)
+        def transfer(link: tuple, t: int) -> None:
+            src, slot, dst, put, marks = link
+            if src in dirty:
+                refresh(src, t)
+            self._call(dst, t, put, cache[src][slot])
+            if marks is not None:
+                dirty.add(marks)
 
         for _ in range(len(insts)):  # propagate initial values along the connections
             for inst in insts:
-                for con in incoming[inst.name]:
-                    refresh(con.start_component, start)
-                    transfer(con, start)
+                for link in incoming[inst.name]:
+                    refresh(link[0], start)
+                    transfer(link, start)
         for inst in insts:
             self._call(inst, start, inst.slave.exitInitializationMode)
         for name in self.order:
             refresh(name, start)
         for con in self.system.connections:
-            transfer(con, start)
+            transfer(links[con], start)
 
         macro = self._macro
         every = {n: max(1, self._own[n] // macro) for n in self.order}
-        substeps = {n: max(1, macro // self._own[n]) for n in self.order}
-        n_steps = (stop - start) // macro
         rec_names = [(n, v) for n, _, v in (r.partition(".") for r in self.record)]
-        recorder = Recorder(self.record, self._record_types(), n_steps + 1)
-        recorder.append(start_s, [value_of(n, v, start) for n, v in rec_names])
+        rec_sources = list(dict.fromkeys(n for n, _ in rec_names))
+        rec_slots = [(n, positions[n][v]) for n, v in rec_names]
+        recorder = Recorder(self.record, self._record_types(), (stop - start) // macro + 1)
+
+        def record(t: int) -> None:
+            for name in rec_sources:
+                if name in dirty:
+                    refresh(name, t)
+            recorder.append(t / TICKS_PER_SECOND, [cache[n][i] for n, i in rec_slots])
+
+        record(start)
         jacobi = self.algorithm == "jacobi"
-        for k in range(n_steps):
+        plan = [
+            (
+                name,
+                self._instances[name],
+                every[name],
+                [] if jacobi else incoming[name],  # Jacobi transfers after the step
+                self._own[name],
+                max(1, macro // self._own[name]),
+            )
+            for name in self.order
+        ]
+        delayed = [  # Jacobi: a connection is updated when both ends have completed a step
+            (links[c], math.lcm(every[c.start_component], every[c.end_component]))
+            for c in self.system.connections
+            if jacobi
+        ]
+        for k in range((stop - start) // macro):
             t = start + k * macro
-            for name in self.order:
-                if k % every[name]:
+            for name, inst, every_k, inputs, h, substeps in plan:
+                if k % every_k:
                     continue
-                inst = self._instances[name]
-                if not jacobi:
-                    for con in incoming[name]:
-                        transfer(con, t)
-                h = self._own[name]
-                for j in range(substeps[name]):
+                for link in inputs:
+                    transfer(link, t)
+                for j in range(substeps):
                     tj = t + j * h
                     self._call(
-                        inst,
-                        tj,
-                        inst.slave.doStep,
-                        tj / TICKS_PER_SECOND,
-                        h / TICKS_PER_SECOND,
+                        inst, tj, inst.slave.doStep, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND
                     )
-                refresh(name, t + h * substeps[name])
-            if jacobi:
-                for con in self.system.connections:
-                    both = math.lcm(every[con.start_component], every[con.end_component])
-                    if (k + 1) % both == 0:
-                        transfer(con, t + macro)
-            recorder.append(
-                (t + macro) / TICKS_PER_SECOND, [value_of(n, v, t + macro) for n, v in rec_names]
-            )
+                refresh(name, t + h * substeps)
+            for link, both in delayed:
+                if (k + 1) % both == 0:
+                    transfer(link, t + macro)
+            record(t + macro)
         for inst in insts:
             self._call(inst, stop, inst.slave.terminate)
         return recorder.result()

@@ -18,39 +18,44 @@ def _identity(x: np.ndarray) -> np.ndarray:
     return x
 
 
-FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str]] = {
+FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str | None]] = {
     "fig4_output_speed": (
         "plant.output_speed",
         "output shaft speed [r/min]",
         rad_s_to_rpm,
         "Output shaft speed during the start (paper Fig. 4)",
+        None,
     ),
     "fig5_engine_speed": (
         "plant.engine_speed",
         "engine speed [r/min]",
         rad_s_to_rpm,
         "Engine speed during the start (paper Fig. 5)",
+        None,
     ),
     "sigma": (
         "plant.sigma",
         "pump displacement ratio sigma [-]",
         _identity,
         "Pump displacement ratio (solid) and command sigma_cmd (dashed)",
+        "controller.sigma_cmd",
     ),
     "pressure_difference": (
         "plant.pressure_difference",
         "pressure difference p_H - p_L [MPa]",
         pa_to_mpa,
         "Hydrostatic pressure difference",
+        None,
     ),
     "vehicle_speed": (
         "plant.vehicle_speed",
         "vehicle speed [km/h]",
         m_s_to_kmh,
         "Vehicle speed",
+        None,
     ),
 }
-"""File stem -> (column, y label with unit, conversion from SI, title)."""
+"""File stem -> (column, y label with unit, conversion from SI, title, dashed column or None)."""
 
 
 def plot_signal(results: Sequence, stem: str, out_dir: str | Path, *, dpi: int = 120) -> Path:
@@ -72,17 +77,17 @@ def plot_signal(results: Sequence, stem: str, out_dir: str | Path, *, dpi: int =
     Path
         The PNG file.
     """
-    column, ylabel, convert, title = FIGURES[stem]
+    column, ylabel, convert, title, dashed = FIGURES[stem]
     fig = Figure(figsize=(7.0, 4.2))
     FigureCanvasAgg(fig)  # the Agg backend, independent of pyplot's global state
     ax = fig.subplots()
     for res in results:
         rec = res.recording
         (line,) = ax.plot(rec["time"], convert(rec[column]), label=f"pedal {100 * res.pedal:.0f} %")
-        if stem == "sigma":
+        if dashed is not None:
             ax.plot(
                 rec["time"],
-                rec["controller.sigma_cmd"],
+                convert(rec[dashed]),
                 linestyle="--",
                 color=line.get_color(),
                 linewidth=0.8,

@@ -93,12 +93,8 @@ def ssd_xml(system: System) -> bytes:
 
     system.check()
     exp = system.experiment
-    macro = to_ticks(exp.step_size_s)
-    own = {
-        c.name: macro if c.step_size_s is None else to_ticks(c.step_size_s)
-        for c in system.components
-    }
-    base = reduce(math.gcd, own.values(), macro)
+    own = system.step_ticks()
+    base = reduce(math.gcd, own.values(), to_ticks(exp.step_size_s))
     sources = _resource_names(system)
 
     root = ET.Element(_q("ssd:SystemStructureDescription"), name=system.name, version="1.0")
@@ -207,9 +203,9 @@ def write_ssp(system: System, path: str | os.PathLike) -> Path:
     xml = ssd_xml(system)
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("SystemStructure.ssd", xml)
-        written = set()
+        sources, written = _resource_names(system), set()
         for comp in system.components:
-            arcname = _resource_names(system)[comp.name]
+            arcname = sources[comp.name]
             if arcname not in written:
                 zf.write(comp.fmu, arcname, compress_type=zipfile.ZIP_STORED)
                 written.add(arcname)
@@ -428,12 +424,9 @@ def _read_component(path: Path, folder: Path, el: ET.Element) -> Component:
 
 def _resolve_source(path: Path, folder: Path, name: str, source: str) -> Path:
     url = urlparse(source)
-    if url.scheme not in ("", "file") or url.netloc:
-        raise SspError(
-            f"{path}: component {name!r}: source {source!r} must be a relative path inside the SSP"
-        )
     rel = unquote(url.path)
-    if url.scheme == "file" or PurePosixPath(rel).is_absolute() or ".." in PurePosixPath(rel).parts:
+    pure = PurePosixPath(rel)
+    if url.scheme or url.netloc or pure.is_absolute() or ".." in pure.parts:
         raise SspError(
             f"{path}: component {name!r}: source {source!r} must be a relative path inside the SSP"
         )

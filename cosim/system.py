@@ -180,6 +180,17 @@ class System:
         known = ", ".join(c.name for c in self.components)
         raise ConfigurationError([f"unknown component {name!r}; the system has: {known}"])
 
+    def step_ticks(self) -> dict[str, int]:
+        """Return each component's own step [ns]; the macro step where it has none.
+
+        The steps must be valid (:meth:`check`).
+        """
+        macro = to_ticks(self.experiment.step_size_s)
+        return {
+            c.name: macro if c.step_size_s is None else to_ticks(c.step_size_s)
+            for c in self.components
+        }
+
     def problems(self) -> list[str]:
         """Check everything that does not need the FMUs; return the problems.
 

@@ -133,14 +133,14 @@ def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[
         if dataclasses.is_dataclass(value):
             ports.update(_flat_ports(value, flat, name + "_"))
             continue
-        items = list(enumerate(value, 1)) if isinstance(value, tuple) else [(0, value)]
-        for i, _ in items:
-            item = flat[f"{name}_{i}" if i else name]
+        suffixes = [f"_{i}" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [""]
+        for suffix in suffixes:
+            item = flat[name + suffix]
             kind = next(k for k in (bool, int, float, str) if isinstance(item, k))
-            ports[f"{name}_{i}" if i else name] = Port(
-                name=f"{name}_{i}" if i else name,
+            ports[name + suffix] = Port(
+                name=name + suffix,
                 unit=meta.get("unit", "1"),
-                description=meta.get("description", name) + (f" {i}" if i else ""),
+                description=meta.get("description", name) + suffix.replace("_", " "),
                 kind=kind,
                 start=kind(item),
                 min=meta.get("min"),
