@@ -1,0 +1,169 @@
+"""The three built FMUs in a plain C host (tests/fmus/c_host.c), as a non-Python tool runs them.
+
+pythonfmu's wrapper embeds CPython without linking libpython, so the host runs with
+``LD_PRELOAD=<libpython3.11.so>`` and numpy on ``PYTHONPATH`` (docs/fmus.md, "Using the FMUs
+in a non-Python host"). The recipe is Linux-only.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+if not sys.platform.startswith("linux"):
+    pytest.skip(
+        "the C-host recipe (LD_PRELOAD of libpython, binaries/linux64) is Linux-only",
+        allow_module_level=True,
+    )
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description  # noqa: E402
+from test_fmus import input_signals, library_run  # noqa: E402
+
+from fmus.build import MODELS  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+SOURCE = Path(__file__).with_name("c_host.c")
+H = 0.01  # communication step [s]
+STEPS = 300
+OK, DISCARD, ERROR = 0, 2, 3
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Compile tests/fmus/c_host.c with the system C compiler; path of the executable."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.fail("no C compiler (cc or gcc) on PATH; the C-host test needs one")
+    exe = tmp_path_factory.mktemp("c_host") / "c_host"
+    flags = ["-std=c11", "-O1", "-Wall", "-Wextra", "-Werror"]
+    done = subprocess.run(
+        [compiler, *flags, "-o", str(exe), str(SOURCE), "-ldl", "-lm"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0 and not done.stderr, done.stderr
+    return exe
+
+
+def host_environment() -> dict[str, str]:
+    """Environment with the running interpreter's libpython preloaded and numpy importable."""
+    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libpython.is_file():
+        pytest.fail(f"no shared libpython ({libpython}); the C host needs --enable-shared")
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = str(libpython)
+    env["PYTHONPATH"] = str(Path(np.__file__).resolve().parents[1])
+    return env
+
+
+def run_host(exe: Path, unzipdir: Path, steps: int, nan_input: str | None) -> dict:
+    """Run `exe` on an extracted FMU with its reference inputs; parsed report."""
+    md = read_model_description(str(unzipdir))
+    variables = {v.name: v for v in md.modelVariables}
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    assert all(variables[n].type == "Real" for n in inputs)
+    signals = input_signals(md.modelName)
+    rows = [signals(k * H) for k in range(steps)] if inputs else []
+    stdin = "".join(" ".join(repr(float(row[n])) for n in inputs) + "\n" for row in rows)
+
+    def vrs(names: list[str]) -> str:
+        return ",".join(str(variables[n].valueReference) for n in names) or "-"
+
+    model = md.coSimulation.modelIdentifier
+    args = [
+        str(exe),
+        str(unzipdir / "binaries" / "linux64" / f"{model}.so"),
+        (unzipdir / "resources").as_uri(),
+        md.guid,
+        repr(H),
+        str(steps),
+        vrs(inputs),
+        vrs(outputs),
+        "-" if nan_input is None else str(variables[nan_input].valueReference),
+    ]
+    done = subprocess.run(
+        args,
+        input=stdin,
+        capture_output=True,
+        text=True,
+        env=host_environment(),
+        cwd=unzipdir,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0, f"exit {done.returncode}\n{done.stdout}\n{done.stderr}"
+    calls: list[tuple[str, int]] = []
+    logs: list[tuple[int, int, str]] = []  # (number of calls before it, status, message)
+    by_vr = {variables[n].valueReference: n for n in outputs}
+    values: dict[str, float] = {}
+    for line in done.stdout.splitlines():
+        kind, _, rest = line.partition(" ")
+        if kind == "call":
+            name, status = rest.split()
+            calls.append((name, int(status)))
+        elif kind == "log":
+            status, _category, message = rest.split(" ", 2)
+            logs.append((len(calls), int(status), message))
+        elif kind == "out":
+            vr, value = rest.split()
+            values[by_vr[int(vr)]] = float(value)
+    assert done.stdout.splitlines()[-1] == "freed", done.stdout
+    return {"calls": calls, "logs": logs, "values": values, "outputs": outputs}
+
+
+@pytest.fixture(scope="module")
+def host_report(c_host, built_fmus, tmp_path_factory):
+    """Return model -> report of one C-host run (STEPS steps, then NaN on its first input)."""
+    reports: dict[str, dict] = {}
+
+    def report(name: str) -> dict:
+        if name not in reports:
+            unzipdir = Path(extract(str(built_fmus[name]), str(tmp_path_factory.mktemp(name))))
+            md = read_model_description(str(unzipdir))
+            port = next((v.name for v in md.modelVariables if v.causality == "input"), None)
+            reports[name] = run_host(c_host, unzipdir, STEPS, port) | {"nan_input": port}
+        return reports[name]
+
+    return report
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_c_host_runs_fmu_like_plain_library(host_report, name):
+    report = host_report(name)
+    calls = [c for c, _ in report["calls"]]
+    assert calls[:3] == [
+        "fmi2SetupExperiment",
+        "fmi2EnterInitializationMode",
+        "fmi2ExitInitializationMode",
+    ]
+    assert calls.count("fmi2DoStep") == STEPS
+    assert calls.count("fmi2SetReal") == (0 if report["nan_input"] is None else STEPS)
+    assert calls[-1] == "fmi2Terminate" and "fmi2GetReal" in calls
+    assert all(s == OK for c, s in report["calls"] if c != "fmi2DoStep(after-nan)")
+    run_end = calls.index("fmi2GetReal") + 1
+    assert [m for at, _, m in report["logs"] if at < run_end] == []  # nothing logged
+
+    outputs = report["outputs"]
+    plain = library_run(name, {}, 0.0, STEPS, H, outputs)[-1]
+    fmu = np.array([report["values"][n] for n in outputs])
+    assert np.all(np.isfinite(fmu))
+    np.testing.assert_allclose(fmu, plain, rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("name", [n for n in MODELS if input_signals(n) is not None])
+def test_c_host_nan_input_is_logged_and_step_discarded(host_report, name):
+    report = host_report(name)
+    port, calls = report["nan_input"], report["calls"]
+    nan_at = calls.index(("fmi2SetReal(nan)", OK))
+    assert calls[nan_at + 1] == ("fmi2DoStep(after-nan)", DISCARD)
+    errors = [m for at, s, m in report["logs"] if s == ERROR and at == nan_at]
+    assert any(port in m and "nan" in m for m in errors), report["logs"]
