@@ -1,7 +1,5 @@
 """Allow ``python -m cosim``."""
 
-import sys
+from cosim.cli import run
 
-from cosim.cli import main
-
-sys.exit(main())
+run()

@@ -1,7 +1,10 @@
 """Tests of ``hmcvt simulate`` / ``hmcvt export-ssp``: bad input gives exit 2, no traceback."""
 
 import json
+import subprocess
+import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -136,3 +139,24 @@ def test_simulate_ssp_runs_toy_archive(capsys, toys, tmp_path):
     lines = (tmp_path / "toy.csv").read_text().splitlines()
     assert lines[0] == '"time","src.y","x.y","x.steps"'
     assert lines[-1] == "1.0,3.0,3.0,4"
+
+
+def test_cli_console_entry_ends_with_the_exit_status_of_main():
+    """``python -m cosim`` (= the ``hmcvt`` script, ``cosim.cli:run``) keeps main's status."""
+    root = Path(__file__).resolve().parents[2]
+
+    def hmcvt(*argv):
+        return subprocess.run(
+            [sys.executable, "-m", "cosim", *argv],
+            capture_output=True,
+            text=True,
+            cwd=root,
+            timeout=60,
+            check=False,
+        )
+
+    ok = hmcvt("table", "--csv")
+    assert ok.returncode == 0 and ok.stdout.count("\n") == 10, ok.stderr
+    bad = hmcvt("simulate", "--pedal", "2")
+    assert bad.returncode == 2
+    assert "pedal opening must be within [0, 1], got 2.0" in bad.stderr

@@ -329,7 +329,7 @@ def test_fmus_run_their_own_vendored_copy(instantiate):
 
 SUBPROCESS = textwrap.dedent(
     """
-    import importlib.abc, json, sys
+    import importlib.abc, json, os, sys
 
     BLOCKED = {"hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim", "scipy", "matplotlib"}
 
@@ -347,6 +347,8 @@ SUBPROCESS = textwrap.dedent(
         last[path] = [float(result[n][-1]) for n in result.dtype.names]
     loaded = sorted({m.split(".")[0] for m in sys.modules})
     print(json.dumps({"last": last, "loaded": loaded}))
+    sys.stdout.flush()
+    os._exit(0)  # skip C exit handlers: pythonfmu 0.7.0 exit bug (docs/fmus.md, Known problem)
     """
 )
 
