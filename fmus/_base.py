@@ -6,7 +6,6 @@ import json
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -14,110 +13,18 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
-__all__ = ["STATE_FORMAT", "UNITS", "HmcvtSlave", "Port"]
+from hmcvt_ports import UNITS, Port, Ports
+
+__all__ = ["STATE_FORMAT", "HmcvtSlave"]
 
 #: Tag of the serialized FMU state; a state with another tag is refused.
 STATE_FORMAT = "hmcvt-fmu-state/1"
 
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
-#: FMI unit string -> (SI base-unit exponents, display units as (name, factor)).
-UNITS: dict[str, tuple[dict[str, int], tuple[tuple[str, float], ...]]] = {
-    "1": ({}, ()),
-    "s": ({"s": 1}, ()),
-    "rad": ({"rad": 1}, ()),
-    "rad/s": ({"rad": 1, "s": -1}, (("rpm", 30.0 / math.pi),)),
-    "rad/s2": ({"rad": 1, "s": -2}, ()),
-    "Pa": ({"kg": 1, "m": -1, "s": -2}, (("MPa", 1e-6), ("bar", 1e-5))),
-    "Pa.s": ({"kg": 1, "m": -1, "s": -1}, ()),
-    "m3": ({"m": 3}, ()),
-    "m3/rad": ({"m": 3, "rad": -1}, (("cm3/rev", 2e6 * math.pi),)),
-    "m3/s": ({"m": 3, "s": -1}, ()),
-    "m3/(s.Pa)": ({"kg": -1, "m": 4, "s": 1}, ()),
-    "N.m": ({"kg": 1, "m": 2, "s": -2}, ()),
-    "N.m.s/rad": ({"kg": 1, "m": 2, "s": -1, "rad": -1}, ()),
-    "kg.m2": ({"kg": 1, "m": 2}, ()),
-    "kg": ({"kg": 1}, ()),
-    "m": ({"m": 1}, ()),
-    "m/s": ({"m": 1, "s": -1}, (("km/h", 3.6),)),
-    "m/s2": ({"m": 1, "s": -2}, ()),
-    "m/s3": ({"m": 1, "s": -3}, ()),
-    "N": ({"kg": 1, "m": 1, "s": -2}, ()),
-    "W": ({"kg": 1, "m": 2, "s": -3}, ()),
-    "J": ({"kg": 1, "m": 2, "s": -2}, ()),
-    "1/s": ({"s": -1}, ()),
-}
-
-_KINDS: dict[type, type[ScalarVariable]] = {
-    float: Real,
-    int: Integer,
-    bool: Boolean,
-    str: String,
-}
-
-
-@dataclass(frozen=True)
-class Port:
-    """One FMU input or output (SI units, see docs/conventions.md).
-
-    Parameters
-    ----------
-    name : str
-        FMU variable name, fixed by the FMU issue.
-    unit : str
-        FMI unit string, a key of `UNITS`.
-    description : str
-        Meaning; the unit in brackets is appended in the modelDescription.
-    kind : {float, int, bool}
-        Python type of the value (Real, Integer, Boolean).
-    start : float, int or bool, optional
-        Value before the first step; required for inputs.
-    min, max : float, optional
-        Allowed range; inputs outside it are rejected.
-    exclusive_min : bool
-        The range is open at `min` (a strictly positive parameter).
-    discrete : bool
-        Real output that changes only at sample instants.
-    """
-
-    name: str
-    unit: str
-    description: str
-    kind: type = float
-    start: float | int | bool | None = None
-    min: float | None = None
-    max: float | None = None
-    discrete: bool = False
-    exclusive_min: bool = False
-
-
-@dataclass(frozen=True)
-class _Var:
-    """Registered variable: the port plus its FMI causality."""
-
-    port: Port
-    causality: Fmi2Causality
-
-    def problem(self, value: Any) -> str | None:
-        """Return why `value` is not allowed, or None if it is."""
-        p = self.port
-        if p.kind in (int, float) and isinstance(value, bool | int | float):
-            if not math.isfinite(value):
-                return f"{p.name} must be a finite number [{p.unit}], got {value!r}"
-            low = -math.inf if p.min is None else p.min
-            high = math.inf if p.max is None else p.max
-            above = value > low if p.exclusive_min else value >= low
-            if not (above and value <= high):
-                left = "(" if p.exclusive_min or low == -math.inf else "["
-                right = ")" if high == math.inf else "]"
-                return (
-                    f"{p.name} must be within {left}{low:g}, {high:g}{right} [{p.unit}], "
-                    f"got {value!r}"
-                )
-            return None
-        if isinstance(value, p.kind):
-            return None
-        return f"{p.name} must be of type {p.kind.__name__}, got {value!r}"
+_KINDS: dict[type, type[ScalarVariable]] = {float: Real, int: Integer, bool: Boolean}
+_CAUSALITY = {c.name: c for c in Fmi2Causality}
+_VARIABILITY = {v.name: v for v in Fmi2Variability}
 
 
 def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[str, Port]:
@@ -136,11 +43,12 @@ def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[
         suffixes = [f"_{i}" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [""]
         for suffix in suffixes:
             item = flat[name + suffix]
-            kind = next(k for k in (bool, int, float, str) if isinstance(item, k))
+            kind = next(k for k in (bool, int, float) if isinstance(item, k))
             ports[name + suffix] = Port(
                 name=name + suffix,
-                unit=meta.get("unit", "1"),
+                causality="parameter",
                 description=meta.get("description", name) + suffix.replace("_", " "),
+                unit=meta.get("unit", "1"),
                 kind=kind,
                 start=kind(item),
                 min=meta.get("min"),
@@ -153,16 +61,19 @@ def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[
 class HmcvtSlave(Fmi2Slave):
     """Register ports and parameters; guard every FMI entry point.
 
-    A subclass names its ports and provides four hooks over one library
+    A subclass names the library's port declaration (`ports`, an
+    :class:`hmcvt_ports.Ports`) and provides four hooks over one library
     simulation object (reset/step/outputs/get_state/set_state, see
-    docs/conventions.md). Exceptions never reach the pythonfmu C++ wrapper
-    (it would return fmi2Fatal and free the Python object): an invalid value
+    docs/conventions.md); the variables are registered from `ports`, the
+    parameter dataclass and `extra_parameters`, in that order. Exceptions never
+    reach the pythonfmu C++ wrapper (it would return fmi2Fatal and free the
+    Python object): an invalid value
     is rejected and logged as fmi2Error, and `do_step` returns fmi2Discard
     until every rejected variable has been set to an allowed value.
     """
 
-    input_ports: ClassVar[tuple[Port, ...]] = ()
-    output_ports: ClassVar[tuple[Port, ...]] = ()
+    #: The inputs and outputs, declared by the library object's class.
+    ports: ClassVar[Ports] = Ports()
     #: Parameters of the adapter that are not fields of the parameter dataclass.
     extra_parameters: ClassVar[tuple[Port, ...]] = ()
 
@@ -171,21 +82,17 @@ class HmcvtSlave(Fmi2Slave):
         self.start_time = 0.0
         self._phase = "instantiated"
         self._values: dict[str, Any] = {}
-        self._info: dict[str, _Var] = {}
+        self._ports: dict[str, Port] = {}
         self._faults: dict[str, str] = {}
         self._sim: Any = None
         self._dirty = True
-        for port in self.input_ports:
-            self._register(port, Fmi2Causality.input)
-        for port in self.output_ports:
-            self._register(port, Fmi2Causality.output)
         defaults = self.default_params()
         flat = self.flatten(defaults)
         flat_ports = _flat_ports(defaults, flat)
         if set(flat_ports) != set(flat):
             raise TypeError(f"flat parameter names differ from the dataclass: {sorted(flat)}")
-        for port in (*flat_ports.values(), *self.extra_parameters):
-            self._register(port, Fmi2Causality.parameter)
+        for port in (*self.ports, *flat_ports.values(), *self.extra_parameters):
+            self._register(port)
         self._flat_names = list(flat_ports)
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
 
@@ -210,23 +117,20 @@ class HmcvtSlave(Fmi2Slave):
         params = self.unflatten({n: values[n] for n in self._flat_names})
         return self.create(params, {p.name: values[p.name] for p in self.extra_parameters})
 
+    @property
+    def variables(self) -> tuple[Port, ...]:
+        """Return every registered variable, in modelDescription order."""
+        return tuple(self._ports.values())
+
     # -- registration ------------------------------------------------------------------------
-    def _register(self, port: Port, causality: Fmi2Causality) -> None:
-        if port.unit not in UNITS:
-            raise KeyError(f"{port.name}: unknown unit {port.unit!r}; known: {sorted(UNITS)}")
-        if causality is Fmi2Causality.parameter:
-            variability = Fmi2Variability.fixed
-        elif port.kind is float and not port.discrete:
-            variability = Fmi2Variability.continuous
-        else:
-            variability = Fmi2Variability.discrete
-        self._info[port.name] = _Var(port, causality)
+    def _register(self, port: Port) -> None:
+        self._ports[port.name] = port
         self._values[port.name] = port.start if port.start is not None else port.kind()
         self.register_variable(
             _KINDS[port.kind](
                 port.name,
-                causality=causality,
-                variability=variability,
+                causality=_CAUSALITY[port.causality],
+                variability=_VARIABILITY[port.variability],
                 description=f"{port.description} [{port.unit}]",
                 getter=lambda n=port.name: self._value(n),
                 setter=lambda v, n=port.name: self._set(n, v),
@@ -239,23 +143,23 @@ class HmcvtSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {message}".replace("%", "%%"), status)
 
     def _value(self, name: str) -> Any:
-        if self._dirty and self._info[name].causality is Fmi2Causality.output:
+        if self._dirty and self._ports[name].causality == "output":
             self._rebuild()
         return self._values[name]
 
     def _set(self, name: str, value: Any) -> None:
-        info = self._info[name]
-        if info.causality is Fmi2Causality.parameter and self._phase == "step":
+        port = self._ports[name]
+        if port.causality == "parameter" and self._phase == "step":
             self._report(f"parameter {name} is fixed: set it before initialization ends")
             return
-        problem = info.problem(value)
+        problem = port.problem(value)
         if problem:
             self._faults[name] = problem + " (value rejected)"
             self._report(self._faults[name])
             return
         self._faults.pop(name, None)
-        self._values[name] = info.port.kind(value)
-        self._dirty = self._dirty or info.causality is Fmi2Causality.parameter
+        self._values[name] = port.kind(value)
+        self._dirty = self._dirty or port.causality == "parameter"
 
     def _rebuild(self) -> None:
         """Create the simulation object from the current parameter values."""
@@ -271,7 +175,7 @@ class HmcvtSlave(Fmi2Slave):
 
     def _copy_outputs(self) -> None:
         outputs = self._sim.outputs()
-        for port in self.output_ports:
+        for port in self.ports.outputs:
             self._values[port.name] = port.kind(outputs[port.name])
 
     def _access(self, kind: type, vrs: list[int], action: Callable[[ScalarVariable], Any]) -> list:
@@ -374,7 +278,7 @@ class HmcvtSlave(Fmi2Slave):
                 self._report(f"step from t = {current_time!r} s discarded: {fault}")
             return False
         before = self._sim.get_state()
-        inputs = {p.name: self._values[p.name] for p in self.input_ports}
+        inputs = {p.name: self._values[p.name] for p in self.ports.inputs}
         try:
             self._sim.step(current_time, step_size, inputs)
         except ValueError as err:
@@ -412,7 +316,7 @@ class HmcvtSlave(Fmi2Slave):
             self._report(f"FMU state refused, instance unchanged: {err}")
             return
         self._sim, self._dirty = sim, False
-        self._values = {n: self._info[n].port.kind(values[n]) for n in self._info}
+        self._values = {n: port.kind(values[n]) for n, port in self._ports.items()}
         self._faults = dict(state["faults"])
         self._phase, self.start_time = state["phase"], state["start_time"]
 
@@ -448,13 +352,13 @@ class HmcvtSlave(Fmi2Slave):
         root.insert(list(root).index(cs) + 1, self._unit_definitions())
         index = {}
         for i, sv in enumerate(root.find("ModelVariables"), 1):
-            port = self._info[sv.get("name")].port
+            port = self._ports[sv.get("name")]
             index[port.name] = str(i)
             typed = sv[0]
             if port.kind is float:
                 typed.set("unit", port.unit)
-                if UNITS[port.unit][1]:
-                    typed.set("displayUnit", UNITS[port.unit][1][0][0])
+                if port.display_unit:
+                    typed.set("displayUnit", port.display_unit)
                 if "start" in typed.attrib:
                     typed.set("start", repr(float(self._values[port.name])))
             for bound in ("min", "max"):
@@ -463,7 +367,7 @@ class HmcvtSlave(Fmi2Slave):
                     typed.set(bound, repr(port.kind(value)))
         structure = root.find("ModelStructure")
         structure.clear()
-        outputs = [index[p.name] for p in self.output_ports]
+        outputs = [index[p.name] for p in self.ports.outputs]
         known = " ".join(index[n] for n in self.parameter_names)
         node = SubElement(structure, "Outputs")
         for i in outputs:
@@ -475,7 +379,7 @@ class HmcvtSlave(Fmi2Slave):
 
     def _unit_definitions(self) -> Element:
         node = Element("UnitDefinitions")
-        used = sorted({v.port.unit for v in self._info.values() if v.port.kind is float})
+        used = sorted({p.unit for p in self._ports.values() if p.kind is float})
         for name in used:
             exponents, displays = UNITS[name]
             unit = SubElement(node, "Unit", name=name)

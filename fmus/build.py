@@ -2,11 +2,12 @@
 
 import ast
 import hashlib
+import importlib
 import importlib.util
 import sys
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +18,9 @@ from fmus.errors import FmuBuildError
 __all__ = [
     "MODELS",
     "REFERENCE_DIR",
+    "REFERENCE_TIME_S",
     "ModelSpec",
+    "adapter_class",
     "build_all",
     "build_fmu",
     "reference_inputs",
@@ -32,7 +35,7 @@ REFERENCE_DIR = Path(__file__).resolve().parent / "reference"
 #: Where build_fmu stores the reference files inside the FMU.
 REFERENCE_ARCDIR = "extra/org.fmi-standard.fmi-ls-ref"
 
-_PROJECT = ("hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim")
+_PROJECT = ("hmcvt_ports", "hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim")
 _RUNTIME = frozenset(sys.stdlib_module_names) | {"numpy", "pythonfmu"}
 
 
@@ -315,49 +318,36 @@ def _reference_files(name: str) -> dict[str, Path]:
     return files
 
 
-def _plant_inputs() -> np.ndarray:
-    from hmcvt_plant.driver import PedalParams, PedalProfile
-
-    t = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
-    pedal = PedalProfile(PedalParams(profile=1, ramp_opening=0.7)).value(t)
-    sigma = np.interp(t, [0.0, 1.0, 6.0, 10.0], [0.0, 0.0, 0.9, 0.9])
-    return _table(time=t, pedal=pedal, sigma_cmd=sigma)
+#: Sample times of the reference inputs [s] (the default experiments run 10 s).
+REFERENCE_TIME_S = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
 
 
-def _controller_inputs() -> np.ndarray:
-    from hmcvt_plant.driver import PedalParams, PedalProfile
-
-    t = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
-    pedal = PedalProfile(PedalParams(profile=1, ramp_opening=0.8)).value(t)
-    target = np.full_like(t, 1800.0 * np.pi / 30.0)
-    dip = np.interp(t, [0.0, 1.0, 2.5, 4.0, 10.0], [0.0, 0.0, -250.0, -60.0, 40.0])
-    ratio = np.interp(t, [0.0, 1.0, 8.0, 10.0], [0.0, 0.0, 0.55, 0.6])
-    return _table(
-        time=t,
-        pedal=pedal,
-        engine_speed=target + dip * np.pi / 30.0,
-        engine_speed_target=target,
-        speed_ratio=ratio,
-    )
-
-
-def _table(**columns: np.ndarray) -> np.ndarray:
-    table = np.zeros(len(columns["time"]), dtype=[(n, float) for n in columns])
-    for n, values in columns.items():
-        table[n] = values
-    return table
-
-
-_REFERENCE_INPUTS: dict[str, Callable[[], np.ndarray]] = {
-    "HmcvtPlant": _plant_inputs,
-    "FuzzyStartController": _controller_inputs,
-}
+def adapter_class(name: str) -> type:
+    """Return the adapter class of a model (its ports, parameters, default experiment)."""
+    if name not in MODELS:
+        raise FmuBuildError(f"unknown FMU {name!r}; known: {sorted(MODELS)}")
+    module = importlib.import_module(f"fmus.{MODELS[name].adapter}")
+    return getattr(module, name)
 
 
 def reference_inputs(name: str) -> np.ndarray | None:
-    """Return the input signals of a model's reference run (None: no inputs)."""
-    make = _REFERENCE_INPUTS.get(name)
-    return None if make is None else make()
+    """Return the input signals of a model's reference run (None: no inputs).
+
+    Each input port's ``reference`` breakpoints, interpolated linearly at
+    :data:`REFERENCE_TIME_S`; a structured array, ``time`` first.
+    """
+    inputs = adapter_class(name).ports.inputs
+    if not inputs:
+        return None
+    t = REFERENCE_TIME_S
+    table = np.zeros(len(t), dtype=[("time", float)] + [(p.name, float) for p in inputs])
+    table["time"] = t
+    for port in inputs:
+        if not port.reference:
+            raise FmuBuildError(f"{name}: input {port.name!r} declares no reference signal")
+        times, values = zip(*port.reference, strict=True)
+        table[port.name] = np.interp(t, times, values)
+    return table
 
 
 def write_reference(name: str, fmu: str | Path) -> Path:

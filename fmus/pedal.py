@@ -5,7 +5,7 @@ from typing import Any
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from fmus._base import HmcvtSlave, Port
+from fmus._base import HmcvtSlave
 from hmcvt_plant.driver import (
     PedalParams,
     PedalProfile,
@@ -22,7 +22,7 @@ class PedalSource(HmcvtSlave):
 
     description = "Driver accelerator pedal profile (step, ramp, piecewise linear)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
-    output_ports = (Port("pedal", "1", "Accelerator pedal opening", min=0.0, max=1.0),)
+    ports = PedalProfile.ports
 
     def default_params(self) -> PedalParams:
         """Return the default ramp profile."""

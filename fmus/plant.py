@@ -5,33 +5,11 @@ from typing import Any
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from fmus._base import HmcvtSlave, Port
+from fmus._base import HmcvtSlave
 from hmcvt_plant import MODELS, Plant, PlantParams, default_params, params_from_flat, params_to_flat
-from hmcvt_plant.model import INPUT_UNITS, OUTPUT_UNITS
+from hmcvt_plant.model import MODEL_PARAMETER
 
 __all__ = ["HmcvtPlant"]
-
-_MEANING = {
-    "pedal": "Accelerator pedal opening",
-    "sigma_cmd": "Commanded pump displacement ratio",
-    "engine_speed": "Engine crankshaft speed",
-    "engine_speed_target": "Governed engine target speed for the pedal",
-    "output_speed": "Transmission output shaft speed",
-    "motor_speed": "Hydraulic motor shaft speed",
-    "speed_ratio": "Speed ratio output/engine",
-    "sigma": "Pump displacement ratio (after the actuator lag)",
-    "pressure_difference": "High minus low loop pressure",
-    "pump_flow": "Pump geometric flow",
-    "motor_flow": "Motor geometric flow",
-    "leakage_flow": "Laminar leakage flow",
-    "engine_torque": "Engine torque",
-    "pump_torque": "Pump shaft torque",
-    "vehicle_speed": "Tractor forward speed",
-    "vehicle_acceleration": "Tractor acceleration",
-    "vehicle_jerk": "Tractor jerk",
-    "hm0_end_speed_ratio": "Speed ratio reached at sigma = 1 (end of HM0)",
-}
-_START = {"pedal": 0.6, "sigma_cmd": 0.5}
 
 
 class HmcvtPlant(HmcvtSlave):
@@ -39,15 +17,8 @@ class HmcvtPlant(HmcvtSlave):
 
     description = "HMCVT HM0 start-up plant (physical model or identified paper eq. 9)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.02)
-    input_ports = tuple(
-        Port(n, u, _MEANING[n], start=_START[n], min=0.0, max=1.0) for n, u in INPUT_UNITS.items()
-    )
-    output_ports = tuple(Port(n, u, _MEANING[n]) for n, u in OUTPUT_UNITS.items())
-    extra_parameters = (
-        Port(
-            "plant_model", "1", "Model: 0 physical, 1 identified eq. 9", int, 0, 0, len(MODELS) - 1
-        ),
-    )
+    ports = Plant.ports
+    extra_parameters = (MODEL_PARAMETER,)
 
     def default_params(self) -> PlantParams:
         """Return the calibrated plant parameters."""
@@ -63,4 +34,4 @@ class HmcvtPlant(HmcvtSlave):
 
     def create(self, params: PlantParams, extra: Mapping[str, Any]) -> Plant:
         """Return a plant of the model selected by ``plant_model``."""
-        return Plant(params, model=MODELS[extra["plant_model"]])
+        return Plant(params, model=MODELS[extra[MODEL_PARAMETER.name]])

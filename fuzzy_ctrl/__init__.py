@@ -1,7 +1,7 @@
 """Fuzzy start controller for the HMCVT (paper section 4), numpy + stdlib only."""
 
 from fuzzy_ctrl import io_fcl, io_fis
-from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController
+from fuzzy_ctrl.controller import StartController
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
 from fuzzy_ctrl.intention import intention_fis
 from fuzzy_ctrl.mamdani import MamdaniFis
@@ -24,8 +24,6 @@ from fuzzy_ctrl.rules import Rule
 from fuzzy_ctrl.table_text import table_text
 
 __all__ = [
-    "INPUT_NAMES",
-    "OUTPUT_NAMES",
     "ControlParams",
     "ControllerError",
     "ControllerParams",

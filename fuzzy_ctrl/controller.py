@@ -9,21 +9,76 @@ from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis
 from fuzzy_ctrl.params import ControllerParams, LookupMode
 from fuzzy_ctrl.query_table import QueryTable, query_table
 from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
+from hmcvt_ports import Port, Ports
 
-__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "StartController"]
+__all__ = ["PORTS", "StartController"]
 
-#: Input keys of :meth:`StartController.step` (SI; see docs/conventions.md).
-INPUT_NAMES = ("pedal", "engine_speed", "engine_speed_target", "speed_ratio")
-#: Keys of :meth:`StartController.outputs`.
-OUTPUT_NAMES = (
-    "sigma_cmd",
-    "sigma_rate",
-    "intention",
-    "speed_deviation",
-    "start_complete",
-    "c0_release",
-    "c1_engage",
-    "protection_active",
+_N_REF = 1800.0 * math.pi / 30.0  # 1800 r/min [rad/s]: the inputs' start and reference value
+_RPM = math.pi / 30.0  # [rad/s] per r/min
+
+#: Inputs and outputs of :class:`StartController` (SI); the only place that names them.
+PORTS = Ports(
+    Port(
+        "pedal",
+        "input",
+        "Accelerator pedal opening",
+        start=0.5,
+        min=0.0,
+        max=1.0,
+        reference=((0.0, 0.0), (1.0, 0.0), (3.0, 0.8), (10.0, 0.8)),
+    ),
+    Port(
+        "engine_speed",
+        "input",
+        "Engine crankshaft speed",
+        "rad/s",
+        start=_N_REF,
+        min=0.0,
+        reference=tuple(
+            (t, _N_REF + dip * _RPM)
+            for t, dip in ((0.0, 0.0), (1.0, 0.0), (2.5, -250.0), (4.0, -60.0), (10.0, 40.0))
+        ),
+    ),
+    Port(
+        "engine_speed_target",
+        "input",
+        "Engine target speed",
+        "rad/s",
+        start=_N_REF,
+        min=0.0,
+        reference=((0.0, _N_REF),),
+    ),
+    Port(
+        "speed_ratio",
+        "input",
+        "Speed ratio output/engine",
+        start=0.0,
+        reference=((0.0, 0.0), (1.0, 0.0), (8.0, 0.55), (10.0, 0.6)),
+    ),
+    Port("sigma_cmd", "output", "Commanded pump displacement ratio", variability="discrete"),
+    Port(
+        "sigma_rate",
+        "output",
+        "Rate of sigma_cmd over the last period",
+        "1/s",
+        variability="discrete",
+    ),
+    Port(
+        "intention",
+        "output",
+        "Driving intention I on the universe 0..8",
+        variability="discrete",
+    ),
+    Port(
+        "speed_deviation",
+        "output",
+        "Quantized engine-speed deviation E, -5..5",
+        variability="discrete",
+    ),
+    Port("start_complete", "output", "HM0 start finished", kind=bool),
+    Port("c0_release", "output", "Release clutch c0", kind=bool),
+    Port("c1_engage", "output", "Engage clutch c1", kind=bool),
+    Port("protection_active", "output", "Stall protection holds or backs off sigma", kind=bool),
 )
 #: State after :meth:`StartController.reset`; its keys are the keys of the state.
 _INITIAL_STATE = MappingProxyType(
@@ -67,6 +122,9 @@ class StartController:
     ----------
     params : ControllerParams
     """
+
+    #: Inputs and outputs (:data:`PORTS`).
+    ports = PORTS
 
     def __init__(self, params: ControllerParams) -> None:
         if not isinstance(params, ControllerParams):
@@ -129,8 +187,8 @@ class StartController:
         Returns
         -------
         dict
-            OUTPUT_NAMES: ``sigma_cmd`` [1], ``sigma_rate`` [1/s], ``intention`` [1],
-            ``speed_deviation`` [1] (universe units, -5..5), and the bool flags
+            The outputs of :data:`PORTS`: ``sigma_cmd`` [1], ``sigma_rate`` [1/s],
+            ``intention`` [1], ``speed_deviation`` [1] (universe units, -5..5), and the flags
             ``start_complete``, ``c0_release``, ``c1_engage``, ``protection_active``.
         """
         s = self._s
@@ -158,8 +216,8 @@ class StartController:
         h_s : float, >= 0
             Step size [s].
         inputs : dict
-            ``pedal`` [1] within [0, 1], ``engine_speed`` [rad/s] >= 0,
-            ``engine_speed_target`` [rad/s] > 0, ``speed_ratio`` [1].
+            The inputs of :data:`PORTS`: ``pedal`` [1] within [0, 1], ``engine_speed``
+            [rad/s] >= 0, ``engine_speed_target`` [rad/s] > 0, ``speed_ratio`` [1].
 
         Raises
         ------
@@ -170,7 +228,12 @@ class StartController:
             raise ControllerError(f"step start time must be finite and >= 0 s, got {t_s}")
         if not (math.isfinite(h_s) and h_s >= 0.0):
             raise ControllerError(f"step size must be finite and >= 0 s, got {h_s}")
-        pedal, n_e, n_t, ratio = self._check_inputs(inputs)
+        pedal, n_e, n_t, ratio = PORTS.read_inputs(inputs, "controller", ControllerError)
+        if n_t == 0.0:
+            raise ControllerError(
+                "controller input engine_speed_target must be > 0 rad/s to form the relative "
+                "speed deviation, got 0.0"
+            )
         period = self.sample_time_s
         k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
         end = (t_s + h_s) / period - _TIME_TOL
@@ -178,22 +241,6 @@ class StartController:
             self._sample(pedal, n_e, n_t, ratio)
             k += 1
             self._s["next_sample"] = k
-
-    @staticmethod
-    def _check_inputs(inputs: dict[str, float]) -> tuple[float, float, float, float]:
-        missing = [k for k in INPUT_NAMES if k not in inputs]
-        if missing:
-            raise ControllerError(f"controller inputs lack {missing}; needed are {INPUT_NAMES}")
-        pedal, n_e, n_t, ratio = (float(inputs[k]) for k in INPUT_NAMES)
-        if not (0.0 <= pedal <= 1.0):
-            raise ControllerError(f"pedal must be within [0, 1], got {pedal}")
-        if not (math.isfinite(n_e) and n_e >= 0.0):
-            raise ControllerError(f"engine_speed must be finite and >= 0 rad/s, got {n_e}")
-        if not (math.isfinite(n_t) and n_t > 0.0):
-            raise ControllerError(f"engine_speed_target must be finite and > 0 rad/s, got {n_t}")
-        if not math.isfinite(ratio):
-            raise ControllerError(f"speed_ratio must be finite, got {ratio}")
-        return pedal, n_e, n_t, ratio
 
     def _rate(self, intention: float, e: float) -> float:
         mode = self.params.control.lookup_mode

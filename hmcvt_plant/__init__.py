@@ -2,7 +2,7 @@
 
 from hmcvt_plant import units
 from hmcvt_plant.errors import ParameterError, PlantError
-from hmcvt_plant.model import MODELS, Plant
+from hmcvt_plant.model import MODELS, IdentifiedPlant, PhysicalPlant, Plant
 from hmcvt_plant.params import (
     DrivelineParams,
     EngineParams,
@@ -24,9 +24,11 @@ __all__ = [
     "EngineParams",
     "GovernorParams",
     "HydraulicParams",
+    "IdentifiedPlant",
     "InitialParams",
     "NumericsParams",
     "ParameterError",
+    "PhysicalPlant",
     "Plant",
     "PlantError",
     "PlantParams",

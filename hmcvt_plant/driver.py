@@ -10,8 +10,10 @@ from numpy.typing import ArrayLike
 
 from hmcvt_plant.errors import ParameterError
 from hmcvt_plant.params import _par
+from hmcvt_ports import Port, Ports
 
 __all__ = [
+    "PORTS",
     "PWL_MAX_POINTS",
     "PedalParams",
     "PedalProfile",
@@ -24,6 +26,9 @@ __all__ = [
 PWL_MAX_POINTS = 8
 
 STEP, RAMP, PIECEWISE_LINEAR = 0, 1, 2
+
+#: The output of :class:`PedalProfile`; the only place that names it.
+PORTS = Ports(Port("pedal", "output", "Accelerator pedal opening", min=0.0, max=1.0))
 
 
 @dataclass(frozen=True)
@@ -161,7 +166,7 @@ class PedalProfile:
     """Pedal opening as a function of time; library object of PedalSource.
 
     Follows the simulation-object shape of docs/conventions.md: `step`
-    advances the time, `outputs()` gives ``{"pedal": opening}`` at it.
+    advances the time, `outputs()` gives the opening (:data:`PORTS`) at it.
 
     Parameters
     ----------
@@ -169,6 +174,9 @@ class PedalProfile:
     start_time_s : float
         Time of the initial output [s].
     """
+
+    #: The output (:data:`PORTS`).
+    ports = PORTS
 
     def __init__(self, params: PedalParams, start_time_s: float = 0.0) -> None:
         if not isinstance(params, PedalParams):
@@ -227,7 +235,7 @@ class PedalProfile:
         self._time_s = t_s + h_s
 
     def outputs(self) -> dict[str, float]:
-        """Return ``{"pedal": opening}`` at the end of the last step."""
+        """Return ``{"pedal": opening [1]}`` at the end of the last step."""
         return {"pedal": self.value(self._time_s)}
 
     def get_state(self) -> dict[str, float]:

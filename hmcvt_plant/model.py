@@ -2,51 +2,80 @@
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from hmcvt_plant import driveline, engine, hydraulics, identified
 from hmcvt_plant.errors import ParameterError, PlantError
 from hmcvt_plant.params import PlantParams
+from hmcvt_ports import Port, Ports
 
 __all__ = [
-    "INPUT_UNITS",
     "MODELS",
-    "OUTPUT_UNITS",
+    "MODEL_PARAMETER",
+    "PORTS",
     "STATE_NAMES",
+    "IdentifiedPlant",
     "ModelConstants",
+    "PhysicalPlant",
     "Plant",
     "breakaway_surplus",
     "derivatives",
     "rk4_step",
 ]
 
-#: Plant models: FMU parameter ``plant_model`` is the index in this tuple.
+#: Plant models by name: FMU parameter ``plant_model`` is the index in this tuple.
 MODELS = ("physical", "identified")
 
-#: Inputs and their FMI units (docs/conventions.md).
-INPUT_UNITS = {"pedal": "1", "sigma_cmd": "1"}
+#: The FMU parameter that selects the model (the index in :data:`MODELS`).
+MODEL_PARAMETER = Port(
+    "plant_model",
+    "parameter",
+    "Model: 0 physical, 1 identified eq. 9",
+    kind=int,
+    start=0,
+    min=0,
+    max=len(MODELS) - 1,
+)
 
-#: Outputs and their FMI units (docs/conventions.md).
-OUTPUT_UNITS = {
-    "engine_speed": "rad/s",
-    "engine_speed_target": "rad/s",
-    "output_speed": "rad/s",
-    "motor_speed": "rad/s",
-    "speed_ratio": "1",
-    "sigma": "1",
-    "pressure_difference": "Pa",
-    "pump_flow": "m3/s",
-    "motor_flow": "m3/s",
-    "leakage_flow": "m3/s",
-    "engine_torque": "N.m",
-    "pump_torque": "N.m",
-    "vehicle_speed": "m/s",
-    "vehicle_acceleration": "m/s2",
-    "vehicle_jerk": "m/s3",
-    "hm0_end_speed_ratio": "1",
-}
+#: Inputs and outputs of both models (SI); the only place that names them.
+PORTS = Ports(
+    Port(
+        "pedal",
+        "input",
+        "Accelerator pedal opening",
+        start=0.6,
+        min=0.0,
+        max=1.0,
+        reference=((0.0, 0.0), (1.0, 0.0), (3.0, 0.7), (10.0, 0.7)),
+    ),
+    Port(
+        "sigma_cmd",
+        "input",
+        "Commanded pump displacement ratio",
+        start=0.5,
+        min=0.0,
+        max=1.0,
+        reference=((0.0, 0.0), (1.0, 0.0), (6.0, 0.9), (10.0, 0.9)),
+    ),
+    Port("engine_speed", "output", "Engine crankshaft speed", "rad/s"),
+    Port("engine_speed_target", "output", "Governed engine target speed for the pedal", "rad/s"),
+    Port("output_speed", "output", "Transmission output shaft speed", "rad/s"),
+    Port("motor_speed", "output", "Hydraulic motor shaft speed", "rad/s"),
+    Port("speed_ratio", "output", "Speed ratio output/engine"),
+    Port("sigma", "output", "Pump displacement ratio (after the actuator lag)"),
+    Port("pressure_difference", "output", "High minus low loop pressure", "Pa"),
+    Port("pump_flow", "output", "Pump geometric flow", "m3/s"),
+    Port("motor_flow", "output", "Motor geometric flow", "m3/s"),
+    Port("leakage_flow", "output", "Laminar leakage flow", "m3/s"),
+    Port("engine_torque", "output", "Engine torque", "N.m"),
+    Port("pump_torque", "output", "Pump shaft torque", "N.m"),
+    Port("vehicle_speed", "output", "Tractor forward speed", "m/s"),
+    Port("vehicle_acceleration", "output", "Tractor acceleration", "m/s2"),
+    Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
+    Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
+)
 
 #: States of the physical model, in order.
 STATE_NAMES = ("engine_speed", "engine_torque", "sigma", "pressure_difference", "motor_speed")
@@ -222,11 +251,17 @@ def _locate(fun: Any, f0: float, f1: float) -> float:
 class Plant:
     """HM0 start-up plant with the stepping API of docs/conventions.md.
 
+    Two models share this interface (``reset``, ``step``, ``outputs``, ``get_state``,
+    ``set_state``) and :data:`PORTS`: :class:`PhysicalPlant`, the full nonlinear model,
+    and :class:`IdentifiedPlant`, paper eq. 9 simulated exactly (ZOH). ``Plant(p)`` gives
+    a PhysicalPlant and ``Plant(p, model="identified")`` an IdentifiedPlant, as
+    ``pathlib.Path`` gives a ``PosixPath``: the model is chosen once, at construction.
+
     Parameters
     ----------
     p : PlantParams
-    model : {"physical", "identified"}
-        Full nonlinear physical model, or paper eq. 9 simulated exactly (ZOH).
+    model : {"physical", "identified"} or None
+        A name of :data:`MODELS`; None: the class's own model (``"physical"`` for Plant).
 
     Notes
     -----
@@ -236,36 +271,36 @@ class Plant:
     in equilibrium at the start time whatever the pedal.
     """
 
-    def __init__(self, p: PlantParams, model: str = "physical") -> None:
+    #: Name of the model in :data:`MODELS`.
+    model: ClassVar[str] = ""
+    #: Inputs and outputs, the same for every model.
+    ports: ClassVar[Ports] = PORTS
+    #: Number of continuous states.
+    n_states: ClassVar[int] = 0
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> "Plant":
+        if cls is Plant:
+            name = kwargs.get("model", args[1] if len(args) > 1 else None)
+            cls = _model_class(MODELS[0] if name is None else name)
+        return super().__new__(cls)
+
+    def __init__(self, p: PlantParams, model: str | None = None) -> None:
         if not isinstance(p, PlantParams):
             raise ParameterError(f"p must be a PlantParams, got {type(p).__name__}")
-        if model not in MODELS:
-            raise ParameterError(f"plant model must be one of {MODELS}, got {model!r}")
+        if model is not None and model != self.model:
+            raise ParameterError(
+                f"plant model must be one of {MODELS}, got {model!r} for a {type(self).__name__}"
+            )
         self.params = p
-        self.model = model
-        self.constants = ModelConstants.from_params(p)
-        a_mat, b_vec = identified.eq9_state_space()
-        self._id_a = a_mat
-        self._id_b = b_vec
-        self._id_factors = identified.eq9_factors()
-        self._zoh_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._prepare()
         self.reset()
 
-    @property
-    def port_spec(self) -> dict[str, dict[str, str]]:
-        """Return ``{"inputs": {name: unit}, "outputs": {name: unit}}``."""
-        return {"inputs": dict(INPUT_UNITS), "outputs": dict(OUTPUT_UNITS)}
+    def _prepare(self) -> None:
+        """Compute what the model derives once from its parameters."""
 
     # ------------------------------------------------------------------ state
     def _initial_state(self, pedal: float) -> list[float]:
-        p = self.params
-        w_e = engine.no_load_speed(pedal, p.engine, p.governor)
-        if self.model == "physical":
-            t_e = engine.governor_torque(
-                w_e, engine.target_speed(pedal, p.engine), p.engine, p.governor
-            )
-            return [w_e, t_e, 0.0, 0.0, 0.0]
-        return [0.0, 0.0, 0.0]
+        raise NotImplementedError
 
     def reset(self) -> None:
         """Return to the initial state (time 0, at rest, sigma = 0)."""
@@ -309,7 +344,7 @@ class Plant:
         PlantError
             If the state belongs to the other model or is malformed.
         """
-        n = 5 if self.model == "physical" else 3
+        n = self.n_states
         try:
             model = state["model"]
             x = [float(v) for v in state["x"]]
@@ -328,19 +363,6 @@ class Plant:
         self._u = (u[0], u[1])
 
     # ------------------------------------------------------------------ stepping
-    @staticmethod
-    def _input(inputs: dict[str, float], name: str) -> float:
-        if name not in inputs:
-            raise PlantError(f"plant input {name!r} missing; inputs are {sorted(INPUT_UNITS)}")
-        value = inputs[name]
-        try:
-            value = float(value)
-        except (TypeError, ValueError) as err:
-            raise PlantError(f"plant input {name} must be a number [1], got {value!r}") from err
-        if not 0.0 <= value <= 1.0:
-            raise PlantError(f"plant input {name} must be within [0, 1] [1], got {value!r}")
-        return value
-
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
         """Advance from ``t_s`` to ``t_s + h_s``, inputs held.
 
@@ -352,7 +374,7 @@ class Plant:
             Communication step [s]; the physical model uses ceil(h_s / max_step)
             equal RK4 sub-steps, the identified model one exact ZOH step.
         inputs : dict
-            ``pedal`` and ``sigma_cmd``, each within [0, 1].
+            ``pedal`` and ``sigma_cmd``, each within [0, 1] (:data:`PORTS`).
 
         Raises
         ------
@@ -364,30 +386,53 @@ class Plant:
             raise PlantError(f"step size h_s must be finite and > 0 s, got {h_s!r}")
         if not math.isfinite(t_s):
             raise PlantError(f"step start time t_s must be finite [s], got {t_s!r}")
-        u = (self._input(inputs, "pedal"), self._input(inputs, "sigma_cmd"))
+        u = PORTS.read_inputs(inputs, "plant", PlantError)
         x = self._x
         if not self._started:
             x = self._initial_state(u[0])
-        if self.model == "physical":
-            x, mode = self._advance_physical(t_s, h_s, tuple(x), u)
-        else:
-            phi, gamma = self._zoh(h_s)
-            x = (phi @ np.asarray(x) + gamma * u[1]).tolist()
-            mode = 0
+        x, mode = self._advance(t_s, h_s, x, u)
         self._x, self._mode, self._u = list(x), mode, u
         self._started = True
         self._time = t_s + h_s
 
-    def _zoh(self, h_s: float) -> tuple[np.ndarray, np.ndarray]:
-        if h_s not in self._zoh_cache:
-            if len(self._zoh_cache) > 64:
-                self._zoh_cache.clear()
-            self._zoh_cache[h_s] = identified.zoh_discretize(self._id_a, self._id_b, h_s)
-        return self._zoh_cache[h_s]
+    def _advance(
+        self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
+    ) -> tuple[Any, int]:
+        """Return the state and the motion mode after a step of ``h_s`` from ``x``."""
+        raise NotImplementedError
 
-    def _advance_physical(
-        self, t_s: float, h_s: float, x: tuple[float, ...], u: tuple[float, float]
+    def outputs(self) -> dict[str, float]:
+        """Return the outputs at the end of the last step.
+
+        Returns
+        -------
+        dict of str to float
+            The outputs of :data:`PORTS` (SI), docs/conventions.md.
+        """
+        raise NotImplementedError
+
+
+class PhysicalPlant(Plant):
+    """The full nonlinear HM0 model (docs/plant.md): RK4 with explicit breakaway."""
+
+    model = "physical"
+    n_states = len(STATE_NAMES)
+
+    def _prepare(self) -> None:
+        self.constants = ModelConstants.from_params(self.params)
+
+    def _initial_state(self, pedal: float) -> list[float]:
+        p = self.params
+        w_e = engine.no_load_speed(pedal, p.engine, p.governor)
+        t_e = engine.governor_torque(
+            w_e, engine.target_speed(pedal, p.engine), p.engine, p.governor
+        )
+        return [w_e, t_e, 0.0, 0.0, 0.0]
+
+    def _advance(
+        self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
     ) -> tuple[tuple[float, ...], int]:
+        x = tuple(x)
         n = max(1, math.ceil(h_s / self.params.numerics.max_step - 1e-9))
         dt = h_s / n
         mode = self._mode
@@ -440,20 +485,8 @@ class Plant:
     def _direction(x: tuple[float, ...]) -> int:
         return 1 if x[3] >= 0.0 else -1
 
-    # ------------------------------------------------------------------ outputs
     def outputs(self) -> dict[str, float]:
-        """Return the outputs at the end of the last step.
-
-        Returns
-        -------
-        dict of str to float
-            Keys and units of OUTPUT_UNITS (SI), docs/conventions.md.
-        """
-        if self.model == "physical":
-            return self._outputs_physical()
-        return self._outputs_identified()
-
-    def _outputs_physical(self) -> dict[str, float]:
+        """Return the outputs at the end of the last step (SI, :data:`PORTS`)."""
         c = self.constants
         p = self.params
         e, h, d = p.engine, p.hydraulic, p.driveline
@@ -493,7 +526,70 @@ class Plant:
             "hm0_end_speed_ratio": end_ratio,
         }
 
-    def _outputs_identified(self) -> dict[str, float]:
+    def diagnostics(self) -> dict[str, float]:
+        """Return internal quantities that are not FMU outputs.
+
+        Keys: ``relief_flow`` [m^3/s], ``line_pressure_a``, ``line_pressure_b`` [Pa],
+        ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``
+        [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving) and ``time`` [s].
+        """
+        c = self.constants
+        p = self.params
+        h = p.hydraulic
+        w_e, _, sig, dp, w_m = self._x
+        q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
+        relief = q_net - hydraulics.relief_limited_rate(dp, q_net, h)
+        p_a, p_b = hydraulics.line_pressures(dp, h)
+        w_t = engine.target_speed(self._u[0], p.engine)
+        if self._mode == 0:
+            load = (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
+        else:
+            load = c.resistance * self._mode
+        return {
+            "relief_flow": relief,
+            "line_pressure_a": p_a,
+            "line_pressure_b": p_b,
+            "load_torque": load,
+            "governor_torque": engine.governor_torque(w_e, w_t, p.engine, p.governor),
+            "motion_mode": float(self._mode),
+            "time": self._time,
+        }
+
+
+class IdentifiedPlant(Plant):
+    """Paper eq. 9 from sigma_cmd to the speed ratio, simulated by exact ZOH steps.
+
+    States (sigma [1], eps [1], d eps/dt [1/s]); the engine sits at the no-load governed
+    speed of the pedal (the linearisation's assumption), so pressures and torques are not
+    modelled and read 0 (the engine torque reads the accessory torque).
+    """
+
+    model = "identified"
+    n_states = 3
+
+    def _prepare(self) -> None:
+        self._id_a, self._id_b = identified.eq9_state_space()
+        self._id_factors = identified.eq9_factors()
+        self._zoh_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _initial_state(self, pedal: float) -> list[float]:
+        return [0.0, 0.0, 0.0]
+
+    def _advance(
+        self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
+    ) -> tuple[list[float], int]:
+        phi, gamma = self._zoh(h_s)
+        return (phi @ np.asarray(x) + gamma * u[1]).tolist(), 0
+
+    def _zoh(self, h_s: float) -> tuple[np.ndarray, np.ndarray]:
+        if h_s not in self._zoh_cache:
+            if len(self._zoh_cache) > 64:
+                self._zoh_cache.clear()
+            self._zoh_cache[h_s] = identified.zoh_discretize(self._id_a, self._id_b, h_s)
+        return self._zoh_cache[h_s]
+
+    def outputs(self) -> dict[str, float]:
+        """Return the outputs at the end of the last step (SI, :data:`PORTS`)."""
         p = self.params
         e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
         pedal = self._u[0]
@@ -522,33 +618,10 @@ class Plant:
             "hm0_end_speed_ratio": identified.EQ9_GAIN,
         }
 
-    def diagnostics(self) -> dict[str, float]:
-        """Return internal quantities that are not FMU outputs.
 
-        Keys: ``relief_flow`` [m^3/s], ``line_pressure_a``, ``line_pressure_b`` [Pa],
-        ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``
-        [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving) and ``time`` [s].
-        """
-        if self.model != "physical":
-            raise PlantError("diagnostics() exists for the physical model only")
-        c = self.constants
-        p = self.params
-        h = p.hydraulic
-        w_e, _, sig, dp, w_m = self._x
-        q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
-        relief = q_net - hydraulics.relief_limited_rate(dp, q_net, h)
-        p_a, p_b = hydraulics.line_pressures(dp, h)
-        w_t = engine.target_speed(self._u[0], p.engine)
-        if self._mode == 0:
-            load = (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
-        else:
-            load = c.resistance * self._mode
-        return {
-            "relief_flow": relief,
-            "line_pressure_a": p_a,
-            "line_pressure_b": p_b,
-            "load_torque": load,
-            "governor_torque": engine.governor_torque(w_e, w_t, p.engine, p.governor),
-            "motion_mode": float(self._mode),
-            "time": self._time,
-        }
+def _model_class(name: object) -> type[Plant]:
+    """Return the Plant subclass of a model name in :data:`MODELS`."""
+    for cls in (PhysicalPlant, IdentifiedPlant):
+        if cls.model == name:
+            return cls
+    raise ParameterError(f"plant model must be one of {MODELS}, got {name!r}")

@@ -4,7 +4,6 @@ import pickle
 import pytest
 
 from fuzzy_ctrl import (
-    OUTPUT_NAMES,
     ControllerError,
     StartController,
     default_controller_params,
@@ -35,7 +34,7 @@ def ctrl():
 
 def test_controller_outputs_names_and_initial_values(ctrl):
     out = ctrl.outputs()
-    assert tuple(out) == OUTPUT_NAMES
+    assert tuple(out) == StartController.ports.output_names
     assert out["sigma_cmd"] == 0.0 and not out["start_complete"]
     assert ctrl.sample_time_s == 0.055
 
@@ -222,11 +221,16 @@ def test_controller_deviation_is_clamped(ctrl):
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        ({"pedal": 1.2}, r"pedal must be within \[0, 1\], got 1.2"),
-        ({"pedal": float("nan")}, "pedal must be within"),
-        ({"engine_speed": float("nan")}, "engine_speed must be finite and >= 0 rad/s, got nan"),
-        ({"engine_speed_target": 0.0}, "engine_speed_target must be finite and > 0"),
-        ({"speed_ratio": float("inf")}, "speed_ratio must be finite"),
+        ({"pedal": 1.2}, r"input pedal must be within \[0, 1\] \[1\], got 1.2"),
+        ({"pedal": float("nan")}, r"input pedal must be a finite number \[1\], got nan"),
+        ({"engine_speed": -1.0}, r"engine_speed must be within \[0, inf\) \[rad/s\], got -1.0"),
+        (
+            {"engine_speed": float("nan")},
+            r"engine_speed must be a finite number \[rad/s\], got nan",
+        ),
+        ({"engine_speed_target": 0.0}, r"engine_speed_target must be > 0 rad/s"),
+        ({"engine_speed_target": -1.0}, r"engine_speed_target must be within \[0, inf\)"),
+        ({"speed_ratio": float("inf")}, r"speed_ratio must be a finite number \[1\], got inf"),
     ],
 )
 def test_controller_rejects_bad_inputs(ctrl, change, match):
@@ -235,7 +239,7 @@ def test_controller_rejects_bad_inputs(ctrl, change, match):
 
 
 def test_controller_rejects_bad_step_and_state(ctrl):
-    with pytest.raises(ControllerError, match="lack"):
+    with pytest.raises(ControllerError, match="controller input 'engine_speed' missing"):
         ctrl.step(0.0, 0.055, {"pedal": 0.5})
     with pytest.raises(ControllerError, match="step size must be finite and >= 0 s"):
         ctrl.step(0.0, -1.0, inputs())

@@ -9,20 +9,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hmcvt_plant import NumericsParams, ParameterError, Plant, PlantError, engine
-from hmcvt_plant.model import (
-    OUTPUT_UNITS,
-    ModelConstants,
-    breakaway_surplus,
-    derivatives,
+from hmcvt_plant import (
+    MODELS,
+    IdentifiedPlant,
+    NumericsParams,
+    ParameterError,
+    PhysicalPlant,
+    Plant,
+    PlantError,
+    engine,
 )
+from hmcvt_plant.model import ModelConstants, breakaway_surplus, derivatives
 
-CONVENTION_OUTPUTS = {
-    "engine_speed", "engine_speed_target", "output_speed", "motor_speed", "speed_ratio",
-    "sigma", "pressure_difference", "pump_flow", "motor_flow", "leakage_flow",
-    "engine_torque", "pump_torque", "vehicle_speed", "vehicle_acceleration",
-    "vehicle_jerk", "hm0_end_speed_ratio",
-}  # fmt: skip
 SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
 SEGMENT_S = 0.5
 
@@ -92,6 +90,7 @@ def test_plant_bad_model_string_raises(params):
         ({"pedal": 0.5, "sigma_cmd": -0.1}, 0.01, r"sigma_cmd must be within \[0, 1\]"),
         ({"pedal": 0.5, "sigma_cmd": float("nan")}, 0.01, r"sigma_cmd .* got nan"),
         ({"pedal": 0.5}, 0.01, r"plant input 'sigma_cmd' missing"),
+        ({"pedal": "0.5", "sigma_cmd": 0.0}, 0.01, r"pedal must be of type float, got '0.5'"),
         ({"pedal": 0.5, "sigma_cmd": 0.0}, 0.0, r"step size h_s must be finite and > 0 s"),
     ],
 )
@@ -101,13 +100,22 @@ def test_plant_bad_input_raises_plant_error(params, inputs, h, match):
         plant.step(0.0, h, inputs)
 
 
-def test_plant_outputs_follow_conventions(params):
-    assert set(OUTPUT_UNITS) == CONVENTION_OUTPUTS
-    for model in ("physical", "identified"):
+def test_plant_outputs_are_the_declared_ports(params):
+    for model in MODELS:
         plant = Plant(params, model=model)
-        assert set(plant.outputs()) == CONVENTION_OUTPUTS
+        assert plant.ports is Plant.ports
+        assert tuple(plant.outputs()) == Plant.ports.output_names
         plant.step(0.0, 0.1, {"pedal": 0.5, "sigma_cmd": 0.5})
         assert all(np.isfinite(v) for v in plant.outputs().values())
+
+
+def test_plant_model_is_chosen_once_by_class(params):
+    assert type(Plant(params)) is PhysicalPlant
+    assert type(Plant(params, model="identified")) is IdentifiedPlant
+    assert type(Plant(params, "identified")) is IdentifiedPlant
+    assert [cls(params).model for cls in (PhysicalPlant, IdentifiedPlant)] == list(MODELS)
+    with pytest.raises(ParameterError, match="plant model must be one of"):
+        PhysicalPlant(params, model="identified")
 
 
 def test_package_imports_without_scipy():
