@@ -1,7 +1,8 @@
-"""Errors raised by the co-simulation master, the SSP reader and the study."""
+"""Errors raised by the co-simulation master, the archive and SSP readers and the study."""
 
 __all__ = [
     "AlgebraicLoopError",
+    "ArchiveError",
     "ConfigurationError",
     "CosimError",
     "CosimStepError",
@@ -59,8 +60,12 @@ class SspError(CosimError):
     """An SSP archive or SystemStructure.ssd cannot be read."""
 
 
-class UnsafeArchiveError(SspError):
-    """An archive member would escape the extraction folder or is too large."""
+class ArchiveError(CosimError):
+    """A zip archive (an .ssp or .fmu) cannot be opened."""
+
+
+class UnsafeArchiveError(ArchiveError):
+    """An archive member would escape the extraction folder, or the archive is too large."""
 
 
 class CosimStepError(CosimError, RuntimeError):

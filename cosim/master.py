@@ -1,366 +1,119 @@
-"""Fixed-step multi-rate co-simulation master over fmpy's FMU2Slave."""
+"""Fixed-step multi-rate co-simulation master over fmpy's FMU2Slave: checks and run loop."""
 
 from __future__ import annotations
 
-import heapq
 import math
 import tempfile
-from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy.model_description import ModelDescription
 
-from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
+from cosim.errors import AlgebraicLoopError, ConfigurationError
+from cosim.instance import FmuInstance, Variable
 from cosim.recorder import Recorder
+from cosim.schedule import find_algebraic_loop, output_dependencies, step_order
 from cosim.system import TICKS_PER_SECOND, Connection, System, to_ticks
 
-__all__ = [
-    "ALGORITHMS",
-    "Master",
-    "find_algebraic_loop",
-    "output_dependencies",
-    "simulate",
-    "step_order",
-]
+__all__ = ["ALGORITHMS", "Link", "Master", "Observer", "StepPlan", "simulate"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 """Gauss-Seidel: each component sees the outputs of the components stepped before it in
 the same macro step. Jacobi: every component sees the outputs from the start of the step."""
 
-_LOG_LINES = 50
-_FMI2_FATAL = 4
 _SETTABLE = {"parameter", "input"}
-_GET = {t: f"get{t}" for t in ("Real", "Integer", "Boolean", "String")}
-_SET = {t: f"set{t}" for t in ("Real", "Integer", "Boolean", "String")}
-_CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
-def output_dependencies(md: ModelDescription) -> dict[str, set[str]]:
-    """Return the inputs each output depends on directly (feedthrough).
+class Observer(Protocol):
+    """Receives the recorded values at every communication point (as libcosim's observers)."""
 
-    Parameters
-    ----------
-    md : fmpy.model_description.ModelDescription
-
-    Returns
-    -------
-    dict of str to set of str
-        Output name -> names of the inputs it depends on. An output without a
-        ``dependencies`` attribute depends on every input (FMI 2.0, section 3.3.1);
-        ``dependencies=""`` declares no feedthrough.
-    """
-    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
-    deps: dict[str, set[str]] = {}
-    for unknown in md.outputs:
-        if unknown.dependencies is None:
-            deps[unknown.variable.name] = set(inputs)
-        else:
-            deps[unknown.variable.name] = {v.name for v in unknown.dependencies} & inputs
-    return deps
+    def observe(self, time_s: float, values: Sequence[float | int | bool]) -> None:
+        """Take the values of :attr:`Master.record` at ``time_s`` [s], in that order."""
 
 
-def find_algebraic_loop(
-    connections: Iterable[Connection], feedthrough: Mapping[str, Mapping[str, set[str]]]
-) -> list[str] | None:
-    """Find a loop of direct feedthrough through the connections.
+@dataclass(frozen=True)
+class Link:
+    """A connection, resolved once: where the run loop reads its value and writes it.
 
     Parameters
     ----------
-    connections : iterable of Connection
-    feedthrough : mapping
-        Instance name -> output name -> inputs it depends on directly
-        (see :func:`output_dependencies`).
-
-    Returns
-    -------
-    list of str or None
-        The variables of one loop as ``instance.variable`` in signal order, or None.
+    source : str
+        Source instance name.
+    slot : int
+        Position of the source variable in the source's watched outputs.
+    target : FmuInstance
+    put : callable
+        Sets the destination input.
+    stale : str or None
+        The destination, if an output of it feeds through from an input: its outputs must
+        be read again after a transfer.
     """
-    graph: dict[str, list[str]] = {}
-    for con in connections:
-        src = f"{con.start_component}.{con.start_variable}"
-        dst = f"{con.end_component}.{con.end_variable}"
-        graph.setdefault(src, []).append(dst)
-    for instance, outputs in feedthrough.items():
-        for output, inputs in outputs.items():
-            for name in sorted(inputs):
-                graph.setdefault(f"{instance}.{name}", []).append(f"{instance}.{output}")
-    state: dict[str, int] = {}  # 1 on the stack, 2 done
-    for root in sorted(graph):
-        if state.get(root):
-            continue
-        stack: list[tuple[str, Iterable[str]]] = [(root, iter(graph.get(root, ())))]
-        path = [root]
-        state[root] = 1
-        while stack:
-            node, children = stack[-1]
-            child = next(children, None)
-            if child is None:
-                stack.pop()
-                path.pop()
-                state[node] = 2
-            elif state.get(child) == 1:
-                return path[path.index(child) :]
-            elif not state.get(child):
-                state[child] = 1
-                path.append(child)
-                stack.append((child, iter(graph.get(child, ()))))
-    return None
+
+    source: str
+    slot: int
+    target: FmuInstance
+    put: Callable[[float | int | bool | str], None]
+    stale: str | None
 
 
-def _strongly_connected(nodes: Sequence[str], edges: set[tuple[str, str]]) -> list[list[str]]:
-    """Tarjan's algorithm; components in no particular order."""
-    succ: dict[str, list[str]] = {n: [] for n in nodes}
-    for a, b in sorted(edges):
-        succ[a].append(b)
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    on_stack: set[str] = set()
-    stack: list[str] = []
-    result: list[list[str]] = []
-
-    def visit(node: str) -> None:
-        index[node] = low[node] = len(index)
-        stack.append(node)
-        on_stack.add(node)
-        for nxt in succ[node]:
-            if nxt not in index:
-                visit(nxt)
-                low[node] = min(low[node], low[nxt])
-            elif nxt in on_stack:
-                low[node] = min(low[node], index[nxt])
-        if low[node] == index[node]:
-            group = []
-            while True:
-                top = stack.pop()
-                on_stack.discard(top)
-                group.append(top)
-                if top == node:
-                    break
-            result.append(group)
-
-    for n in nodes:
-        if n not in index:
-            visit(n)
-    return result
-
-
-def _priority_toposort(
-    nodes: Sequence[str], edges: set[tuple[str, str]], key: Callable[[str], tuple]
-) -> list[str]:
-    """Kahn's algorithm, smallest key first; a cycle is broken at its smallest key."""
-    remaining = set(nodes)
-    indegree = {n: 0 for n in nodes}
-    for a, b in edges:
-        if a in remaining and b in remaining and a != b:
-            indegree[b] += 1
-    ready = [(key(n), n) for n in nodes if indegree[n] == 0]
-    heapq.heapify(ready)
-    order: list[str] = []
-    while remaining:
-        if not ready:
-            pick = min(remaining, key=key)
-            ready.append((key(pick), pick))
-        _, node = heapq.heappop(ready)
-        if node not in remaining:
-            continue
-        remaining.discard(node)
-        order.append(node)
-        for a, b in edges:
-            if a == node and b in remaining and a != b:
-                indegree[b] -= 1
-                if indegree[b] == 0:
-                    heapq.heappush(ready, (key(b), b))
-    return order
-
-
-def step_order(
-    instances: Sequence[str],
-    connections: Iterable[Connection],
-    feedthrough: Mapping[str, Mapping[str, set[str]]],
-    step_ticks: Mapping[str, int],
-) -> list[str]:
-    """Derive the Gauss-Seidel step order.
-
-    Every component is stepped after the components it takes inputs from, except
-    inside a feedback cycle. Inside a cycle a component whose receiving input feeds
-    through to an output is stepped after its source; the remaining ties go to the
-    component with the longer step first ("slowest first": the controller before the
-    plant), then to declaration order. Connections that point backwards in the order
-    carry the value from the start of the macro step (a one-step delay).
+@dataclass(frozen=True)
+class StepPlan:
+    """One component's share of a macro step.
 
     Parameters
     ----------
-    instances : sequence of str
-        Instance names in declaration order.
-    connections : iterable of Connection
-    feedthrough : mapping
-        Instance -> output -> inputs it depends on (:func:`output_dependencies`).
-    step_ticks : mapping of str to int
-        Each instance's own step [ns].
-
-    Returns
-    -------
-    list of str
-        Instance names in step order.
+    name : str
+        Instance name.
+    instance : FmuInstance
+    every : int, >= 1
+        It steps at every ``every``-th macro step (its own step is that many macro steps).
+    substeps : int, >= 1
+        Steps of its own size per macro step in which it steps.
+    step_ticks : int
+        Its own step [ns].
+    inputs : tuple of Link
+        Inputs set right before its step (Gauss-Seidel; empty for Jacobi).
     """
-    connections = list(connections)
-    rank = {name: i for i, name in enumerate(instances)}
 
-    def key(name: str) -> tuple[int, int]:
-        return (-step_ticks[name], rank[name])
-
-    edges = {
-        (c.start_component, c.end_component)
-        for c in connections
-        if c.start_component != c.end_component
-    }
-    fed = {
-        (c.start_component, c.end_component)
-        for c in connections
-        if c.start_component != c.end_component
-        and any(c.end_variable in ins for ins in feedthrough.get(c.end_component, {}).values())
-    }
-    groups = _strongly_connected(list(instances), edges)
-    group_of = {n: i for i, g in enumerate(groups) for n in g}
-    group_edges = {(group_of[a], group_of[b]) for a, b in edges if group_of[a] != group_of[b]}
-    group_ids = [str(i) for i in range(len(groups))]
-    group_order = _priority_toposort(
-        group_ids,
-        {(str(a), str(b)) for a, b in group_edges},
-        lambda g: (min(rank[n] for n in groups[int(g)]),),
-    )
-    order: list[str] = []
-    for g in group_order:
-        members = groups[int(g)]
-        inner = {(a, b) for a, b in fed if a in members and b in members}
-        order += _priority_toposort(sorted(members, key=key), inner, key)
-    return order
-
-
-@dataclass
-class _Var:
     name: str
-    vr: int
-    type: str
-    causality: str
+    instance: FmuInstance
+    every: int
+    substeps: int
+    step_ticks: int
+    inputs: tuple[Link, ...]
 
 
-class _Instance:
-    """One loaded FMU: value references by name, typed get/set, the captured log."""
+class _Outputs:
+    """The watched outputs of every instance: read in bulk, read again only when stale."""
 
-    def __init__(self, name: str, md: ModelDescription, fmu_path: Path) -> None:
-        self.name = name
-        self.md = md
-        self.fmu_path = fmu_path
-        self.vars = {
-            v.name: _Var(v.name, v.valueReference, _base_type(v.type), v.causality)
-            for v in md.modelVariables
-        }
-        self.log: deque[str] = deque(maxlen=_LOG_LINES)
-        self.slave: FMU2Slave | None = None
-        self.instantiated = False
-        self.fatal = False  # after fmi2Fatal no further FMI call is allowed
+    def __init__(self, instances: Mapping[str, FmuInstance], watched: Mapping[str, list[str]]):
+        self._instances = instances
+        self._read: dict[str, Callable[[], list]] = {}
+        self.slots: dict[str, dict[str, int]] = {}
+        for name, inst in instances.items():
+            layout, self._read[name] = inst.getter(watched[name])
+            self.slots[name] = {v: i for i, v in enumerate(layout)}
+        self._values: dict[str, list] = {}
+        self._stale: set[str] = set()  # feedthrough components whose inputs changed
 
-    def load(self, unzip_dir: str) -> None:
-        def logger(_env, _inst, status, _category, message) -> None:
-            labels = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-            label = labels[status] if 0 <= status < len(labels) else str(status)
-            text = message.decode("utf-8", "replace") if message else ""
-            self.log.append(f"[{label}] {text}")
+    def refresh(self, name: str, t: int) -> None:
+        """Read the outputs of ``name`` at ``t`` [ns]."""
+        self._values[name] = self._instances[name].call(t, self._read[name])
+        self._stale.discard(name)
 
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = callbacks  # keep the ctypes callbacks alive
-        self.slave = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=unzip_dir,
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=self.name,
-        )
-        self.slave.instantiate(callbacks=callbacks, loggingOn=True)
-        self.instantiated = True
+    def current(self, name: str, t: int) -> list:
+        """Return the outputs of ``name``, read again first if its inputs changed."""
+        if name in self._stale:
+            self.refresh(name, t)
+        return self._values[name]
 
-    def getter(self, names: Sequence[str]) -> tuple[list[str], Callable[[], list]]:
-        """Return a function reading ``names`` in bulk, one FMI call per type.
-
-        Returns
-        -------
-        layout : list of str
-            ``names`` grouped by type (first-seen type first): the order of the values.
-        read : callable
-            Returns the current values in the order of ``layout``.
-        """
-        by_type: dict[str, list[str]] = {}
-        for name in names:
-            by_type.setdefault(self.vars[name].type, []).append(name)
-        calls = [
-            (getattr(self.slave, _GET[typ]), [self.vars[n].vr for n in group])
-            for typ, group in by_type.items()
-        ]
-        layout = [n for group in by_type.values() for n in group]
-        if len(calls) == 1:
-            fn, vrs = calls[0]
-            return layout, lambda: fn(vrs)
-        return layout, lambda: [v for fn, vrs in calls for v in fn(vrs)]
-
-    def setter(self, name: str) -> Callable[[float | int | bool | str], None]:
-        """Return a function setting ``name`` (converted to its FMI type)."""
-        var = self.vars[name]
-        fn, cast, vrs = getattr(self.slave, _SET[var.type]), _CAST[var.type], [var.vr]
-        return lambda value: fn(vrs, [cast(value)])
-
-    def set(self, name: str, value: float | int | bool | str) -> None:
-        self.setter(name)(value)
-
-
-def _load_description(name: str, path: Path) -> _Instance:
-    try:
-        md = read_model_description(str(path))
-    except Exception as err:  # fmpy raises ValidationError, zipfile.BadZipFile, KeyError...
-        raise ConfigurationError(
-            [f"component {name!r}: {path} is not a valid FMI 2.0 FMU: {err}"]
-        ) from err
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ConfigurationError(
-            [
-                f"component {name!r}: {path} must be an FMI 2.0 co-simulation FMU, "
-                f"got FMI {md.fmiVersion} without CoSimulation"
-            ]
-        )
-    return _Instance(name, md, path)
-
-
-def _base_type(fmi_type: str) -> str:
-    return "Integer" if fmi_type == "Enumeration" else fmi_type
-
-
-def _value_problem(var: _Var, value: object) -> str | None:
-    ok = {
-        "Real": isinstance(value, int | float) and not isinstance(value, bool),
-        "Integer": isinstance(value, int) and not isinstance(value, bool),
-        "Boolean": isinstance(value, bool),
-        "String": isinstance(value, str),
-    }[var.type]
-    if not ok:
-        return f"is {var.type}, got {type(value).__name__} {value!r}"
-    if var.type == "Real" and not math.isfinite(value):
-        return f"must be finite, got {value}"
-    return None
+    def transfer(self, link: Link, t: int) -> None:
+        """Set a connection's destination input from its source's current output."""
+        link.target.call(t, link.put, self.current(link.source, t)[link.slot])
+        if link.stale is not None:
+            self._stale.add(link.stale)
 
 
 class Master:
@@ -411,9 +164,7 @@ class Master:
         system.check()
         self.system = system
         self.algorithm = algorithm
-        self._instances = {
-            c.name: _load_description(c.name, Path(c.fmu)) for c in system.components
-        }
+        self._instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
         problems = self._variable_problems()
         self.record = self._record_list(record, problems)
         if problems:
@@ -462,12 +213,12 @@ class Master:
                         f"component {comp.name!r}: {name} has causality {var.causality!r}; "
                         "only parameters and inputs take start values"
                     )
-                problem = _value_problem(var, value)
+                problem = var.value_problem(value)
                 if problem:
                     found.append(f"component {comp.name!r}: {name} {problem}")
         return found
 
-    def _lookup(self, instance: str, name: str, found: list[str], where: str) -> _Var | None:
+    def _lookup(self, instance: str, name: str, found: list[str], where: str) -> Variable | None:
         inst = self._instances.get(instance)
         if inst is None:
             return None  # reported by System.problems()
@@ -503,8 +254,14 @@ class Master:
         return names
 
     # -- run ------------------------------------------------------------------------
-    def run(self) -> np.ndarray:
+    def run(self, observers: Sequence[Observer] = ()) -> np.ndarray:
         """Instantiate, initialize, step to the stop time and terminate.
+
+        Parameters
+        ----------
+        observers : sequence of Observer
+            Called with the recorded values at every communication point, after the
+            master's own recorder.
 
         Returns
         -------
@@ -519,139 +276,108 @@ class Master:
         """
         with tempfile.TemporaryDirectory(prefix="hmcvt_cosim_") as tmp:
             try:
-                return self._run(tmp)
+                return self._run(Path(tmp), observers)
             finally:
-                self._release()
+                for inst in self._instances.values():
+                    inst.release()
 
-    def _call(self, inst: _Instance, time_ticks: int, fn: Callable, *args: object) -> object:
-        try:
-            return fn(*args)
-        except FMICallException as err:
-            inst.fatal = err.status == _FMI2_FATAL
-            raise CosimStepError(
-                inst.name, time_ticks / TICKS_PER_SECOND, err.status, list(inst.log), err.function
-            ) from err
-
-    def _run(self, tmp: str) -> np.ndarray:
+    def _run(self, tmp: Path, observers: Sequence[Observer]) -> np.ndarray:
         exp = self.system.experiment
-        start = to_ticks(exp.start_time_s)
-        stop = to_ticks(exp.stop_time_s)
-        start_s = start / TICKS_PER_SECOND
+        start, stop, macro = to_ticks(exp.start_time_s), to_ticks(exp.stop_time_s), self._macro
         insts = [self._instances[n] for n in self.order]
         for i, inst in enumerate(insts):
-            unzip = extract(str(inst.fmu_path), unzipdir=str(Path(tmp) / f"{i}_{inst.name}"))
-            try:
-                inst.load(unzip)
-            except FMICallException as err:
-                raise CosimStepError(inst.name, start_s, err.status, list(inst.log)) from err
-            except Exception as err:  # fmpy raises a bare Exception on fmi2Instantiate
-                raise CosimStepError(
-                    inst.name, start_s, 3, [*inst.log, str(err)], "fmi2Instantiate"
-                ) from err
+            inst.load(tmp / f"{i}_{inst.name}", start / TICKS_PER_SECOND)
         for inst in insts:
-            self._call(inst, start, inst.slave.setupExperiment, None, start_s)
+            inst.call(start, inst.slave.setupExperiment, None, start / TICKS_PER_SECOND)
             for name, value in self.system.component(inst.name).parameters.items():
-                self._call(inst, start, inst.set, name, value)
+                inst.call(start, inst.setter(name), value)
         for inst in insts:
-            self._call(inst, start, inst.slave.enterInitializationMode)
-
-        watched = {n: self._instances[n].getter(self._watched(n)) for n in self.order}
-        readers = {n: read for n, (_, read) in watched.items()}
-        positions = {n: {v: i for i, v in enumerate(layout)} for n, (layout, _) in watched.items()}
-        cache: dict[str, list] = {}
-        feeds = {n for n, deps in self._feedthrough.items() if any(deps.values())}
-        dirty: set[str] = set()  # feedthrough components whose inputs changed
-
-        def refresh(name: str, t: int) -> None:
-            cache[name] = self._call(self._instances[name], t, readers[name])
-            dirty.discard(name)
-
-        # a connection, resolved once: source, its slot in the cache, destination, setter
-        links = {
-            con: (
-                con.start_component,
-                positions[con.start_component][con.start_variable],
-                self._instances[con.end_component],
-                self._instances[con.end_component].setter(con.end_variable),
-                con.end_component if con.end_component in feeds else None,
-            )
-            for con in self.system.connections
-        }
-        incoming = {n: [] for n in self.order}
-        for con in self.system.connections:
-            incoming[con.end_component].append(links[con])
-
-        def transfer(link: tuple, t: int) -> None:
-            src, slot, dst, put, marks = link
-            if src in dirty:
-                refresh(src, t)
-            self._call(dst, t, put, cache[src][slot])
-            if marks is not None:
-                dirty.add(marks)
-
-        for _ in range(len(insts)):  # propagate initial values along the connections
+            inst.call(start, inst.slave.enterInitializationMode)
+        outputs = _Outputs(self._instances, {n: self._watched(n) for n in self.order})
+        links = {con: self._link(con, outputs) for con in self.system.connections}
+        incoming: dict[str, list[Link]] = {n: [] for n in self.order}
+        for con, link in links.items():
+            incoming[con.end_component].append(link)
+        for _ in insts:  # propagate the initial values along the connections
             for inst in insts:
                 for link in incoming[inst.name]:
-                    refresh(link[0], start)
-                    transfer(link, start)
+                    outputs.refresh(link.source, start)
+                    outputs.transfer(link, start)
         for inst in insts:
-            self._call(inst, start, inst.slave.exitInitializationMode)
+            inst.call(start, inst.slave.exitInitializationMode)
         for name in self.order:
-            refresh(name, start)
-        for con in self.system.connections:
-            transfer(links[con], start)
+            outputs.refresh(name, start)
+        for link in links.values():
+            outputs.transfer(link, start)
 
-        macro = self._macro
-        every = {n: max(1, self._own[n] // macro) for n in self.order}
-        rec_names = [(n, v) for n, _, v in (r.partition(".") for r in self.record)]
-        rec_sources = list(dict.fromkeys(n for n, _ in rec_names))
-        rec_slots = [(n, positions[n][v]) for n, v in rec_names]
         recorder = Recorder(self.record, self._record_types(), (stop - start) // macro + 1)
+        watchers = (recorder, *observers)
+        recorded = [(n, outputs.slots[n][v]) for n, _, v in (r.partition(".") for r in self.record)]
 
-        def record(t: int) -> None:
-            for name in rec_sources:
-                if name in dirty:
-                    refresh(name, t)
-            recorder.append(t / TICKS_PER_SECOND, [cache[n][i] for n, i in rec_slots])
+        def observe(t: int) -> None:
+            row = [outputs.current(name, t)[slot] for name, slot in recorded]
+            for watcher in watchers:
+                watcher.observe(t / TICKS_PER_SECOND, row)
 
-        record(start)
-        jacobi = self.algorithm == "jacobi"
-        plan = [
-            (
-                name,
-                self._instances[name],
-                every[name],
-                [] if jacobi else incoming[name],  # Jacobi transfers after the step
-                self._own[name],
-                max(1, macro // self._own[name]),
+        plan = self._plan(incoming)
+        delayed = self._delayed(links, plan)
+        observe(start)
+        for k in range((stop - start) // macro):
+            t = start + k * macro
+            for step in plan:
+                if k % step.every:
+                    continue
+                for link in step.inputs:
+                    outputs.transfer(link, t)
+                inst, h = step.instance, step.step_ticks
+                for j in range(step.substeps):
+                    tj = t + j * h
+                    inst.call(tj, inst.slave.doStep, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND)
+                outputs.refresh(step.name, t + h * step.substeps)
+            for link, both in delayed:
+                if (k + 1) % both == 0:
+                    outputs.transfer(link, t + macro)
+            observe(t + macro)
+        for inst in insts:
+            inst.call(stop, inst.slave.terminate)
+        return recorder.result()
+
+    def _link(self, con: Connection, outputs: _Outputs) -> Link:
+        target = self._instances[con.end_component]
+        feeds = any(self._feedthrough[con.end_component].values())
+        return Link(
+            source=con.start_component,
+            slot=outputs.slots[con.start_component][con.start_variable],
+            target=target,
+            put=target.setter(con.end_variable),
+            stale=con.end_component if feeds else None,
+        )
+
+    def _plan(self, incoming: Mapping[str, list[Link]]) -> list[StepPlan]:
+        macro, jacobi = self._macro, self.algorithm == "jacobi"
+        return [
+            StepPlan(
+                name=name,
+                instance=self._instances[name],
+                every=max(1, self._own[name] // macro),
+                substeps=max(1, macro // self._own[name]),
+                step_ticks=self._own[name],
+                inputs=() if jacobi else tuple(incoming[name]),  # Jacobi transfers after
             )
             for name in self.order
         ]
-        delayed = [  # Jacobi: a connection is updated when both ends have completed a step
-            (links[c], math.lcm(every[c.start_component], every[c.end_component]))
-            for c in self.system.connections
-            if jacobi
+
+    def _delayed(
+        self, links: Mapping[Connection, Link], plan: Sequence[StepPlan]
+    ) -> list[tuple[Link, int]]:
+        """Jacobi: each link with the macro-step period at which both its ends completed."""
+        if self.algorithm != "jacobi":
+            return []
+        every = {step.name: step.every for step in plan}
+        return [
+            (link, math.lcm(every[con.start_component], every[con.end_component]))
+            for con, link in links.items()
         ]
-        for k in range((stop - start) // macro):
-            t = start + k * macro
-            for name, inst, every_k, inputs, h, substeps in plan:
-                if k % every_k:
-                    continue
-                for link in inputs:
-                    transfer(link, t)
-                for j in range(substeps):
-                    tj = t + j * h
-                    self._call(
-                        inst, tj, inst.slave.doStep, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND
-                    )
-                refresh(name, t + h * substeps)
-            for link, both in delayed:
-                if (k + 1) % both == 0:
-                    transfer(link, t + macro)
-            record(t + macro)
-        for inst in insts:
-            self._call(inst, stop, inst.slave.terminate)
-        return recorder.result()
 
     def _watched(self, name: str) -> list[str]:
         names = {c.start_variable for c in self.system.connections if c.start_component == name}
@@ -664,15 +390,6 @@ class Master:
             instance, _, name = item.partition(".")
             types.append(self._instances[instance].vars[name].type)
         return types
-
-    def _release(self) -> None:
-        # FMI 2.0 allows no call after fmi2Fatal, not even fmi2FreeInstance. pythonfmu 0.7.0
-        # has already released the instance's Python objects when it reported the fatal
-        # error; fmi2FreeInstance would release them again and a later collection crashes.
-        for inst in self._instances.values():
-            if inst.instantiated and not inst.fatal:
-                inst.slave.freeInstance()
-            inst.instantiated = False
 
 
 def simulate(

@@ -17,6 +17,8 @@ _DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
 class Recorder:
     """Collect one row per communication point into a preallocated array.
 
+    The master's own observer (:class:`cosim.master.Observer`).
+
     Parameters
     ----------
     names : sequence of str
@@ -38,7 +40,7 @@ class Recorder:
         self._data = np.zeros(max(1, capacity), dtype=self.dtype)
         self._rows = 0
 
-    def append(self, time_s: float, values: Sequence[float | int | bool]) -> None:
+    def observe(self, time_s: float, values: Sequence[float | int | bool]) -> None:
         """Append one row.
 
         Parameters

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-import stat
 import tempfile
 import zipfile
 from collections.abc import Sequence
@@ -15,16 +14,15 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from cosim.errors import ConfigurationError, SspError, UnsafeArchiveError
+from cosim.archive import MAX_UNPACKED_BYTES, safe_extract
+from cosim.errors import ConfigurationError, SspError
+from cosim.instance import base_type
 from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, System, to_ticks
 
 __all__ = [
-    "MAX_MEMBERS",
-    "MAX_UNPACKED_BYTES",
     "NAMESPACES",
     "read_ssd",
     "read_ssp",
-    "safe_extract",
     "simulate_ssp",
     "ssd_xml",
     "write_ssp",
@@ -39,10 +37,6 @@ NAMESPACES = {
 """XML namespaces of the SSD; ``osp`` is the Open Simulation Platform annotation."""
 
 OSP_ANNOTATION = "com.opensimulationplatform"
-MAX_UNPACKED_BYTES = 1 << 30
-"""Default limit on the unpacked size of an untrusted archive [bytes] (1 GiB)."""
-MAX_MEMBERS = 10_000
-"""Default limit on the number of members of an untrusted archive."""
 
 for _prefix, _uri in NAMESPACES.items():
     ET.register_namespace(_prefix, _uri)
@@ -116,7 +110,7 @@ def ssd_xml(system: System) -> bytes:
             if var.causality in ("input", "output") or var.name in comp.parameters:
                 kind = var.causality if var.causality in ("input", "output") else "parameter"
                 con = ET.SubElement(connectors, _q("ssd:Connector"), name=var.name, kind=kind)
-                ET.SubElement(con, _q(f"ssc:{_ssp_type(var.type)}"))
+                ET.SubElement(con, _q(f"ssc:{base_type(var.type)}"))
         if comp.parameters:
             bindings = ET.SubElement(el, _q("ssd:ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
@@ -131,7 +125,7 @@ def ssd_xml(system: System) -> bytes:
                         f"component {comp.name!r}: {md.modelName} has no variable {name!r}"
                     )
                     continue
-                typ = _ssp_type(variables[name].type)
+                typ = base_type(variables[name].type)
                 par = ET.SubElement(params, _q("ssv:Parameter"), name=name)
                 ET.SubElement(par, _q(f"ssv:{typ}"), value=_literal(typ, value))
         annotations = ET.SubElement(el, _q("ssd:Annotations"))
@@ -162,10 +156,6 @@ def ssd_xml(system: System) -> bytes:
     ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=_seconds(base))
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
-
-
-def _ssp_type(fmi_type: str) -> str:
-    return "Integer" if fmi_type == "Enumeration" else fmi_type
 
 
 def _literal(typ: str, value: object) -> str:
@@ -210,97 +200,6 @@ def write_ssp(system: System, path: str | os.PathLike) -> Path:
                 zf.write(comp.fmu, arcname, compress_type=zipfile.ZIP_STORED)
                 written.add(arcname)
     return path
-
-
-def safe_extract(
-    archive: str | os.PathLike,
-    dest: str | os.PathLike,
-    *,
-    max_bytes: int = MAX_UNPACKED_BYTES,
-    max_members: int = MAX_MEMBERS,
-) -> Path:
-    """Extract an untrusted zip archive (an .ssp or .fmu) into ``dest``.
-
-    Refused, before anything is written: absolute member paths, drive letters,
-    ``..`` components, symbolic links, more than ``max_members`` members, or a
-    declared unpacked size above ``max_bytes``. While extracting, the bytes actually
-    written are counted too, so a member that lies about its size is stopped.
-
-    Parameters
-    ----------
-    archive : str or path-like
-    dest : str or path-like
-        Extraction folder (created if needed).
-    max_bytes : int, > 0
-        Limit on the unpacked size [bytes].
-    max_members : int, > 0
-        Limit on the number of members.
-
-    Returns
-    -------
-    Path
-        ``dest``, resolved.
-
-    Raises
-    ------
-    UnsafeArchiveError
-        For any of the reasons above; SspError if the file is not a zip archive.
-    """
-    dest = Path(dest).resolve()
-    try:
-        zf = zipfile.ZipFile(archive)
-    except (zipfile.BadZipFile, OSError) as err:
-        raise SspError(f"{archive} is not a readable zip archive: {err}") from err
-    with zf:
-        members = zf.infolist()
-        if len(members) > max_members:
-            raise UnsafeArchiveError(
-                f"{archive}: {len(members)} members, at most {max_members} allowed"
-            )
-        declared = sum(m.file_size for m in members)
-        if declared > max_bytes:
-            raise UnsafeArchiveError(
-                f"{archive} would unpack to {declared} bytes, at most {max_bytes} allowed"
-            )
-        targets = []
-        for m in members:
-            targets.append((m, _safe_target(archive, dest, m)))
-        dest.mkdir(parents=True, exist_ok=True)
-        written = 0
-        for m, target in targets:
-            if m.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with zf.open(m) as src, open(target, "wb") as out:
-                while chunk := src.read(1 << 20):
-                    written += len(chunk)
-                    if written > max_bytes:
-                        raise UnsafeArchiveError(
-                            f"{archive} unpacks to more than {max_bytes} bytes; refused"
-                        )
-                    out.write(chunk)
-    return dest
-
-
-def _safe_target(archive: object, dest: Path, member: zipfile.ZipInfo) -> Path:
-    name = member.filename.replace("\\", "/")
-    pure = PurePosixPath(name)
-    mode = member.external_attr >> 16
-    if stat.S_ISLNK(mode):
-        raise UnsafeArchiveError(f"{archive}: member {name!r} is a symbolic link; refused")
-    if pure.is_absolute() or (len(name) > 1 and name[1] == ":"):
-        raise UnsafeArchiveError(f"{archive}: member {name!r} has an absolute path; refused")
-    if ".." in pure.parts:
-        raise UnsafeArchiveError(
-            f"{archive}: member {name!r} would land outside the extraction folder; refused"
-        )
-    target = (dest / pure).resolve()
-    if not target.is_relative_to(dest):
-        raise UnsafeArchiveError(
-            f"{archive}: member {name!r} would land outside the extraction folder; refused"
-        )
-    return target
 
 
 def read_ssp(

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
-from cosim.master import Master, find_algebraic_loop, simulate, step_order
+from cosim.master import Master, simulate
+from cosim.schedule import find_algebraic_loop, step_order
 from cosim.system import STUDY_CONNECTIONS, Component, Connection, Experiment, System
 
 pytest.importorskip("fmpy")

@@ -10,7 +10,7 @@ from cosim.recorder import Recorder, read_csv, write_csv
 def test_recorder_rows_types_and_growth():
     rec = Recorder(["a.x", "a.n", "a.b"], ["Real", "Integer", "Boolean"], capacity=1)
     for i in range(5):
-        rec.append(0.1 * i, [i * 1.5, i, i % 2 == 1])
+        rec.observe(0.1 * i, [i * 1.5, i, i % 2 == 1])
     out = rec.result()
     assert out.dtype.names == ("time", "a.x", "a.n", "a.b")
     assert out["a.n"].dtype == np.int32 and out["a.b"].dtype == np.bool_
@@ -27,8 +27,8 @@ def test_recorder_rejects_time_column_and_length_mismatch():
 
 def test_write_csv_fmpy_header_and_round_trip(tmp_path):
     rec = Recorder(["p.y", "c.flag"], ["Real", "Boolean"], 3)
-    rec.append(0.0, [1.0 / 3.0, False])
-    rec.append(0.005, [2.5e-17, True])
+    rec.observe(0.0, [1.0 / 3.0, False])
+    rec.observe(0.005, [2.5e-17, True])
     path = tmp_path / "r.csv"
     write_csv(path, rec.result())
     lines = path.read_text().splitlines()

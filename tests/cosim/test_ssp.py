@@ -1,17 +1,16 @@
-"""Tests of cosim.ssp: SSD writing (checked against FMPy's XSDs), reading, safe extraction."""
+"""Tests of cosim.ssp: SSD writing (checked against FMPy's XSDs) and reading."""
 
 import importlib.util
-import os
-import stat
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from zip_archives import make_zip
 
-from cosim.errors import SspError, UnsafeArchiveError
+from cosim.errors import SspError
 from cosim.master import simulate
-from cosim.ssp import read_ssd, read_ssp, safe_extract, ssd_xml, write_ssp
+from cosim.ssp import read_ssd, read_ssp, ssd_xml, write_ssp
 from cosim.system import Component, Connection, Experiment, System
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -103,66 +102,6 @@ def test_libcosim_matches_jacobi_master_on_toys(toys, tmp_path):
     assert not np.allclose(gauss_seidel["x.y"][1:], theirs["x.y"])  # by design
 
 
-def _zip(path: Path, members: dict[str, bytes], symlink: str | None = None) -> Path:
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name, data in members.items():
-            zf.writestr(name, data)
-        if symlink:
-            info = zipfile.ZipInfo(symlink)
-            info.external_attr = (stat.S_IFLNK | 0o777) << 16
-            zf.writestr(info, "/etc/passwd")
-    return path
-
-
-@pytest.mark.parametrize(
-    ("member", "reason"),
-    [
-        ("../evil.txt", "outside the extraction folder"),
-        ("resources/../../evil.txt", "outside the extraction folder"),
-        ("/etc/evil.txt", "absolute path"),
-        ("C:/evil.txt", "absolute path"),
-    ],
-)
-def test_safe_extract_refuses_escaping_members(tmp_path, member, reason):
-    archive = _zip(tmp_path / "a.ssp", {"SystemStructure.ssd": b"<x/>", member: b"boom"})
-    with pytest.raises(UnsafeArchiveError, match=reason):
-        safe_extract(archive, tmp_path / "out")
-    assert not (tmp_path / "out").exists()
-    assert not (tmp_path / "evil.txt").exists()
-
-
-def test_safe_extract_refuses_symlink(tmp_path):
-    archive = _zip(tmp_path / "a.ssp", {"a": b"1"}, symlink="resources/link")
-    with pytest.raises(UnsafeArchiveError, match="symbolic link"):
-        safe_extract(archive, tmp_path / "out")
-
-
-def test_safe_extract_refuses_absurd_size(tmp_path):
-    archive = _zip(tmp_path / "bomb.ssp", {"zeros.bin": bytes(20_000_000)})
-    assert archive.stat().st_size < 100_000
-    with pytest.raises(UnsafeArchiveError, match="would unpack to 20000000 bytes"):
-        safe_extract(archive, tmp_path / "out", max_bytes=10_000_000)
-
-
-def test_safe_extract_refuses_too_many_members(tmp_path):
-    archive = _zip(tmp_path / "many.ssp", {f"f{i}": b"" for i in range(20)})
-    with pytest.raises(UnsafeArchiveError, match="20 members, at most 10"):
-        safe_extract(archive, tmp_path / "out", max_members=10)
-
-
-def test_safe_extract_rejects_non_zip(tmp_path):
-    (tmp_path / "x.ssp").write_text("hello")
-    with pytest.raises(SspError, match="not a readable zip archive"):
-        safe_extract(tmp_path / "x.ssp", tmp_path / "out")
-
-
-def test_safe_extract_extracts_normal_archive(tmp_path):
-    archive = _zip(tmp_path / "ok.ssp", {"SystemStructure.ssd": b"<x/>", "resources/a.fmu": b"1"})
-    out = safe_extract(archive, tmp_path / "out")
-    assert (out / "resources" / "a.fmu").read_bytes() == b"1"
-    assert not os.path.islink(out / "resources" / "a.fmu")
-
-
 _SSD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -218,6 +157,6 @@ def test_read_ssd_needs_base_step(tmp_path):
 
 
 def test_read_ssp_requires_ssd_at_top(tmp_path):
-    archive = _zip(tmp_path / "a.ssp", {"sub/SystemStructure.ssd": b"<x/>"})
+    archive = make_zip(tmp_path / "a.ssp", {"sub/SystemStructure.ssd": b"<x/>"})
     with pytest.raises(SspError, match=r"no SystemStructure\.ssd at its top level"):
         read_ssp(archive, tmp_path / "out")
