@@ -109,20 +109,36 @@ def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fmu-dir",
         type=Path,
-        default=Path("fmus"),
-        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/)",
+        default=None,
+        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/ if it holds "
+        "them, else built once into the user cache)",
     )
 
 
-def _add_stop_time(parser: argparse.ArgumentParser) -> None:
-    """Add ``--stop-time`` (simulate, export-ssp)."""
+def _add_experiment(parser: argparse.ArgumentParser) -> None:
+    """Add ``--stop-time`` and ``--step`` (simulate, export-ssp); defaults: StudySettings."""
+    from cosim.study import StudySettings
+
     parser.add_argument(
-        "--stop-time", type=float, default=30.0, help="run length [s] (default: 30)"
+        "--stop-time",
+        type=float,
+        default=None,
+        help=f"run length [s] (default: {StudySettings.stop_time_s:g})",
+    )
+    parser.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        help="macro step = plant step [s]; must divide the controller period "
+        f"(default: {StudySettings.step_size_s:g})",
     )
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt simulate [--pedal P ...] [--out DIR] [--json] ...``."""
+    from cosim.master import ALGORITHMS
+    from cosim.study import PAPER_PEDALS, StudySettings
+
     parser = sub.add_parser(
         "simulate",
         help="run the paper's start-up study (pedal 25/50/75 %%) and compare with the paper",
@@ -139,7 +155,8 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         nargs="+",
         default=None,
         metavar="P",
-        help="pedal openings within [0, 1] (default: 0.25 0.5 0.75)",
+        help="pedal openings within [0, 1] (default: the paper's "
+        f"{' '.join(f'{p:g}' for p in PAPER_PEDALS)})",
     )
     parser.add_argument(
         "--ssp",
@@ -152,39 +169,55 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     )
     _add_fmu_dir(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
-    _add_stop_time(parser)
-    parser.add_argument(
-        "--step",
-        type=float,
-        default=0.005,
-        help="macro step = plant step [s]; must divide the controller period (default: 0.005)",
-    )
+    _add_experiment(parser)
     parser.add_argument(
         "--algorithm",
-        choices=("gauss-seidel", "jacobi"),
-        default="gauss-seidel",
-        help="master algorithm (default: gauss-seidel)",
+        choices=ALGORITHMS,
+        default=None,
+        help=f"master algorithm (default: {StudySettings.algorithm})",
     )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.set_defaults(handler=_simulate)
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from cosim.study import study_report
+    if args.ssp is not None:
+        return _simulate_ssp(args)
+    from cosim.study import StudySettings, study_report
 
+    settings = StudySettings.from_options(
+        stop_time_s=args.stop_time, step_size_s=args.step, algorithm=args.algorithm
+    )
     print(
         study_report(
             args.pedal,
-            ssp=args.ssp,
             out_dir=args.out,
             fmu_dir=args.fmu_dir,
-            stop_time_s=args.stop_time,
-            step_size_s=args.step,
-            algorithm=args.algorithm,
+            settings=settings,
             plots=not args.no_plots,
             as_json=args.json,
         )
     )
+    return 0
+
+
+def _simulate_ssp(args: argparse.Namespace) -> int:
+    """``hmcvt simulate --ssp FILE``: any archive with our master, into ``<out>/<name>.csv``."""
+    import json
+
+    from cosim.recorder import write_csv
+    from cosim.ssp import simulate_ssp
+    from cosim.study import StudySettings
+
+    if args.pedal is not None:
+        raise UsageError("--pedal and --ssp exclude each other (the archive fixes it)")
+    algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
+    recording = simulate_ssp(args.ssp, algorithm=algorithm)
+    args.out.mkdir(parents=True, exist_ok=True)
+    csv = args.out / f"{args.ssp.stem}.csv"
+    write_csv(csv, recording)
+    info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
+    print(json.dumps(info, indent=2) if args.json else f"{info['rows']} rows written to {csv}")
     return 0
 
 
@@ -193,6 +226,8 @@ _SUBCOMMANDS.append(_add_simulate)
 
 def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt export-ssp --out FILE.ssp [--pedal P] ...``."""
+    from cosim.study import EXPORT_PEDAL
+
     parser = sub.add_parser(
         "export-ssp",
         help="write the study's system as an SSP 1.0 archive (.ssd + FMUs)",
@@ -203,26 +238,21 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
     parser.add_argument(
-        "--pedal", type=float, default=0.5, help="pedal opening within [0, 1] (default: 0.5)"
+        "--pedal",
+        type=float,
+        default=EXPORT_PEDAL,
+        help=f"pedal opening within [0, 1] (default: {EXPORT_PEDAL:g})",
     )
     _add_fmu_dir(parser)
-    _add_stop_time(parser)
-    parser.add_argument(
-        "--step", type=float, default=0.005, help="macro step = plant step [s] (default: 0.005)"
-    )
+    _add_experiment(parser)
     parser.set_defaults(handler=_export_ssp)
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from cosim.study import export_study_ssp
+    from cosim.study import StudySettings, export_study_ssp
 
-    path = export_study_ssp(
-        args.out,
-        pedal=args.pedal,
-        fmu_dir=args.fmu_dir,
-        stop_time_s=args.stop_time,
-        step_size_s=args.step,
-    )
+    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    path = export_study_ssp(args.out, pedal=args.pedal, fmu_dir=args.fmu_dir, settings=settings)
     print(path)
     return 0
 

@@ -9,9 +9,14 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from cosim.system import CONTROLLER, PLANT
+from fuzzy_ctrl import StartController
+from hmcvt_plant import Plant
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
 
 __all__ = ["FIGURES", "plot_signal", "plot_study"]
+
+_P, _C = Plant.ports, StartController.ports
 
 
 def _identity(x: np.ndarray) -> np.ndarray:
@@ -20,35 +25,35 @@ def _identity(x: np.ndarray) -> np.ndarray:
 
 FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str | None]] = {
     "fig4_output_speed": (
-        "plant.output_speed",
+        f"{PLANT}.{_P.output_speed.name}",
         "output shaft speed [r/min]",
         rad_s_to_rpm,
         "Output shaft speed during the start (paper Fig. 4)",
         None,
     ),
     "fig5_engine_speed": (
-        "plant.engine_speed",
+        f"{PLANT}.{_P.engine_speed.name}",
         "engine speed [r/min]",
         rad_s_to_rpm,
         "Engine speed during the start (paper Fig. 5)",
         None,
     ),
-    "sigma": (
-        "plant.sigma",
+    _P.sigma.name: (
+        f"{PLANT}.{_P.sigma.name}",
         "pump displacement ratio sigma [-]",
         _identity,
         "Pump displacement ratio (solid) and command sigma_cmd (dashed)",
-        "controller.sigma_cmd",
+        f"{CONTROLLER}.{_C.sigma_cmd.name}",
     ),
-    "pressure_difference": (
-        "plant.pressure_difference",
+    _P.pressure_difference.name: (
+        f"{PLANT}.{_P.pressure_difference.name}",
         "pressure difference p_H - p_L [MPa]",
         pa_to_mpa,
         "Hydrostatic pressure difference",
         None,
     ),
-    "vehicle_speed": (
-        "plant.vehicle_speed",
+    _P.vehicle_speed.name: (
+        f"{PLANT}.{_P.vehicle_speed.name}",
         "vehicle speed [km/h]",
         m_s_to_kmh,
         "Vehicle speed",

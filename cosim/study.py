@@ -17,17 +17,25 @@ from cosim.errors import ConfigurationError, CosimError
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
 from cosim.recorder import write_csv
-from cosim.system import STUDY_INSTANCES, Experiment, System, hmcvt_system
+from cosim.system import (
+    CONTROLLER,
+    PEDAL,
+    PLANT,
+    STUDY_INSTANCES,
+    Experiment,
+    System,
+    hmcvt_system,
+)
 
 __all__ = [
     "CONTROLLER_PERIOD_PARAMETER",
+    "EXPORT_PEDAL",
     "PAPER_PEDALS",
     "PAPER_RESULTS",
     "PEDAL_STEP_TIME_S",
-    "SCENARIOS",
-    "STUDY_RECORD",
     "StudyResult",
     "StudySettings",
+    "check_pedals",
     "comparison_table",
     "export_study_ssp",
     "find_fmus",
@@ -49,8 +57,8 @@ PAPER_RESULTS: dict[float, tuple[float, float]] = {
 }
 """Paper section 4.2: pedal -> (start time [s], engine speed drop [r/min])."""
 
-SCENARIOS: dict[str, float] = {"paper-25": 0.25, "paper-50": 0.5, "paper-75": 0.75}
-"""Named scenarios: name -> pedal opening [1]."""
+EXPORT_PEDAL = 0.5
+"""Pedal opening of the study archive that :func:`export_study_ssp` writes by default [1]."""
 
 PEDAL_STEP_TIME_S = 0.0
 """The pedal is applied at the start of the run; the plant starts at the no-load governed
@@ -59,36 +67,10 @@ engine speed of that pedal (``initial_pedal``), so that speed is "just before th
 CONTROLLER_PERIOD_PARAMETER = "control_sample_period"
 """FuzzyStartController parameter holding its sample period [s]; the controller's step."""
 
-STUDY_RECORD = (
-    "pedal.pedal",
-    "controller.sigma_cmd",
-    "controller.sigma_rate",
-    "controller.intention",
-    "controller.speed_deviation",
-    "controller.start_complete",
-    "controller.c0_release",
-    "controller.c1_engage",
-    "controller.protection_active",
-    "plant.engine_speed",
-    "plant.engine_speed_target",
-    "plant.output_speed",
-    "plant.motor_speed",
-    "plant.speed_ratio",
-    "plant.sigma",
-    "plant.pressure_difference",
-    "plant.engine_torque",
-    "plant.pump_torque",
-    "plant.vehicle_speed",
-    "plant.vehicle_acceleration",
-    "plant.vehicle_jerk",
-    "plant.hm0_end_speed_ratio",
-)
-"""Variables recorded by the study (``instance.variable``)."""
-
 
 @dataclass(frozen=True)
 class StudySettings:
-    """Experiment settings of the study.
+    """Experiment settings of the study: the only source of its defaults.
 
     Parameters
     ----------
@@ -118,6 +100,15 @@ class StudySettings:
         if problems:
             raise ConfigurationError(problems)
 
+    @classmethod
+    def from_options(cls, **options: float | str | None) -> StudySettings:
+        """Return settings with the given fields; a None value keeps the default.
+
+        The pattern of FMPy's ``simulate_fmu``: the command line passes every option,
+        None where the user gave none, and the defaults come from this class alone.
+        """
+        return cls(**{k: v for k, v in options.items() if v is not None})
+
 
 @dataclass(frozen=True)
 class StudyResult:
@@ -128,7 +119,8 @@ class StudyResult:
     pedal : float
         Pedal opening [1].
     recording : numpy.ndarray
-        Structured array, ``time`` first, columns :data:`STUDY_RECORD`.
+        Structured array, ``time`` first, then every output of the three FMUs as
+        ``instance.variable`` (SI units).
     metrics : StartMetrics
     """
 
@@ -137,14 +129,29 @@ class StudyResult:
     metrics: StartMetrics
 
 
-def find_fmus(fmu_dir: str | Path) -> dict[str, Path]:
-    """Return the study's FMU files in ``fmu_dir`` by model identifier.
+def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:
+    """Return the study's FMU files by model identifier.
+
+    Parameters
+    ----------
+    fmu_dir : path or None
+        Folder holding ``HmcvtPlant.fmu``, ``FuzzyStartController.fmu`` and
+        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds any of
+        them (then all three), else the user cache (:func:`fmus.cache.cached_fmus`),
+        built once on first use.
 
     Raises
     ------
     ConfigurationError
         Naming every missing file and how to build it.
     """
+    if fmu_dir is None:
+        local = {m: Path("fmus") / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
+        if not any(p.is_file() for p in local.values()):
+            from fmus.cache import cached_fmus
+
+            return cached_fmus()
+        fmu_dir = Path("fmus")
     fmu_dir = Path(fmu_dir)
     found = {m: fmu_dir / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
     missing = [str(p) for p in found.values() if not p.is_file()]
@@ -165,6 +172,19 @@ def _check_pedal(pedal: object) -> float:
     ):
         raise ConfigurationError([f"pedal opening must be within [0, 1], got {pedal!r}"])
     return float(pedal)
+
+
+def check_pedals(pedals: Sequence[float]) -> tuple[float, ...]:
+    """Return the pedal openings as floats; the study's one check of them.
+
+    Raises
+    ------
+    ConfigurationError
+        If there is none or one is not a number within [0, 1].
+    """
+    if isinstance(pedals, str) or not isinstance(pedals, Sequence) or not pedals:
+        raise ConfigurationError([f"give at least one pedal opening, got {pedals!r}"])
+    return tuple(_check_pedal(p) for p in pedals)
 
 
 def _changed(flat: Mapping[str, object], default: Mapping[str, object]) -> dict[str, object]:
@@ -205,11 +225,13 @@ def scenario_system(
     -------
     System
     """
+    return _scenario_system(fmus, _check_pedal(pedal), settings or StudySettings())
+
+
+def _scenario_system(fmus: Mapping[str, Path], pedal: float, settings: StudySettings) -> System:
     from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
     from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
-    settings = settings or StudySettings()
-    pedal = _check_pedal(pedal)
     pedal_default = default_pedal_params()
     pedal_params = replace(
         pedal_default,
@@ -226,12 +248,12 @@ def scenario_system(
         fmus,
         Experiment(stop_time_s=settings.stop_time_s, step_size_s=settings.step_size_s),
         parameters={
-            "pedal": _changed(
+            PEDAL: _changed(
                 pedal_params_to_flat(pedal_params), pedal_params_to_flat(pedal_default)
             ),
-            "plant": _changed(params_to_flat(plant_params), params_to_flat(plant_default)),
+            PLANT: _changed(params_to_flat(plant_params), params_to_flat(plant_default)),
         },
-        step_sizes_s={} if period is None else {"controller": period},
+        step_sizes_s={} if period is None else {CONTROLLER: period},
         name=f"hmcvt_start_pedal{round(100 * pedal)}",
     )
 
@@ -240,6 +262,8 @@ def run_start(
     fmus: Mapping[str, Path], pedal: float, settings: StudySettings | None = None
 ) -> StudyResult:
     """Simulate one start and compute its metrics.
+
+    Every output of the three FMUs is recorded.
 
     Parameters
     ----------
@@ -251,9 +275,11 @@ def run_start(
     -------
     StudyResult
     """
-    settings = settings or StudySettings()
-    system = scenario_system(fmus, pedal, settings)
-    recording = simulate(system, algorithm=settings.algorithm, record=list(STUDY_RECORD))
+    return _run_start(fmus, _check_pedal(pedal), settings or StudySettings())
+
+
+def _run_start(fmus: Mapping[str, Path], pedal: float, settings: StudySettings) -> StudyResult:
+    recording = simulate(_scenario_system(fmus, pedal, settings), algorithm=settings.algorithm)
     return StudyResult(pedal, recording, start_metrics(recording, pedal, PEDAL_STEP_TIME_S))
 
 
@@ -288,20 +314,21 @@ def run_study(
     list of StudyResult
         In the order of ``pedals``.
     """
-    if not pedals:
-        raise ConfigurationError(["give at least one pedal opening"])
-    checked = [_check_pedal(p) for p in pedals]
-    settings = settings or StudySettings()
+    return _run_study(fmus, check_pedals(pedals), settings or StudySettings(), workers)
+
+
+def _run_study(
+    fmus: Mapping[str, Path], pedals: tuple[float, ...], settings: StudySettings, workers: int
+) -> list[StudyResult]:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
-    if workers == 1 or len(checked) == 1:
-        return [run_start(fmus, p, settings) for p in checked]
+    if workers == 1 or len(pedals) == 1:
+        return [_run_start(fmus, p, settings) for p in pedals]
     context = multiprocessing.get_context("spawn")
-    count = min(workers, len(checked))
-    with ProcessPoolExecutor(count, mp_context=context) as pool:
-        futures = [pool.submit(run_start, dict(fmus), p, settings) for p in checked]
+    with ProcessPoolExecutor(min(workers, len(pedals)), mp_context=context) as pool:
+        futures = [pool.submit(_run_start, dict(fmus), p, settings) for p in pedals]
         results = []
-        for pedal, future in zip(checked, futures, strict=True):
+        for pedal, future in zip(pedals, futures, strict=True):
             try:
                 results.append(future.result())
             except BrokenProcessPool as err:
@@ -395,7 +422,7 @@ def simulate_study(
     pedals: Sequence[float] = PAPER_PEDALS,
     *,
     out_dir: str | Path = "results",
-    fmu_dir: str | Path = "fmus",
+    fmu_dir: str | Path | None = None,
     settings: StudySettings | None = None,
     plots: bool = True,
 ) -> list[StudyResult]:
@@ -411,8 +438,8 @@ def simulate_study(
         Pedal openings.
     out_dir : path
         Results folder (created).
-    fmu_dir : path
-        Folder holding HmcvtPlant.fmu, FuzzyStartController.fmu, PedalSource.fmu.
+    fmu_dir : path or None
+        Folder holding the three FMUs; None: see :func:`find_fmus`.
     settings : StudySettings or None
     plots : bool
         Also write the figures.
@@ -421,9 +448,9 @@ def simulate_study(
     -------
     list of StudyResult
     """
-    checked = [_check_pedal(p) for p in pedals]
-    fmus = find_fmus(fmu_dir)
-    results = run_study(fmus, checked, settings)
+    checked = check_pedals(pedals)
+    settings = settings or StudySettings()
+    results = _run_study(find_fmus(fmu_dir), checked, settings, 1)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for res in results:
@@ -440,29 +467,22 @@ def simulate_study(
 def study_report(
     pedals: Sequence[float] | None = None,
     *,
-    ssp: str | Path | None = None,
     out_dir: str | Path = "results",
-    fmu_dir: str | Path = "fmus",
-    stop_time_s: float = 30.0,
-    step_size_s: float = 0.005,
-    algorithm: str = "gauss-seidel",
+    fmu_dir: str | Path | None = None,
+    settings: StudySettings | None = None,
     plots: bool = True,
     as_json: bool = False,
 ) -> str:
-    """Run the study (or an SSP archive) and return the ``hmcvt simulate`` report.
+    """Run the study and return the ``hmcvt simulate`` report.
 
     Parameters
     ----------
     pedals : sequence of float within [0, 1] or None
         Pedal openings; None: the paper's 0.25, 0.5, 0.75.
-    ssp : path or None
-        Instead of the study, run this ``.ssp``/``.ssd`` with our master and write
-        ``<out_dir>/<name>.csv`` (its stop time and steps come from the file).
     out_dir, fmu_dir : path
         See :func:`simulate_study`.
-    stop_time_s, step_size_s : float, > 0
-        Run length and macro step [s] (:class:`StudySettings`).
-    algorithm : {"gauss-seidel", "jacobi"}
+    settings : StudySettings or None
+        Run length, macro step and algorithm.
     plots : bool
         Also write the figures.
     as_json : bool
@@ -473,21 +493,6 @@ def study_report(
     -------
     str
     """
-    settings = StudySettings(stop_time_s, step_size_s, algorithm)
-    if ssp is not None:
-        if pedals is not None:
-            raise ConfigurationError(
-                ["--pedal and --ssp exclude each other (the archive fixes it)"]
-            )
-        from cosim.ssp import simulate_ssp
-
-        recording = simulate_ssp(ssp, algorithm=settings.algorithm)
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        csv = out / f"{Path(ssp).stem}.csv"
-        write_csv(csv, recording)
-        info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
-        return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
     results = simulate_study(
         PAPER_PEDALS if pedals is None else pedals,
         out_dir=out_dir,
@@ -504,10 +509,9 @@ def study_report(
 def export_study_ssp(
     out_path: str | Path,
     *,
-    pedal: float = 0.5,
-    fmu_dir: str | Path = "fmus",
-    stop_time_s: float = 30.0,
-    step_size_s: float = 0.005,
+    pedal: float = EXPORT_PEDAL,
+    fmu_dir: str | Path | None = None,
+    settings: StudySettings | None = None,
 ) -> Path:
     """Write the study's system for one pedal opening as an ``.ssp`` archive.
 
@@ -516,10 +520,10 @@ def export_study_ssp(
     out_path : path
         The ``.ssp`` file.
     pedal : float within [0, 1]
-    fmu_dir : path
-        Folder holding the three FMUs.
-    stop_time_s, step_size_s : float, > 0
-        Run length and macro step [s] written to the DefaultExperiment.
+    fmu_dir : path or None
+        Folder holding the three FMUs; None: see :func:`find_fmus`.
+    settings : StudySettings or None
+        Run length and macro step written to the DefaultExperiment.
 
     Returns
     -------
@@ -527,6 +531,6 @@ def export_study_ssp(
     """
     from cosim.ssp import write_ssp
 
-    settings = StudySettings(stop_time_s, step_size_s)
     pedal = _check_pedal(pedal)
-    return write_ssp(scenario_system(find_fmus(fmu_dir), pedal, settings), out_path)
+    system = _scenario_system(find_fmus(fmu_dir), pedal, settings or StudySettings())
+    return write_ssp(system, out_path)

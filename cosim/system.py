@@ -10,6 +10,9 @@ from pathlib import Path
 from cosim.errors import ConfigurationError
 
 __all__ = [
+    "CONTROLLER",
+    "PEDAL",
+    "PLANT",
     "STUDY_CONNECTIONS",
     "STUDY_INSTANCES",
     "TICKS_PER_SECOND",
@@ -277,20 +280,19 @@ class System:
             raise ConfigurationError(found)
 
 
-STUDY_INSTANCES = {
-    "pedal": "PedalSource",
-    "controller": "FuzzyStartController",
-    "plant": "HmcvtPlant",
-}
+PEDAL, CONTROLLER, PLANT = "pedal", "controller", "plant"
+"""Instance names of the study's three FMUs (the prefixes of its recorded columns)."""
+
+STUDY_INSTANCES = {PEDAL: "PedalSource", CONTROLLER: "FuzzyStartController", PLANT: "HmcvtPlant"}
 """Instance name -> model identifier of the study's three FMUs, in step order."""
 
 STUDY_CONNECTIONS = (
-    Connection("pedal", "pedal", "controller", "pedal"),
-    Connection("pedal", "pedal", "plant", "pedal"),
-    Connection("plant", "engine_speed", "controller", "engine_speed"),
-    Connection("plant", "engine_speed_target", "controller", "engine_speed_target"),
-    Connection("plant", "speed_ratio", "controller", "speed_ratio"),
-    Connection("controller", "sigma_cmd", "plant", "sigma_cmd"),
+    Connection(PEDAL, "pedal", CONTROLLER, "pedal"),
+    Connection(PEDAL, "pedal", PLANT, "pedal"),
+    Connection(PLANT, "engine_speed", CONTROLLER, "engine_speed"),
+    Connection(PLANT, "engine_speed_target", CONTROLLER, "engine_speed_target"),
+    Connection(PLANT, "speed_ratio", CONTROLLER, "speed_ratio"),
+    Connection(CONTROLLER, "sigma_cmd", PLANT, "sigma_cmd"),
 )
 """The study's wiring (docs/conventions.md): pedal -> controller and plant, closed loop."""
 

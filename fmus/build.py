@@ -22,6 +22,7 @@ __all__ = [
     "ModelSpec",
     "adapter_class",
     "build_all",
+    "build_digest",
     "build_fmu",
     "reference_inputs",
     "rewrite_imports",
@@ -48,7 +49,7 @@ class ModelSpec:
     name : str
         modelIdentifier, equal to the adapter class name.
     adapter : str
-        Module name of the adapter inside `fmus` (e.g. ``"pedal"``); the FMU
+        Module name of the adapter inside `fmus` (e.g. ``"pedal_source"``); the FMU
         vendors every project module that this module imports, transitively.
     """
 
@@ -59,7 +60,7 @@ class ModelSpec:
 MODELS: dict[str, ModelSpec] = {
     "HmcvtPlant": ModelSpec("HmcvtPlant", "plant"),
     "FuzzyStartController": ModelSpec("FuzzyStartController", "controller"),
-    "PedalSource": ModelSpec("PedalSource", "pedal"),
+    "PedalSource": ModelSpec("PedalSource", "pedal_source"),
 }
 
 
@@ -277,7 +278,7 @@ def build_all(
     names: Iterable[str] | None = None,
     update_reference: bool = False,
 ) -> dict[str, Path]:
-    """Build the FMUs; optionally regenerate their reference results first.
+    """Build the FMUs; optionally regenerate their reference results and doc tables first.
 
     Parameters
     ----------
@@ -286,7 +287,8 @@ def build_all(
     names : iterable of str, optional
         Keys of `MODELS` (default: all three).
     update_reference : bool
-        Rebuild ``fmus/reference/<name>/`` from a fresh build (review the diff).
+        Rebuild ``fmus/reference/<name>/`` from a fresh build and rewrite the generated
+        tables of docs/fmus.md and docs/conventions.md (source tree only; review the diff).
 
     Returns
     -------
@@ -294,6 +296,14 @@ def build_all(
         modelIdentifier -> path of the FMU.
     """
     selected = list(MODELS) if names is None else list(names)
+    if update_reference:
+        from fmus.docs import DOCS_DIR, update_docs
+
+        if not DOCS_DIR.is_dir():
+            raise FmuBuildError(f"--update-reference needs the source tree; {DOCS_DIR} is missing")
+        problems = update_docs(DOCS_DIR)
+        if problems:
+            raise FmuBuildError("; ".join(problems))
     built = {}
     for name in selected:
         if update_reference:
@@ -301,6 +311,20 @@ def build_all(
                 write_reference(name, build_fmu(name, tmp, embed_reference=False))
         built[name] = build_fmu(name, out_dir)
     return built
+
+
+def build_digest() -> str:
+    """Return a hash of everything the builds put into the FMUs.
+
+    It covers every vendored source file (through the models' vendor names) and the
+    reference files, so any change of them changes it.
+    """
+    digest = hashlib.sha256()
+    for name, spec in MODELS.items():
+        digest.update(vendor_name(spec, _sources(spec)).encode() + b"\0")
+        for arcname, path in sorted(_reference_files(name).items()):
+            digest.update(arcname.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _reference_files(name: str) -> dict[str, Path]:

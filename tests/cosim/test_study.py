@@ -16,6 +16,7 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+from study_reference import REFERENCE, checksums
 
 from cosim.cli import main
 from cosim.errors import ConfigurationError
@@ -52,6 +53,16 @@ def study(fmu_dir, tmp_path_factory):
     with contextlib.redirect_stdout(printed):
         assert main(["simulate", "--fmu-dir", str(fmu_dir), "--out", str(out)]) == 0
     return out, json.loads((out / "metrics.json").read_text()), printed.getvalue()
+
+
+def test_study_time_series_are_bit_identical_to_the_reference(fmu_dir):
+    reference = json.loads(REFERENCE.read_text())
+    got = checksums(run_study(_fmus(fmu_dir)))
+    assert set(got) == set(reference)
+    for pedal, columns in reference.items():
+        assert set(columns) <= set(got[pedal])  # the study records every output
+        changed = [name for name, digest in columns.items() if got[pedal][name] != digest]
+        assert not changed, f"pedal {pedal}: {changed} differ from {REFERENCE.name}"
 
 
 def test_study_table_in_readme_is_what_simulate_prints(study):

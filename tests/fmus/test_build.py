@@ -50,7 +50,31 @@ def test_cli_build_fmus_writes_the_three_fmus(tmp_path, capsys):
 
 @pytest.mark.integration
 @pytest.mark.parametrize("name", list(MODELS))
-def test_docs_variable_tables_are_generated_from_the_fmus(built_fmus, name):
+def test_docs_variable_tables_are_those_of_the_built_fmus(built_fmus, name):
+    from fmpy import read_model_description
+
     from fmus.docs import variable_table
 
-    assert variable_table(built_fmus[name]) in DOC.read_text()
+    assert variable_table(read_model_description(str(built_fmus[name]))) in DOC.read_text()
+
+
+def test_generated_doc_tables_are_current():
+    from fmus.docs import update_docs
+
+    assert update_docs(check=True) == []
+
+
+def test_generated_doc_tables_report_stale_and_missing_sections(tmp_path):
+    from fmus.docs import DOCS_DIR, update_docs
+
+    for name in ("fmus.md", "conventions.md"):
+        (tmp_path / name).write_text((DOCS_DIR / name).read_text())
+    stale = (tmp_path / "fmus.md").read_text().replace("| `sigma_cmd` |", "| `sigma_cmd!` |")
+    (tmp_path / "fmus.md").write_text(stale)
+    assert update_docs(tmp_path, check=True) == [
+        f"{tmp_path / 'fmus.md'}: generated sections are stale; run `python -m fmus.docs`"
+    ]
+    assert update_docs(tmp_path) == []
+    assert (tmp_path / "fmus.md").read_text() == (DOCS_DIR / "fmus.md").read_text()
+    (tmp_path / "conventions.md").write_text("no markers")
+    assert len(update_docs(tmp_path, check=True)) == len(MODELS)

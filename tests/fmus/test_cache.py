@@ -1,0 +1,60 @@
+"""fmus.cache: the FMUs on demand, built once into the user cache and reused."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmus.build import MODELS
+from fmus.cache import cache_dir, source_key
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _hmcvt(cwd: Path, cache: Path, *argv: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PYTHONPATH": str(ROOT)}
+    code = "import sys; from cosim.cli import run; sys.argv[0] = 'hmcvt'; run()"
+    return subprocess.run(
+        [sys.executable, "-c", code, *argv], cwd=cwd, env=env, capture_output=True, text=True
+    )
+
+
+def test_simulate_in_an_empty_folder_builds_the_fmus_once(tmp_path):
+    work, cache = tmp_path / "work", tmp_path / "cache"
+    work.mkdir()
+    argv = ("simulate", "--no-plots", "--json", "--stop-time", "1", "--pedal", "0.5")
+    first = _hmcvt(work, cache, *argv)
+    assert first.returncode == 0, first.stderr
+    assert "building the FMUs once into" in first.stderr
+    folder = cache / "hmcvt-cosim" / f"fmus-{source_key()}"
+    fmus = sorted(folder.glob("*.fmu"))
+    assert [p.stem for p in fmus] == sorted(MODELS)
+    stamps = [p.stat().st_mtime_ns for p in fmus]
+    second = _hmcvt(work, cache, *argv)
+    assert second.returncode == 0, second.stderr
+    assert "building" not in second.stderr  # the build did not rerun
+    assert [p.stat().st_mtime_ns for p in fmus] == stamps
+    assert json.loads(first.stdout) == json.loads(second.stdout)
+    assert sorted(p.name for p in work.iterdir()) == ["results"]
+
+
+def test_a_stale_cache_is_rebuilt_and_removed(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    stale = cache_dir() / "fmus-0.0.1-py311-pythonfmu0.7.0-000000000000"
+    stale.mkdir(parents=True)
+    for name in MODELS:
+        (stale / f"{name}.fmu").write_bytes(b"old")
+    from fmus.cache import cached_fmus
+
+    lines = []
+    fmus = cached_fmus(notify=lines.append)
+    assert len(lines) == 1 and not stale.exists()
+    assert all(
+        p.stat().st_size > 10_000 and p.parent.name.endswith(source_key()) for p in fmus.values()
+    )
+    assert cached_fmus(notify=lines.append) == fmus and len(lines) == 1
