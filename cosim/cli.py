@@ -115,6 +115,28 @@ def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_set(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set component.variable=value`` (simulate, export-ssp)."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="COMPONENT.VARIABLE=VALUE",
+        help="set an FMU parameter, SI units (e.g. plant.vehicle_drawbar_force=29150); repeatable",
+    )
+
+
+def _overrides(items: Sequence[str]) -> dict[str, str]:
+    """Return ``--set`` items as ``{"component.variable": "value"}``."""
+    found = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not (eq and key.strip() and value.strip()):
+            raise UsageError(f"--set takes COMPONENT.VARIABLE=VALUE, got {item!r}")
+        found[key.strip()] = value.strip()
+    return found
+
+
 def _add_experiment(parser: argparse.ArgumentParser) -> None:
     """Add ``--stop-time`` and ``--step`` (simulate, export-ssp); defaults: StudySettings."""
     from cosim.study import StudySettings
@@ -170,6 +192,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     _add_fmu_dir(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     _add_experiment(parser)
+    _add_set(parser)
     parser.add_argument(
         "--algorithm",
         choices=ALGORITHMS,
@@ -196,6 +219,7 @@ def _simulate(args: argparse.Namespace) -> int:
             settings=settings,
             plots=not args.no_plots,
             as_json=args.json,
+            overrides=_overrides(args.set),
         )
     )
     return 0
@@ -209,8 +233,9 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     from cosim.ssp import simulate_ssp
     from cosim.study import StudySettings
 
-    if args.pedal is not None:
-        raise UsageError("--pedal and --ssp exclude each other (the archive fixes it)")
+    for given, option in ((args.pedal is not None, "--pedal"), (bool(args.set), "--set")):
+        if given:
+            raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
     algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
     recording = simulate_ssp(args.ssp, algorithm=algorithm)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -245,6 +270,7 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     )
     _add_fmu_dir(parser)
     _add_experiment(parser)
+    _add_set(parser)
     parser.set_defaults(handler=_export_ssp)
 
 
@@ -252,7 +278,13 @@ def _export_ssp(args: argparse.Namespace) -> int:
     from cosim.study import StudySettings, export_study_ssp
 
     settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
-    path = export_study_ssp(args.out, pedal=args.pedal, fmu_dir=args.fmu_dir, settings=settings)
+    path = export_study_ssp(
+        args.out,
+        pedal=args.pedal,
+        fmu_dir=args.fmu_dir,
+        settings=settings,
+        overrides=_overrides(args.set),
+    )
     print(path)
     return 0
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +36,10 @@ __all__ = [
     "PEDAL_STEP_TIME_S",
     "StudyResult",
     "StudySettings",
+    "check_overrides",
     "check_pedals",
     "comparison_table",
+    "default_label",
     "export_study_ssp",
     "find_fmus",
     "run_start",
@@ -122,11 +125,83 @@ class StudyResult:
         Structured array, ``time`` first, then every output of the three FMUs as
         ``instance.variable`` (SI units).
     metrics : StartMetrics
+    label : str
+        Name of the run in tables and plots.
+    overrides : mapping
+        The FMU parameter values it changed, by ``"component.variable"``.
     """
 
     pedal: float
     recording: np.ndarray
     metrics: StartMetrics
+    label: str = ""
+    overrides: Mapping[str, float | int | bool] = field(default_factory=dict)
+
+
+Overrides = Mapping[str, float | int | bool | str]
+"""FMU parameter start values by ``"component.variable"`` (e.g. ``"plant.vehicle_mass"``)."""
+
+
+def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | int | bool]]:
+    """Return parameter overrides by study instance, checked as the FMUs check them.
+
+    Parameters
+    ----------
+    overrides : mapping or None
+        ``"component.variable" -> value``: ``component`` one of the study's instances
+        (``pedal``, ``controller``, ``plant``), ``variable`` one of its FMU parameters
+        (docs/fmus.md), the value a number or bool in the parameter's SI unit, or a string
+        to parse (as on the command line, ``--set``).
+
+    Returns
+    -------
+    dict
+        Instance -> parameter -> value.
+
+    Raises
+    ------
+    ConfigurationError
+        Listing every unknown name and refused value with the FMU's own message (each value
+        against its declared range, then the library's check of the whole parameter set).
+    """
+    from fmus.build import adapter_class
+
+    grouped: dict[str, dict[str, float | int | bool | str]] = {}
+    problems = []
+    for key, value in dict(overrides or {}).items():
+        instance, dot, name = str(key).partition(".")
+        if not (dot and name) or instance not in STUDY_INSTANCES:
+            problems.append(
+                f"{key!r}: a parameter is named component.variable with component one of "
+                f"{', '.join(STUDY_INSTANCES)}"
+            )
+            continue
+        grouped.setdefault(instance, {})[name] = value
+    checked: dict[str, dict[str, float | int | bool]] = {}
+    for instance, values in grouped.items():
+        slave = adapter_class(STUDY_INSTANCES[instance])(instance_name=instance)
+        ports = {p.name: p for p in slave.variables if p.causality == "parameter"}
+        parsed = {}
+        for name, value in values.items():
+            port = ports.get(name)
+            if port is None:
+                close = difflib.get_close_matches(name, ports, n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else " (docs/fmus.md)"
+                problems.append(f"{instance}.{name}: {instance} has no parameter {name!r}{hint}")
+                continue
+            try:
+                value = port.parse(value) if isinstance(value, str) else value
+            except ValueError as err:
+                problems.append(f"{instance}.{err}")
+                continue
+            if port.kind is int and not isinstance(value, bool) and value == int(value):
+                value = int(value)
+            parsed[name] = value
+        problems += [f"{instance}: {p}" for p in slave.parameter_problems(parsed)]
+        checked[instance] = parsed
+    if problems:
+        raise ConfigurationError(problems)
+    return checked
 
 
 def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:
@@ -204,7 +279,11 @@ def _controller_period_s(controller_fmu: Path) -> float:
 
 
 def scenario_system(
-    fmus: Mapping[str, Path], pedal: float, settings: StudySettings | None = None
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings | None = None,
+    *,
+    overrides: Overrides | None = None,
 ) -> System:
     """Return the study's system for one pedal opening.
 
@@ -220,15 +299,25 @@ def scenario_system(
         Pedal opening.
     settings : StudySettings or None
         Default: ``StudySettings()``.
+    overrides : mapping or None
+        FMU parameter values by ``"component.variable"`` (:func:`check_overrides`); they
+        are set after the scenario's own values, so they win.
 
     Returns
     -------
     System
     """
-    return _scenario_system(fmus, _check_pedal(pedal), settings or StudySettings())
+    return _scenario_system(
+        fmus, _check_pedal(pedal), settings or StudySettings(), check_overrides(overrides)
+    )
 
 
-def _scenario_system(fmus: Mapping[str, Path], pedal: float, settings: StudySettings) -> System:
+def _scenario_system(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
+) -> System:
     from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
     from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
@@ -242,24 +331,32 @@ def _scenario_system(fmus: Mapping[str, Path], pedal: float, settings: StudySett
     )
     plant_default = default_params()
     plant_params = replace(plant_default, initial=InitialParams(pedal=pedal))
+    parameters = {
+        PEDAL: _changed(pedal_params_to_flat(pedal_params), pedal_params_to_flat(pedal_default)),
+        PLANT: _changed(params_to_flat(plant_params), params_to_flat(plant_default)),
+    }
+    for instance, values in overrides.items():
+        parameters[instance] = {**parameters.get(instance, {}), **values}
+    period = overrides.get(CONTROLLER, {}).get(CONTROLLER_PERIOD_PARAMETER)
     controller_fmu = Path(fmus.get("FuzzyStartController", ""))
-    period = _controller_period_s(controller_fmu) if controller_fmu.is_file() else None
+    if period is None and controller_fmu.is_file():
+        period = _controller_period_s(controller_fmu)
     return hmcvt_system(
         fmus,
         Experiment(stop_time_s=settings.stop_time_s, step_size_s=settings.step_size_s),
-        parameters={
-            PEDAL: _changed(
-                pedal_params_to_flat(pedal_params), pedal_params_to_flat(pedal_default)
-            ),
-            PLANT: _changed(params_to_flat(plant_params), params_to_flat(plant_default)),
-        },
+        parameters=parameters,
         step_sizes_s={} if period is None else {CONTROLLER: period},
         name=f"hmcvt_start_pedal{round(100 * pedal)}",
     )
 
 
 def run_start(
-    fmus: Mapping[str, Path], pedal: float, settings: StudySettings | None = None
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings | None = None,
+    *,
+    overrides: Overrides | None = None,
+    label: str | None = None,
 ) -> StudyResult:
     """Simulate one start and compute its metrics.
 
@@ -270,17 +367,45 @@ def run_start(
     fmus : mapping of str to Path
     pedal : float within [0, 1]
     settings : StudySettings or None
+    overrides : mapping or None
+        FMU parameter values by ``"component.variable"``, e.g.
+        ``{"plant.vehicle_drawbar_force": 29150.0}`` (:func:`check_overrides`).
+    label : str or None
+        Name of the run in tables and plots; None: made from the pedal and the overrides.
 
     Returns
     -------
     StudyResult
     """
-    return _run_start(fmus, _check_pedal(pedal), settings or StudySettings())
+    checked = check_overrides(overrides)
+    return _run_start(fmus, _check_pedal(pedal), settings or StudySettings(), checked, label)
 
 
-def _run_start(fmus: Mapping[str, Path], pedal: float, settings: StudySettings) -> StudyResult:
-    recording = simulate(_scenario_system(fmus, pedal, settings), algorithm=settings.algorithm)
-    return StudyResult(pedal, recording, start_metrics(recording, pedal, PEDAL_STEP_TIME_S))
+def _run_start(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
+    label: str | None,
+) -> StudyResult:
+    system = _scenario_system(fmus, pedal, settings, overrides)
+    recording = simulate(system, algorithm=settings.algorithm)
+    flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
+    return StudyResult(
+        pedal,
+        recording,
+        start_metrics(recording, pedal, PEDAL_STEP_TIME_S),
+        label if label is not None else default_label(pedal, flat),
+        flat,
+    )
+
+
+def default_label(pedal: float, overrides: Mapping[str, object]) -> str:
+    """Return ``"pedal 60 %"`` followed by the overrides (``", plant.vehicle_mass=7200"``)."""
+    changes = "".join(
+        f", {k}={v:g}" if isinstance(v, float) else f", {k}={v}" for k, v in overrides.items()
+    )
+    return f"pedal {100 * pedal:g} %{changes}"
 
 
 def run_study(
@@ -289,6 +414,7 @@ def run_study(
     settings: StudySettings | None = None,
     *,
     workers: int = 1,
+    overrides: Overrides | None = None,
 ) -> list[StudyResult]:
     """Run :func:`run_start` for each pedal opening.
 
@@ -308,25 +434,36 @@ def run_study(
     settings : StudySettings or None
     workers : int, >= 1
         Number of processes; 1 runs in this process.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
 
     Returns
     -------
     list of StudyResult
         In the order of ``pedals``.
     """
-    return _run_study(fmus, check_pedals(pedals), settings or StudySettings(), workers)
+    checked = check_pedals(pedals)
+    return _run_study(
+        fmus, checked, settings or StudySettings(), workers, check_overrides(overrides)
+    )
 
 
 def _run_study(
-    fmus: Mapping[str, Path], pedals: tuple[float, ...], settings: StudySettings, workers: int
+    fmus: Mapping[str, Path],
+    pedals: tuple[float, ...],
+    settings: StudySettings,
+    workers: int,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
 ) -> list[StudyResult]:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
     if workers == 1 or len(pedals) == 1:
-        return [_run_start(fmus, p, settings) for p in pedals]
+        return [_run_start(fmus, p, settings, overrides, None) for p in pedals]
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(min(workers, len(pedals)), mp_context=context) as pool:
-        futures = [pool.submit(_run_start, dict(fmus), p, settings) for p in pedals]
+        futures = [
+            pool.submit(_run_start, dict(fmus), p, settings, overrides, None) for p in pedals
+        ]
         results = []
         for pedal, future in zip(pedals, futures, strict=True):
             try:
@@ -425,6 +562,7 @@ def simulate_study(
     fmu_dir: str | Path | None = None,
     settings: StudySettings | None = None,
     plots: bool = True,
+    overrides: Overrides | None = None,
 ) -> list[StudyResult]:
     """Run the study and write its results.
 
@@ -443,14 +581,16 @@ def simulate_study(
     settings : StudySettings or None
     plots : bool
         Also write the figures.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
 
     Returns
     -------
     list of StudyResult
     """
-    checked = check_pedals(pedals)
+    checked, changes = check_pedals(pedals), check_overrides(overrides)
     settings = settings or StudySettings()
-    results = _run_study(find_fmus(fmu_dir), checked, settings, 1)
+    results = _run_study(find_fmus(fmu_dir), checked, settings, 1, changes)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for res in results:
@@ -472,6 +612,7 @@ def study_report(
     settings: StudySettings | None = None,
     plots: bool = True,
     as_json: bool = False,
+    overrides: Overrides | None = None,
 ) -> str:
     """Run the study and return the ``hmcvt simulate`` report.
 
@@ -488,6 +629,8 @@ def study_report(
     as_json : bool
         Return a JSON list (one object per pedal, :func:`summary_rows`) instead of the
         paper-vs-simulation table.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
 
     Returns
     -------
@@ -499,6 +642,7 @@ def study_report(
         fmu_dir=fmu_dir,
         settings=settings,
         plots=plots,
+        overrides=overrides,
     )
     metrics = [r.metrics for r in results]
     if as_json:
@@ -512,6 +656,7 @@ def export_study_ssp(
     pedal: float = EXPORT_PEDAL,
     fmu_dir: str | Path | None = None,
     settings: StudySettings | None = None,
+    overrides: Overrides | None = None,
 ) -> Path:
     """Write the study's system for one pedal opening as an ``.ssp`` archive.
 
@@ -524,6 +669,8 @@ def export_study_ssp(
         Folder holding the three FMUs; None: see :func:`find_fmus`.
     settings : StudySettings or None
         Run length and macro step written to the DefaultExperiment.
+    overrides : mapping or None
+        FMU parameter values (see :func:`run_start`), written to the archive.
 
     Returns
     -------
@@ -531,6 +678,6 @@ def export_study_ssp(
     """
     from cosim.ssp import write_ssp
 
-    pedal = _check_pedal(pedal)
-    system = _scenario_system(find_fmus(fmu_dir), pedal, settings or StudySettings())
+    pedal, changes = _check_pedal(pedal), check_overrides(overrides)
+    system = _scenario_system(find_fmus(fmu_dir), pedal, settings or StudySettings(), changes)
     return write_ssp(system, out_path)

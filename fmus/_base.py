@@ -122,6 +122,40 @@ class HmcvtSlave(Fmi2Slave):
         """Return every registered variable, in modelDescription order."""
         return tuple(self._ports.values())
 
+    def parameter_problems(self, values: Mapping[str, Any]) -> list[str]:
+        """Return what the FMU would refuse of these parameter start values, in its words.
+
+        The checks are those of setting them before initialization and of
+        ``fmi2ExitInitializationMode``: each value against its declared range, then the
+        library's validation of the whole parameter set. Nothing is changed.
+
+        Parameters
+        ----------
+        values : mapping of str to number
+            Parameter name -> value; the others keep their start values.
+
+        Returns
+        -------
+        list of str
+            One message per problem; empty when the FMU accepts them all.
+        """
+        problems = []
+        for name, value in values.items():
+            port = self._ports.get(name)
+            if port is None or port.causality != "parameter":
+                known = ", ".join(self.parameter_names)
+                problems.append(
+                    f"{name} is not a parameter of {type(self).__name__}; known: {known}"
+                )
+            elif port.problem(value):
+                problems.append(port.problem(value))
+        if not problems:
+            try:
+                self._make({**self._values, **values})
+            except ValueError as err:
+                problems.append(f"invalid parameters: {err}")
+        return problems
+
     # -- registration ------------------------------------------------------------------------
     def _register(self, port: Port) -> None:
         self._ports[port.name] = port

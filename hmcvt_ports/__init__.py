@@ -144,6 +144,26 @@ class Port:
         right = ")" if high == math.inf else "]"
         return f"{left}{low:g}, {high:g}{right}"
 
+    def parse(self, text: str) -> float | int | bool:
+        """Return the value that ``text`` writes for this port's type (a command-line value).
+
+        Raises
+        ------
+        ValueError
+            Naming the port, the text and the type expected.
+        """
+        if self.kind is bool:
+            words = {"true": True, "1": True, "false": False, "0": False}
+            if text.strip().lower() in words:
+                return words[text.strip().lower()]
+        else:
+            try:
+                return self.kind(text)
+            except ValueError:
+                pass
+        expected = {float: "a number", int: "an integer", bool: "true or false"}[self.kind]
+        raise ValueError(f"{self.name} takes {expected} [{self.unit}], got {text!r}")
+
     def problem(self, value: Any) -> str | None:
         """Return why ``value`` is not allowed for this port, or None if it is.
 
@@ -167,6 +187,8 @@ class Port:
                 return (
                     f"{self.name} must be within {self.range_text()} [{self.unit}], got {value!r}"
                 )
+            if self.kind is int and value != int(value):
+                return f"{self.name} must be an integer [{self.unit}], got {value!r}"
             return None
         if isinstance(value, self.kind):
             return None

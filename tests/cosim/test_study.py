@@ -221,3 +221,14 @@ def test_run_study_works_from_a_script_without_main_guard(fmu_dir, tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["0.4", "201", "0.7", "201"]
+
+
+def test_overrides_take_effect_through_the_fmus(fmu_dir):
+    settings = StudySettings(stop_time_s=12.0)
+    (nominal,) = run_study(_fmus(fmu_dir), [0.5], settings)
+    heavier = {"plant.vehicle_drawbar_force": 1.1 * 26500.0}
+    (loaded,) = run_study(_fmus(fmu_dir), [0.5], settings, overrides=heavier)
+    assert loaded.label == "pedal 50 %, plant.vehicle_drawbar_force=29150"
+    assert loaded.overrides == heavier and nominal.overrides == {}
+    assert loaded.metrics.engine_speed_drop_rad_s > nominal.metrics.engine_speed_drop_rad_s
+    np.testing.assert_array_equal(loaded.recording["time"], nominal.recording["time"])
