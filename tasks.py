@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
-Creates ``.venv`` beside this file if needed, installs the project with its test extras
+Creates ``.venv`` beside this file if needed, installs the project with its test and plot extras
 (skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
 the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
 ``test`` installs Debian's ``fuzzylite`` CLI where it can (root on Debian), runs ruff and
@@ -22,12 +22,19 @@ BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".install-stamp"
 
 
-def run(*cmd: str | Path) -> None:
-    """Run a command in the project folder, exit with its status on failure."""
+def run(*cmd: str | Path, quiet: bool = False) -> None:
+    """Run a command in the project folder, exit with its status on failure.
+
+    ``quiet`` keeps the command's output unless it fails (pip's and the build backend's
+    notes are noise in the quick start).
+    """
     print("+", " ".join(str(c) for c in cmd), flush=True)
-    status = subprocess.call([str(c) for c in cmd], cwd=ROOT)
-    if status != 0:
-        sys.exit(status)
+    done = subprocess.run([str(c) for c in cmd], cwd=ROOT, capture_output=quiet, text=True)
+    if done.returncode != 0:
+        if quiet:
+            sys.stdout.write(done.stdout)
+            sys.stderr.write(done.stderr)
+        sys.exit(done.returncode)
 
 
 def ensure_venv() -> None:
@@ -37,8 +44,8 @@ def ensure_venv() -> None:
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
     if STAMP.exists() and STAMP.read_text() == digest:
         return
-    run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip")
-    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test]")
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip", quiet=True)
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test,plot]", quiet=True)
     STAMP.write_text(digest)
 
 
