@@ -5,7 +5,9 @@ __all__ = [
     "ConfigurationError",
     "CosimError",
     "CosimStepError",
+    "IdentificationError",
     "SspError",
+    "StepDataError",
     "UnsafeArchiveError",
 ]
 
@@ -103,3 +105,42 @@ class CosimStepError(CosimError, RuntimeError):
             CosimStepError,
             (self.instance, self.time_s, self.status, self.log, self.function),
         )
+
+
+class IdentificationError(CosimError):
+    """System identification cannot run with these settings or models."""
+
+
+class StepDataError(IdentificationError):
+    """Step-test data (a file or arrays) cannot be used for identification.
+
+    Parameters
+    ----------
+    message : str
+        The complete sentence: source, column, row or value, and what is allowed.
+    source : str
+        The file path or the name of the data set.
+    column : str or None
+        The column concerned, if one is.
+    row : int or None
+        The line number in the file (1 = header) or the sample index of arrays.
+    value : str or None
+        The offending value as text.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        source: str,
+        column: str | None = None,
+        row: int | None = None,
+        value: str | None = None,
+    ) -> None:
+        self.source = source
+        self.column = column
+        self.row = row
+        self.value = value
+        super().__init__(message)
+
+    def __reduce__(self):
+        return (StepDataError, (self.args[0], self.source, self.column, self.row, self.value))
