@@ -123,7 +123,9 @@ def analytic_transfer(p: PlantParams) -> tuple[np.ndarray, np.ndarray]:
 def operating_point(p: PlantParams, pedal_frac: float, sigma_frac: float) -> list[float]:
     """Return the steady moving state at a pedal and sigma.
 
-    Newton iteration on the five steady-state equations (numerical Jacobian).
+    Newton iteration on the five steady-state equations (numerical Jacobian); with
+    ``engine_bench_mode`` 1 the engine speed stays at the no-load governed speed and
+    the other four are solved.
 
     Parameters
     ----------
@@ -157,10 +159,11 @@ def operating_point(p: PlantParams, pedal_frac: float, sigma_frac: float) -> lis
     def f(x: np.ndarray) -> np.ndarray:
         return np.array(derivatives(0.0, tuple(x), u, c, 1))
 
+    free = [1, 2, 3, 4] if p.engine.bench_mode == 1 else [0, 1, 2, 3, 4]  # held: w_e fixed
     for _ in range(50):
-        step = np.linalg.solve(_jacobian(f, x, range(5), 1e-7), -f(x))
-        x = x + step
-        if np.all(np.abs(step) <= 1e-12 * _STATE_SCALE):
+        step = np.linalg.solve(_jacobian(f, x, free, 1e-7)[free], -f(x)[free])
+        x[free] = x[free] + step
+        if np.all(np.abs(step) <= 1e-12 * _STATE_SCALE[free]):
             break
     if not (x[4] > 0.0 and x[0] > p.engine.stall_speed and 0.0 < x[3] < h.relief_pressure):
         raise PlantError(

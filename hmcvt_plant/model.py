@@ -118,7 +118,10 @@ def derivatives(
     w_t = engine.target_speed(pedal, e)
     t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
     t_pump = hydraulics.pump_torque(sig, dp, h)
-    dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
+    if e.bench_mode == 1:  # held by the bench, which supplies bench_engine_torque
+        dw_e = 0.0
+    else:
+        dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
     dt_e = (t_dem - t_e) / e.torque_lag
     dsig = (sig_cmd - sig) / h.actuator_time_constant
     q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
@@ -233,7 +236,9 @@ class Plant:
     Initial state: sigma = 0, dp = 0, vehicle at rest, engine at the no-load governed
     speed of ``p.initial.pedal``. At the first step after ``reset()`` the engine is
     re-initialised to the no-load speed of the pedal then applied, so the plant starts
-    in equilibrium at the start time whatever the pedal.
+    in equilibrium at the start time whatever the pedal. With
+    ``p.engine.bench_mode == 1`` the engine speed then stays at that value (a bench
+    holds it; ``diagnostics()["bench_engine_torque"]`` is the torque it applies).
     """
 
     def __init__(self, p: PlantParams, model: str = "physical") -> None:
@@ -527,14 +532,16 @@ class Plant:
 
         Keys: ``relief_flow`` [m^3/s], ``line_pressure_a``, ``line_pressure_b`` [Pa],
         ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``
-        [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving) and ``time`` [s].
+        [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving), ``bench_engine_torque``
+        (the torque a bench applies to the crankshaft to hold its speed; 0 unless
+        ``engine_bench_mode`` is 1) [N*m] and ``time`` [s].
         """
         if self.model != "physical":
             raise PlantError("diagnostics() exists for the physical model only")
         c = self.constants
         p = self.params
         h = p.hydraulic
-        w_e, _, sig, dp, w_m = self._x
+        w_e, t_e, sig, dp, w_m = self._x
         q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
         relief = q_net - hydraulics.relief_limited_rate(dp, q_net, h)
         p_a, p_b = hydraulics.line_pressures(dp, h)
@@ -543,6 +550,8 @@ class Plant:
             load = (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
         else:
             load = c.resistance * self._mode
+        t_pump = hydraulics.pump_torque(sig, dp, h) / h.pump_gear_ratio
+        bench = t_pump + p.engine.accessory_torque - t_e if p.engine.bench_mode == 1 else 0.0
         return {
             "relief_flow": relief,
             "line_pressure_a": p_a,
@@ -550,5 +559,6 @@ class Plant:
             "load_torque": load,
             "governor_torque": engine.governor_torque(w_e, w_t, p.engine, p.governor),
             "motion_mode": float(self._mode),
+            "bench_engine_torque": bench,
             "time": self._time,
         }

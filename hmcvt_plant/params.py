@@ -35,8 +35,12 @@ def _par(
     hi: float = _INF,
     *,
     open_lo: bool = False,
+    integer: bool = False,
 ) -> Any:
-    """Return a dataclass field carrying unit, description and allowed range."""
+    """Return a dataclass field carrying unit, description and allowed range.
+
+    ``integer=True`` makes it a whole-number field (an FMU Integer parameter).
+    """
     meta: dict[str, Any] = {"unit": unit, "description": description}
     if lo > -_INF:
         meta["min"] = lo
@@ -44,6 +48,8 @@ def _par(
         meta["max"] = hi
     if open_lo:
         meta["exclusive_min"] = True
+    if integer:
+        meta["integer"] = True
     return field(default=default, metadata=meta)
 
 
@@ -74,7 +80,15 @@ class _Validated:
                 raise ParameterError(
                     f"{name} must be a real number [{meta['unit']}], got {value!r}"
                 )
-            value = float(value)
+            if meta.get("integer", False):
+                if not float(value).is_integer():
+                    raise ParameterError(
+                        f"{name} ({meta['description']}) must be a whole number within "
+                        f"{_range_text(meta)} [{meta['unit']}], got {value!r}"
+                    )
+                value = int(value)
+            else:
+                value = float(value)
             lo = meta.get("min", -_INF)
             hi = meta.get("max", _INF)
             low_bad = value <= lo if meta.get("exclusive_min", False) else value < lo
@@ -104,6 +118,8 @@ class EngineParams(_Validated):
     The full-load curve is piecewise linear through (idle, idle_torque),
     (peak_speed_low, peak_torque), (peak_speed_high, peak_torque) and
     (rated_speed, rated_torque), held flat outside; see docs/plant.md.
+    ``bench_mode`` 1 holds the crankshaft at its initial governed speed, as a
+    dynamometer would (docs/identify.md, bench conditions).
     """
 
     _group = "engine"
@@ -119,6 +135,9 @@ class EngineParams(_Validated):
     peak_speed_high: float = _pos(units.rpm_to_rad_s(1400.0), "rad/s", "peak torque band end")
     rated_torque: float = _pos(365.0, "N.m", "full-load torque at rated speed")
     rated_speed: float = _pos(units.rpm_to_rad_s(2300.0), "rad/s", "rated speed")
+    bench_mode: int = _par(
+        0, "1", "0: free on its governor, 1: speed held by a bench", 0, 1, integer=True
+    )
 
     def _check(self) -> None:
         _order("engine", "stall_speed", "idle_speed", self)

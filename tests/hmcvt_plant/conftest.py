@@ -18,7 +18,8 @@ def _simulate(
     """Run the plant with inputs held over each step; return outputs per step end.
 
     The extra key ``time`` holds the step end times and, for the physical model,
-    ``relief_flow`` the relief valve flow from ``Plant.diagnostics()``.
+    ``relief_flow``, ``motion_mode`` and ``bench_engine_torque`` from
+    ``Plant.diagnostics()``.
     """
     plant = Plant(p, model=model)
     n = round(t_end_s / h_s)
@@ -31,6 +32,7 @@ def _simulate(
         if model == "physical":
             row["relief_flow"] = plant.diagnostics()["relief_flow"]
             row["motion_mode"] = plant.diagnostics()["motion_mode"]
+            row["bench_engine_torque"] = plant.diagnostics()["bench_engine_torque"]
         rows.append(row)
     return {key: np.array([r[key] for r in rows]) for key in rows[0]}
 

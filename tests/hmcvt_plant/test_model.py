@@ -301,3 +301,92 @@ def test_plant_bench_torque_is_the_drawbar_equivalent(params, simulate):
     assert a["vehicle_speed"][-1] > 1.0
     for key in ("engine_speed", "output_speed", "pressure_difference"):
         np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-9 * np.abs(a[key]).max())
+
+
+# ---------------------------------------------------------------- engine held by a bench
+def held(p):
+    """The parameter set with the engine held at its initial governed speed."""
+    return dataclasses.replace(p, engine=dataclasses.replace(p.engine, bench_mode=1))
+
+
+def test_plant_bench_mode_holds_the_engine_speed(params, simulate):
+    w0 = engine.no_load_speed(0.5, params.engine, params.governor)
+
+    def pedal(t):
+        return 0.5 if t < 6.0 else 0.9  # a later pedal change moves the target, not the speed
+
+    r = simulate(held(params), pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
+    free = simulate(params, pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
+    assert np.all(r["engine_speed"] == w0)
+    assert r["engine_speed_target"][-1] > r["engine_speed_target"][0]
+    assert free["engine_speed"].min() < w0 - 10.0  # free on its governor, it droops
+    assert r["vehicle_speed"][-1] > 1.0
+    np.testing.assert_array_equal(
+        r["pump_flow"], params.hydraulic.pump_displacement * r["sigma"] * w0
+    )
+    # the bench carries the pump: engine + bench torque = accessories + pump torque
+    total = r["engine_torque"] + r["bench_engine_torque"]
+    np.testing.assert_allclose(
+        total, params.engine.accessory_torque + r["pump_torque"], rtol=1e-12, atol=1e-9
+    )
+    assert np.all(free["bench_engine_torque"] == 0.0)
+
+
+def test_plant_bench_mode_energy_and_flow_balance(params, simulate):
+    """Engine plus bench work is what the transmission dissipates and stores (1 %)."""
+    p = held(params)
+    e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
+    r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
+    w0 = engine.no_load_speed(0.5, e, p.governor)
+
+    def series(key, initial=0.0):
+        return np.r_[initial, r[key]]
+
+    t = series("time")
+    w_e, t_e = series("engine_speed", w0), series("engine_torque", e.accessory_torque)
+    dp, w_m, w_o = series("pressure_difference"), series("motor_speed"), series("output_speed")
+    speed, accel = series("vehicle_speed"), series("vehicle_acceleration")
+    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
+    trap = np.trapezoid
+    supplied = trap((t_e + series("bench_engine_torque")) * w_e, t)
+    terms = {
+        "accessories": trap(e.accessory_torque * w_e, t),
+        "pump mechanical": trap(series("pump_torque") * w_e / h.pump_gear_ratio
+                                - dp * series("pump_flow"), t),
+        "leakage": trap(dp * series("leakage_flow"), t),
+        "relief": trap(dp * series("relief_flow"), t),
+        "compression": 0.5 * h.volume / h.bulk_modulus * dp[-1] ** 2,
+        "motor": trap((h.motor_torque_loss * h.motor_displacement * np.abs(dp)
+                       + h.motor_damping * w_m) * w_m, t),
+        "driveline": trap((1.0 / d.efficiency - 1.0) * (force + v.mass * accel) * speed, t),
+        "load": trap(force * speed + v.bench_torque * w_o, t),
+        "vehicle kinetic": 0.5 * v.mass * speed[-1] ** 2 + 0.5 * d.output_inertia * w_o[-1] ** 2
+        + 0.5 * h.motor_inertia * w_m[-1] ** 2,
+    }  # fmt: skip
+    assert terms["load"] > 0.5 * supplied
+    assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
+    net_flow = series("pump_flow") - series("motor_flow") - series("leakage_flow")
+    stored = trap(net_flow - series("relief_flow"), t)
+    assert stored == pytest.approx(h.volume / h.bulk_modulus * dp[-1], rel=0.01)
+
+
+def test_plant_bench_mode_step_follows_the_engine_held_linearisation(params):
+    """A small sigma step of the held plant is the linear model with w_e held (G1 G2)."""
+    from scipy import signal
+
+    from hmcvt_plant.linear import linearize, operating_point
+
+    p = held(params)
+    x_op = operating_point(p, 0.5, 0.6)
+    assert x_op[0] == engine.no_load_speed(0.5, p.engine, p.governor)
+    a, b, c, d = linearize(p, x_op, (0.5, 0.6), hold_engine_speed=True)
+    plant = Plant(p)
+    plant.set_state({"model": "physical", "time": 0.0, "x": x_op, "mode": 1,
+                     "u": [0.5, 0.6], "started": True})  # fmt: skip
+    h_s, eps0, rows = 0.005, x_op[4] / (p.driveline.gear_ratio * x_op[0]), []
+    for k in range(300):
+        plant.step(k * h_s, h_s, {"pedal": 0.5, "sigma_cmd": 0.61})
+        rows.append(plant.outputs()["speed_ratio"] - eps0)
+    t = h_s * np.arange(1, 301)
+    _, lin, _ = signal.lsim((a, b, c, d), np.full(301, 0.01), np.r_[0.0, t], interp=False)
+    np.testing.assert_allclose(rows, lin[1:], atol=2e-4 * 0.01 * 0.27)

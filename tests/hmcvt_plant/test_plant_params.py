@@ -31,7 +31,8 @@ def test_params_flat_round_trip(params):
     flat = params_to_flat(params)
     assert flat["engine_inertia"] == 1.6
     assert params_from_flat(flat) == params
-    assert all(isinstance(v, float) for v in flat.values())
+    meta = field_metadata()
+    assert all(type(v) is (int if meta[k].get("integer") else float) for k, v in flat.items())
 
 
 def test_params_metadata_complete_and_fmi_units():
@@ -111,3 +112,17 @@ def test_engine_params_peak_band_may_be_one_speed():
         ParameterError, match=r"engine_peak_speed_low must be below engine_peak_speed_high"
     ):
         EngineParams(peak_speed_high=w - 1.0)
+
+
+def test_engine_bench_mode_is_a_validated_integer_parameter(params):
+    flat = params_to_flat(params)
+    assert flat["engine_bench_mode"] == 0 and type(flat["engine_bench_mode"]) is int
+    assert field_metadata()["engine_bench_mode"]["integer"] is True
+    assert EngineParams(bench_mode=1.0).bench_mode == 1
+    assert type(params_from_flat({"engine_bench_mode": 1}).engine.bench_mode) is int
+    with pytest.raises(ParameterError, match=r"engine_bench_mode .* whole number .* got 0\.5"):
+        EngineParams(bench_mode=0.5)
+    with pytest.raises(ParameterError, match=r"engine_bench_mode .* within \[0, 1\] 1, got 2"):
+        EngineParams(bench_mode=2)
+    with pytest.raises(ParameterError, match="engine_bench_mode must be a real number"):
+        EngineParams(bench_mode=True)
