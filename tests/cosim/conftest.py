@@ -17,8 +17,8 @@ def toys(tmp_path_factory):
 
 # ------------------------------------------------ step tests simulated from paper eq. 9
 EQ9_SAMPLE_S = 0.005
-EQ9_STEPS = (("est. 0.1 at 0.5 s", 0.1, 0.5), ("est. 0.2 at 0.3 s", 0.2, 0.3))
-EQ9_VALIDATION_STEP = ("val. 0.15 at 0.4 s", 0.15, 0.4)
+EQ9_STEPS = (("step 0.1 at 0.5 s", 0.1, 0.5), ("step 0.2 at 0.3 s", 0.2, 0.3))
+EQ9_VALIDATION_STEP = ("step 0.15 at 0.4 s", 0.15, 0.4)
 EQ9_SNR_DB = 30.0
 EQ9_NOISE_SEED = 0
 
