@@ -25,6 +25,7 @@ __all__ = [
     "RESID_CONFIDENCE",
     "CandidateFit",
     "ContinuousModel",
+    "FitReport",
     "IdentificationResult",
     "ResidualCheck",
     "StepMetrics",
@@ -485,7 +486,8 @@ class ContinuousModel:
     def __post_init__(self) -> None:
         num = np.atleast_1d(np.asarray(self.num, dtype=float))
         den = np.atleast_1d(np.asarray(self.den, dtype=float))
-        if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den)) and den[-1] != 0.0):
+        finite = num.size and den.size and np.all(np.isfinite(num)) and np.all(np.isfinite(den))
+        if not (finite and den[-1] != 0.0):
             raise IdentificationError(
                 f"model coefficients must be finite with a non-zero constant term in the "
                 f"denominator, got num {num.tolist()}, den {den.tolist()}"
@@ -597,7 +599,16 @@ class ContinuousModel:
         Returns
         -------
         StepMetrics
+
+        Raises
+        ------
+        IdentificationError
+            If the model is not stable (no final value).
         """
+        if not self.is_stable:
+            raise IdentificationError(
+                f"step metrics need a stable model; poles {self.poles.tolist()} [1/s]"
+            )
         rates = np.abs(self.poles)
         slow = float(np.min(np.abs(self.poles.real))) if rates.size else 1.0
         fast = float(np.max(rates)) if rates.size else 1.0
@@ -874,8 +885,19 @@ def arx_initial_model(
 
 
 @dataclass(frozen=True)
-class _FitInfo:
-    """What the optimiser reported."""
+class FitReport:
+    """What the optimiser reported for the winning start.
+
+    Parameters
+    ----------
+    cost : float
+        Half the final sum of squared residuals.
+    nfev : int
+        Residual evaluations (finite-difference Jacobians not counted).
+    status : int
+        ``scipy.optimize.least_squares`` status (0: evaluation limit, > 0: converged).
+    message : str
+    """
 
     cost: float
     nfev: int
@@ -888,7 +910,7 @@ def fit_structure(
     tests: Sequence[StepTest],
     max_delay_s: float | None = None,
     nested: Sequence[ContinuousModel] = (),
-) -> tuple[ContinuousModel, ContinuousModel, _FitInfo]:
+) -> tuple[ContinuousModel, ContinuousModel, FitReport]:
     """Fit one structure by output error: least squares on the simulated response.
 
     ``scipy.optimize.least_squares`` (trust-region reflective, Jacobian by finite
@@ -900,7 +922,8 @@ def fit_structure(
     data worse than a structure nested in it. Bounds: a_i >= 0 (necessary for
     stability), dead time within [0, max_delay_s]; K and b1 are free. Where a trial
     model's response is not finite, the residuals are set to 1e10 so that the step is
-    rejected. At most 100 iterations per parameter.
+    rejected. At most 100 residual evaluations per parameter and start (Jacobian
+    evaluations not counted).
 
     Parameters
     ----------
@@ -916,8 +939,7 @@ def fit_structure(
     -------
     model, start : ContinuousModel
         The fitted model and the start it was reached from.
-    info : _FitInfo
-        Final cost, evaluations, status and message of the optimiser.
+    info : FitReport
     """
     max_delay = _default_max_delay(tests) if max_delay_s is None else float(max_delay_s)
     if not (math.isfinite(max_delay) and max_delay > 0.0):
@@ -964,7 +986,7 @@ def fit_structure(
         if best is None or sol.cost < best[0].cost:
             best = (sol, start)
     sol, start = best
-    info = _FitInfo(float(sol.cost), int(sol.nfev), int(sol.status), str(sol.message))
+    info = FitReport(float(sol.cost), int(sol.nfev), int(sol.status), str(sol.message))
     return structure.model(sol.x), start, info
 
 

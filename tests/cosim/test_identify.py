@@ -96,6 +96,12 @@ def test_model_properties_and_errors():
         ContinuousModel([1.0], [1.0, 1.0], -0.1)
     with pytest.raises(IdentificationError, match="uniform time grid"):
         m.simulate(np.r_[0.0, 0.1, 0.3], np.ones(3))
+    with pytest.raises(IdentificationError, match="finite with a non-zero constant term"):
+        ContinuousModel([], [1.0, 1.0])
+    with pytest.raises(IdentificationError, match="step metrics need a stable model"):
+        ContinuousModel([1.0], [1.0, -1.0]).step_metrics()
+    static = ContinuousModel([2.0], [1.0])
+    np.testing.assert_array_equal(static.simulate(np.arange(3.0), np.ones(3)), [2.0, 2.0, 2.0])
 
 
 def test_step_metrics_of_eq9_match_an_independent_step_response():
