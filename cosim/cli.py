@@ -17,9 +17,16 @@ class UsageError(Exception):
 
 
 def _build_parser() -> argparse.ArgumentParser:
+    from importlib.metadata import PackageNotFoundError, version
+
     parser = argparse.ArgumentParser(
         prog="hmcvt", description="HMCVT start-up co-simulation toolkit."
     )
+    try:
+        release = version("hmcvt-cosim")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        release = "unknown (not installed)"
+    parser.add_argument("--version", action="version", version=f"hmcvt {release}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _SUBCOMMANDS:
         add(sub)
@@ -220,29 +227,36 @@ def _simulate(args: argparse.Namespace) -> int:
             plots=not args.no_plots,
             as_json=args.json,
             overrides=_overrides(args.set),
+            progress=_progress if args.pedal is None or len(args.pedal) > 1 else None,
         )
     )
     return 0
 
 
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def _simulate_ssp(args: argparse.Namespace) -> int:
-    """``hmcvt simulate --ssp FILE``: any archive with our master, into ``<out>/<name>.csv``."""
-    import json
+    """``hmcvt simulate --ssp FILE``: an archive with our master (cosim.results.report_archive)."""
+    from cosim.results import report_archive
 
-    from cosim.recorder import write_csv
-    from cosim.ssp import simulate_ssp
-    from cosim.study import StudySettings
-
-    for given, option in ((args.pedal is not None, "--pedal"), (bool(args.set), "--set")):
+    refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
+    refused["--fmu-dir"] = args.fmu_dir is not None
+    for option, given in refused.items():
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
-    algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
-    recording = simulate_ssp(args.ssp, algorithm=algorithm)
-    args.out.mkdir(parents=True, exist_ok=True)
-    csv = args.out / f"{args.ssp.stem}.csv"
-    write_csv(csv, recording)
-    info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
-    print(json.dumps(info, indent=2) if args.json else f"{info['rows']} rows written to {csv}")
+    print(
+        report_archive(
+            args.ssp,
+            args.out,
+            stop_time_s=args.stop_time,
+            step_size_s=args.step,
+            algorithm=args.algorithm,
+            plots=not args.no_plots,
+            as_json=args.json,
+        )
+    )
     return 0
 
 
@@ -298,7 +312,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (UsageError, ValueError, OSError) as err:
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"hmcvt {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    except (UsageError, ValueError) as err:
         print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
         return 2
 

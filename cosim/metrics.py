@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
 
 __all__ = [
     "SETTLING_BAND_FRAC",
@@ -253,8 +256,49 @@ class StartMetrics:
     hm0_end_time_s: float
 
     def as_dict(self) -> dict[str, float]:
-        """Return the fields as a plain dict."""
+        """Return the fields as a plain dict (SI units)."""
         return asdict(self)
+
+    @property
+    def start_complete(self) -> bool:
+        """Whether the start completed within the recording (a finite start time)."""
+        return math.isfinite(self.start_time_s)
+
+    def display(self) -> dict[str, float | bool | None]:
+        """Return the metrics in display units; the one conversion for tables and JSON.
+
+        Keys: ``pedal`` [1], ``start_complete``, ``start_time_s``, ``engine_speed_drop_rpm``,
+        ``max_jerk_mps3``, ``engine_speed_before_rpm``, ``min_engine_speed_rpm``,
+        ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``; a value
+        that is not defined (nan, e.g. the start time of an incomplete start) is None.
+        """
+        row = {
+            "pedal": self.pedal,
+            "start_complete": self.start_complete,
+            "start_time_s": self.start_time_s,
+            "engine_speed_drop_rpm": rad_s_to_rpm(self.engine_speed_drop_rad_s),
+            "max_jerk_mps3": self.max_jerk_mps3,
+            "engine_speed_before_rpm": rad_s_to_rpm(self.engine_speed_before_rad_s),
+            "min_engine_speed_rpm": rad_s_to_rpm(self.min_engine_speed_rad_s),
+            "max_pressure_difference_mpa": pa_to_mpa(self.max_pressure_difference_pa),
+            "sigma_full_time_s": self.sigma_full_time_s,
+            "hm0_end_time_s": self.hm0_end_time_s,
+        }
+        return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
+
+    def __str__(self) -> str:
+        d = self.display()
+        start = (
+            f"start {d['start_time_s']:.2f} s"
+            if d["start_complete"]
+            else "start not complete within the run"
+        )
+        return (
+            f"pedal {100 * self.pedal:g} %: {start}; engine speed drop "
+            f"{d['engine_speed_drop_rpm']:.1f} r/min ({d['engine_speed_before_rpm']:.0f} -> "
+            f"{d['min_engine_speed_rpm']:.0f} r/min); peak jerk {d['max_jerk_mps3']:.2f} m/s^3; "
+            f"peak dp {d['max_pressure_difference_mpa']:.2f} MPa"
+        )
 
 
 def start_metrics(recording: np.ndarray, pedal: float, pedal_step_time_s: float) -> StartMetrics:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from pathlib import Path
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -14,7 +14,7 @@ from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
 
-__all__ = ["FIGURES", "plot_signal", "plot_study"]
+__all__ = ["FIGURES", "labelled_runs", "signal_figure", "study_figures"]
 
 _P, _C = Plant.ports, StartController.ports
 
@@ -63,32 +63,46 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
 """File stem -> (column, y label with unit, conversion from SI, title, dashed column or None)."""
 
 
-def plot_signal(results: Sequence, stem: str, out_dir: str | Path, *, dpi: int = 120) -> Path:
-    """Plot one signal of every run against time and save it as PNG.
+def labelled_runs(runs: Iterable[Any]) -> list[tuple[str, np.ndarray]]:
+    """Return ``(label, recording)`` pairs from study results or such pairs.
 
     Parameters
     ----------
-    results : sequence of cosim.study.StudyResult
-        One line per run, labelled with its pedal opening.
+    runs : iterable
+        :class:`cosim.study.StudyResult` objects (their ``label`` and ``recording``) or
+        ``(label, recording)`` pairs; a recording is a structured array with ``time``.
+    """
+    pairs = []
+    for run in runs:
+        label, recording = (run.label, run.recording) if hasattr(run, "recording") else run
+        pairs.append((str(label), recording))
+    return pairs
+
+
+def signal_figure(runs: Iterable[Any], stem: str) -> Figure:
+    """Return the figure of one signal of :data:`FIGURES`, one labelled line per run.
+
+    Parameters
+    ----------
+    runs : iterable
+        Study results or ``(label, recording)`` pairs (:func:`labelled_runs`).
     stem : str
         A key of :data:`FIGURES`.
-    out_dir : path
-        Folder of the PNG file.
-    dpi : int
-        Resolution.
 
     Returns
     -------
-    Path
-        The PNG file.
+    matplotlib.figure.Figure
+        On its own Agg canvas (independent of pyplot's global state); save it with
+        ``fig.savefig(path)`` or show it in a notebook.
     """
+    if stem not in FIGURES:
+        raise ValueError(f"figure {stem!r} is not one of {sorted(FIGURES)}")
     column, ylabel, convert, title, dashed = FIGURES[stem]
     fig = Figure(figsize=(7.0, 4.2))
-    FigureCanvasAgg(fig)  # the Agg backend, independent of pyplot's global state
+    FigureCanvasAgg(fig)
     ax = fig.subplots()
-    for res in results:
-        rec = res.recording
-        (line,) = ax.plot(rec["time"], convert(rec[column]), label=f"pedal {100 * res.pedal:.0f} %")
+    for label, rec in labelled_runs(runs):
+        (line,) = ax.plot(rec["time"], convert(rec[column]), label=label)
         if dashed is not None:
             ax.plot(
                 rec["time"],
@@ -103,11 +117,10 @@ def plot_signal(results: Sequence, stem: str, out_dir: str | Path, *, dpi: int =
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    path = Path(out_dir) / f"{stem}.png"
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig
 
 
-def plot_study(results: Sequence, out_dir: str | Path) -> list[Path]:
-    """Write every figure of :data:`FIGURES` into ``out_dir``; return the files."""
-    return [plot_signal(results, stem, out_dir) for stem in FIGURES]
+def study_figures(runs: Iterable[Any]) -> dict[str, Figure]:
+    """Return every figure of :data:`FIGURES` for these runs, by file stem."""
+    pairs = labelled_runs(runs)
+    return {stem: signal_figure(pairs, stem) for stem in FIGURES}

@@ -17,10 +17,12 @@ import numpy as np
 from cosim.archive import MAX_UNPACKED_BYTES, safe_extract
 from cosim.errors import ConfigurationError, SspError
 from cosim.instance import base_type
+from cosim.results import replace_atomically
 from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, System, to_ticks
 
 __all__ = [
     "NAMESPACES",
+    "open_system",
     "read_ssd",
     "read_ssp",
     "simulate_ssp",
@@ -178,7 +180,7 @@ def write_ssp(system: System, path: str | os.PathLike) -> Path:
     ----------
     system : System
     path : str or path-like
-        The ``.ssp`` file to write (its folder must exist).
+        The ``.ssp`` file to write (its folder is created with its parents).
 
     Returns
     -------
@@ -188,17 +190,22 @@ def write_ssp(system: System, path: str | os.PathLike) -> Path:
     path = Path(path)
     if path.suffix != ".ssp":
         raise ConfigurationError([f"an SSP archive must end in '.ssp', got {path.name!r}"])
-    if not path.parent.is_dir():
-        raise ConfigurationError([f"output folder does not exist: {path.parent}"])
+    if path.parent.exists() and not path.parent.is_dir():
+        raise ConfigurationError([f"{path.parent} exists and is not a folder"])
+    path.parent.mkdir(parents=True, exist_ok=True)
     xml = ssd_xml(system)
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", xml)
-        sources, written = _resource_names(system), set()
-        for comp in system.components:
-            arcname = sources[comp.name]
-            if arcname not in written:
-                zf.write(comp.fmu, arcname, compress_type=zipfile.ZIP_STORED)
-                written.add(arcname)
+
+    def write(target: Path) -> None:
+        with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", xml)
+            sources, written = _resource_names(system), set()
+            for comp in system.components:
+                arcname = sources[comp.name]
+                if arcname not in written:
+                    zf.write(comp.fmu, arcname, compress_type=zipfile.ZIP_STORED)
+                    written.add(arcname)
+
+    replace_atomically(path, write)
     return path
 
 
@@ -388,6 +395,28 @@ def _read_experiment(path: Path, root: ET.Element) -> Experiment:
     return Experiment(stop_time_s=stop, step_size_s=step, start_time_s=start)
 
 
+def open_system(
+    path: str | os.PathLike, dest: str | os.PathLike, *, max_bytes: int = MAX_UNPACKED_BYTES
+) -> System:
+    """Read the system of an ``.ssp`` archive (extracted safely into ``dest``) or an ``.ssd``.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``path`` is missing, a folder, or neither an ``.ssp`` nor an ``.ssd`` file.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigurationError([f"{path} is a folder; give an .ssp archive or an .ssd file"])
+    if not path.is_file():
+        raise ConfigurationError([f"SSP file not found: {path}"])
+    if path.suffix not in (".ssp", ".ssd"):
+        raise ConfigurationError([f"expected an .ssp archive or an .ssd file, got {path.name!r}"])
+    if path.suffix == ".ssp":
+        return read_ssp(path, dest, max_bytes=max_bytes)
+    return read_ssd(path)
+
+
 def simulate_ssp(
     path: str | os.PathLike,
     *,
@@ -417,13 +446,6 @@ def simulate_ssp(
     """
     from cosim.master import simulate
 
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigurationError([f"SSP file not found: {path}"])
-    if path.suffix not in (".ssp", ".ssd"):
-        raise ConfigurationError([f"expected an .ssp archive or an .ssd file, got {path.name!r}"])
     with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
-        system = (
-            read_ssp(path, tmp, max_bytes=max_bytes) if path.suffix == ".ssp" else read_ssd(path)
-        )
+        system = open_system(path, tmp, max_bytes=max_bytes)
         return simulate(system, algorithm=algorithm, record=record)

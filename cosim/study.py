@@ -6,7 +6,8 @@ import difflib
 import json
 import math
 import multiprocessing
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
@@ -17,7 +18,7 @@ import numpy as np
 from cosim.errors import ConfigurationError, CosimError
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
-from cosim.recorder import write_csv
+from cosim.results import ResultsFolder, column_units
 from cosim.system import (
     CONTROLLER,
     PEDAL,
@@ -36,12 +37,14 @@ __all__ = [
     "PEDAL_STEP_TIME_S",
     "StudyResult",
     "StudySettings",
+    "archive_pedal",
     "check_overrides",
     "check_pedals",
     "comparison_table",
     "default_label",
     "export_study_ssp",
     "find_fmus",
+    "run_file_name",
     "run_start",
     "run_study",
     "scenario_system",
@@ -202,6 +205,29 @@ def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | 
     if problems:
         raise ConfigurationError(problems)
     return checked
+
+
+def archive_pedal(system: System) -> tuple[float, float] | None:
+    """Return (pedal opening [1], step time [s]) if ``system`` is the study's, else None.
+
+    The study's system has the instances of :data:`STUDY_INSTANCES` with those FMUs and
+    the pedal source's step profile (as :func:`scenario_system` and ``hmcvt export-ssp``
+    write it).
+    """
+    from fmpy import read_model_description
+
+    from hmcvt_plant.driver import STEP, default_pedal_params
+
+    models = {}
+    for comp in system.components:
+        models[comp.name] = read_model_description(str(comp.fmu)).coSimulation.modelIdentifier
+    if models != STUDY_INSTANCES:
+        return None
+    values, default = system.component(PEDAL).parameters, default_pedal_params()
+    if values.get("profile", default.profile) != STEP:
+        return None
+    opening = values.get("step_opening", default.step_opening)
+    return float(opening), float(values.get("step_time", default.step_time))
 
 
 def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:
@@ -476,34 +502,17 @@ def _run_study(
     return results
 
 
-def summary_rows(metrics: Sequence[StartMetrics]) -> list[dict[str, float | None]]:
+def summary_rows(metrics: Sequence[StartMetrics]) -> list[dict[str, float | bool | None]]:
     """Return one JSON-ready dict per run, in display units, with the paper's values.
 
-    Keys: ``pedal``, ``start_time_s``, ``engine_speed_drop_rpm``, ``max_jerk_mps3``,
-    ``engine_speed_before_rpm``, ``min_engine_speed_rpm``,
-    ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
-    ``paper_start_time_s``, ``paper_engine_speed_drop_rpm``. NaN becomes None.
+    The keys of :meth:`StartMetrics.display` plus ``paper_start_time_s`` and
+    ``paper_engine_speed_drop_rpm`` (None where the paper has no value).
     """
-    from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
-
     rows = []
     for m in metrics:
-        paper = PAPER_RESULTS.get(round(m.pedal, 6), (math.nan, math.nan))
-        row = {
-            "pedal": m.pedal,
-            "start_time_s": m.start_time_s,
-            "engine_speed_drop_rpm": rad_s_to_rpm(m.engine_speed_drop_rad_s),
-            "max_jerk_mps3": m.max_jerk_mps3,
-            "engine_speed_before_rpm": rad_s_to_rpm(m.engine_speed_before_rad_s),
-            "min_engine_speed_rpm": rad_s_to_rpm(m.min_engine_speed_rad_s),
-            "max_pressure_difference_mpa": pa_to_mpa(m.max_pressure_difference_pa),
-            "sigma_full_time_s": m.sigma_full_time_s,
-            "hm0_end_time_s": m.hm0_end_time_s,
-            "paper_start_time_s": paper[0],
-            "paper_engine_speed_drop_rpm": paper[1],
-        }
+        paper = PAPER_RESULTS.get(round(m.pedal, 6), (None, None))
         rows.append(
-            {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+            m.display() | {"paper_start_time_s": paper[0], "paper_engine_speed_drop_rpm": paper[1]}
         )
     return rows
 
@@ -512,26 +521,31 @@ def _fmt(value: float | None, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
-def _err(sim: float | None, paper: float | None) -> str:
-    if sim is None or paper is None:
+_INCOMPLETE = "n/c"  # the start is not complete: no start time, no comparison with the paper
+
+
+def _err(row: dict, sim: str, paper: str) -> str:
+    if not row["start_complete"]:
+        return _INCOMPLETE
+    if row[sim] is None or row[paper] is None:
         return "-"
-    return f"{100.0 * (sim - paper) / paper:+.1f}%"
+    return f"{100.0 * (row[sim] - row[paper]) / row[paper]:+.1f}%"
 
 
 # (header, unit, width, cell from a summary row)
 _COLUMNS = (
-    ("pedal", "[%]", 5, lambda r: f"{100 * r['pedal']:.0f}"),
+    ("pedal", "[%]", 5, lambda r: f"{100 * r['pedal']:g}"),
     ("start", "paper [s]", 9, lambda r: _fmt(r["paper_start_time_s"], ".1f")),
-    ("start", "sim [s]", 8, lambda r: _fmt(r["start_time_s"], ".2f")),
-    ("start", "error", 7, lambda r: _err(r["start_time_s"], r["paper_start_time_s"])),
+    (
+        "start",
+        "sim [s]",
+        8,
+        lambda r: _fmt(r["start_time_s"], ".2f") if r["start_complete"] else _INCOMPLETE,
+    ),
+    ("start", "error", 7, lambda r: _err(r, "start_time_s", "paper_start_time_s")),
     ("drop", "paper [r/min]", 13, lambda r: _fmt(r["paper_engine_speed_drop_rpm"], ".0f")),
     ("drop", "sim [r/min]", 11, lambda r: _fmt(r["engine_speed_drop_rpm"], ".1f")),
-    (
-        "drop",
-        "error",
-        7,
-        lambda r: _err(r["engine_speed_drop_rpm"], r["paper_engine_speed_drop_rpm"]),
-    ),
+    ("drop", "error", 7, lambda r: _err(r, "engine_speed_drop_rpm", "paper_engine_speed_drop_rpm")),
     ("peak jerk", "[m/s^3]", 9, lambda r: _fmt(r["max_jerk_mps3"], ".2f")),
     ("peak dp", "[MPa]", 7, lambda r: _fmt(r["max_pressure_difference_mpa"], ".2f")),
     ("HM0 end", "[s]", 7, lambda r: _fmt(r["hm0_end_time_s"], ".2f")),
@@ -550,9 +564,17 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
         "  ".join(h.rjust(w) for h, _, w, _ in _COLUMNS),
         "  ".join(u.rjust(w) for _, u, w, _ in _COLUMNS),
     ]
-    for row in summary_rows(metrics):
+    rows = summary_rows(metrics)
+    for row in rows:
         lines.append("  ".join(cell(row).rjust(w) for _, _, w, cell in _COLUMNS))
+    if not all(r["start_complete"] for r in rows):
+        lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
     return "\n".join(lines)
+
+
+def run_file_name(pedal: float) -> str:
+    """Return the CSV name of a run: ``start_pedal25.csv``, ``start_pedal33.1.csv``, ..."""
+    return f"start_pedal{100 * pedal:.10g}.csv"
 
 
 def simulate_study(
@@ -563,19 +585,22 @@ def simulate_study(
     settings: StudySettings | None = None,
     plots: bool = True,
     overrides: Overrides | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> list[StudyResult]:
     """Run the study and write its results.
 
-    Writes into ``out_dir``: ``start_pedal<NN>.csv`` per run (FMPy CSV convention),
-    ``metrics.json`` (:func:`summary_rows`), and with ``plots`` the figures of
-    :func:`cosim.plots.plot_study`.
+    Writes into ``out_dir`` (a :class:`cosim.results.ResultsFolder`: each run's files
+    replace the last run's, written atomically): per pedal :func:`run_file_name` (FMPy
+    CSV, every output in SI units) with its ``.units.json`` sidecar, ``metrics.json``
+    (:func:`summary_rows`), and with ``plots`` the figures of :func:`cosim.plots.study_figures`
+    as ``<stem>.png``.
 
     Parameters
     ----------
     pedals : sequence of float within [0, 1]
-        Pedal openings.
+        Pedal openings, each once.
     out_dir : path
-        Results folder (created).
+        Results folder (created with its parents).
     fmu_dir : path or None
         Folder holding the three FMUs; None: see :func:`find_fmus`.
     settings : StudySettings or None
@@ -583,24 +608,38 @@ def simulate_study(
         Also write the figures.
     overrides : mapping or None
         FMU parameter values for every run (see :func:`run_start`).
+    progress : callable or None
+        Called with one line after each start, e.g. ``"[2/3] pedal 50 %: 0.72 s"``.
 
     Returns
     -------
     list of StudyResult
     """
     checked, changes = check_pedals(pedals), check_overrides(overrides)
+    names = [run_file_name(p) for p in checked]
+    doubles = sorted({n for n in names if names.count(n) > 1})
+    if doubles:
+        raise ConfigurationError([f"each pedal opening once: {', '.join(doubles)} twice"])
     settings = settings or StudySettings()
-    results = _run_study(find_fmus(fmu_dir), checked, settings, 1, changes)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for res in results:
-        write_csv(out / f"start_pedal{round(100 * res.pedal):02d}.csv", res.recording)
-    rows = summary_rows([r.metrics for r in results])
-    (out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
+    fmus = find_fmus(fmu_dir)
+    folder = ResultsFolder(out_dir)
+    results = []
+    for k, pedal in enumerate(checked, 1):
+        began = time.perf_counter()
+        results.append(_run_start(fmus, pedal, settings, changes, None))
+        if progress is not None:
+            took = time.perf_counter() - began
+            progress(f"[{k}/{len(checked)}] {results[-1].label}: {took:.2f} s")
+    instances = {instance: fmus[model] for instance, model in STUDY_INSTANCES.items()}
+    units = column_units(instances, results[0].recording.dtype.names[1:])
+    for name, res in zip(names, results, strict=True):
+        folder.write_csv(name, res.recording, units)
+    folder.write_json("metrics.json", summary_rows([r.metrics for r in results]))
     if plots:
-        from cosim.plots import plot_study
+        from cosim.plots import study_figures
 
-        plot_study(results, out)
+        for stem, figure in study_figures(results).items():
+            folder.save_figure(f"{stem}.png", figure)
     return results
 
 
@@ -613,6 +652,7 @@ def study_report(
     plots: bool = True,
     as_json: bool = False,
     overrides: Overrides | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> str:
     """Run the study and return the ``hmcvt simulate`` report.
 
@@ -631,6 +671,8 @@ def study_report(
         paper-vs-simulation table.
     overrides : mapping or None
         FMU parameter values for every run (see :func:`run_start`).
+    progress : callable or None
+        See :func:`simulate_study`.
 
     Returns
     -------
@@ -643,11 +685,13 @@ def study_report(
         settings=settings,
         plots=plots,
         overrides=overrides,
+        progress=progress,
     )
     metrics = [r.metrics for r in results]
     if as_json:
         return json.dumps(summary_rows(metrics), indent=2)
-    return f"{comparison_table(metrics)}\n(time series, metrics.json and figures in {out_dir})"
+    written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
+    return f"{comparison_table(metrics)}\n({written} in {out_dir})"
 
 
 def export_study_ssp(

@@ -1,0 +1,230 @@
+"""The files a run writes into its results folder: atomic, with units, replacing the last run's.
+
+Every file is written to a temporary name in the folder and renamed into place, so a
+reader never sees a half-written file. The folder's ``manifest.json`` lists what the last
+run wrote; the next run into the same folder first removes exactly those files (nothing
+else), so the results of two runs are never mixed. Each CSV (FMPy's convention, see
+:func:`cosim.recorder.write_csv`) gets a sidecar ``<stem>.units.json`` naming every
+column's unit, display unit (with its factor) and meaning, from the FMUs' modelDescriptions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import ConfigurationError
+from cosim.recorder import write_csv
+
+__all__ = ["MANIFEST", "ResultsFolder", "column_units", "replace_atomically", "report_archive"]
+
+MANIFEST = "manifest.json"
+"""The list of files the last run wrote into a results folder."""
+
+
+def column_units(fmus: Mapping[str, Path], names: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Return unit, display unit and meaning of recorded columns, from the modelDescriptions.
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+        Instance name -> FMU file.
+    names : sequence of str
+        Columns ``instance.variable`` (``time`` is added first).
+
+    Returns
+    -------
+    dict
+        Column -> ``{"unit", "display_unit", "display_factor", "description"}``; the
+        value in the display unit is ``display_factor * value`` (the unit is SI).
+    """
+    from fmpy import read_model_description
+
+    info: dict[str, dict[str, Any]] = {
+        "time": {"unit": "s", "display_unit": "", "display_factor": 1.0, "description": "time"}
+    }
+    models = {}
+    for name in names:
+        instance, _, variable = name.partition(".")
+        if instance not in models:
+            md = read_model_description(str(fmus[instance]))
+            factors = {
+                (u.name, d.name): float(d.factor)
+                for u in md.unitDefinitions
+                for d in u.displayUnits
+            }
+            models[instance] = ({v.name: v for v in md.modelVariables}, factors)
+        variables, factors = models[instance]
+        v = variables[variable]
+        unit = v.unit or ("" if v.type == "Boolean" else "1")
+        display = v.displayUnit or ""
+        info[name] = {
+            "unit": unit,
+            "display_unit": display,
+            "display_factor": factors.get((unit, display), 1.0),
+            "description": v.description or "",
+        }
+    return info
+
+
+def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """Write ``path`` through ``write(temporary path)`` and rename it into place.
+
+    The temporary file is in the same folder (so the rename is atomic) and is removed if
+    ``write`` fails; ``path`` is then untouched.
+    """
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class ResultsFolder:
+    """A results folder for one run: prepared once, files written atomically, a manifest.
+
+    Parameters
+    ----------
+    path : path
+        The folder; created with its parents. Files the previous run listed in its
+        manifest are removed first.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``path`` exists and is not a folder.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        if self.path.exists() and not self.path.is_dir():
+            raise ConfigurationError([f"results folder {self.path} exists and is not a folder"])
+        self.path.mkdir(parents=True, exist_ok=True)
+        manifest = self.path / MANIFEST
+        if manifest.is_file():
+            try:
+                previous = json.loads(manifest.read_text(encoding="utf-8")).get("files", [])
+            except (ValueError, AttributeError):
+                previous = []
+            for name in previous:
+                if isinstance(name, str) and Path(name).name == name:  # only files in here
+                    (self.path / name).unlink(missing_ok=True)
+            manifest.unlink()
+        self.files: list[str] = []
+
+    def _write(self, name: str, write: Callable[[Path], None]) -> Path:
+        """Write ``name`` atomically and list it in the manifest."""
+        if Path(name).name != name or name == MANIFEST:
+            raise ConfigurationError([f"results file name must be a plain file name, got {name!r}"])
+        if name in self.files:
+            raise ConfigurationError([f"results file {name} written twice in one run"])
+        path = self.path / name
+        replace_atomically(path, write)
+        self.files.append(name)
+        text = json.dumps({"files": self.files}, indent=1) + "\n"
+        replace_atomically(self.path / MANIFEST, lambda p: p.write_text(text, encoding="utf-8"))
+        return path
+
+    def write_csv(
+        self, name: str, recording: np.ndarray, units: Mapping[str, Mapping[str, Any]]
+    ) -> Path:
+        """Write a recording as ``name`` (FMPy CSV) and its units as ``<stem>.units.json``."""
+        path = self._write(name, lambda p: write_csv(p, recording))
+        columns = {n: dict(units[n]) for n in recording.dtype.names}
+        self.write_json(f"{Path(name).stem}.units.json", columns)
+        return path
+
+    def write_json(self, name: str, value: Any) -> Path:
+        """Write ``value`` as indented JSON."""
+        text = json.dumps(value, indent=2) + "\n"
+        return self._write(name, lambda p: p.write_text(text, encoding="utf-8"))
+
+    def save_figure(self, name: str, figure: Any, *, dpi: int = 120) -> Path:
+        """Save a matplotlib figure as PNG."""
+        return self._write(name, lambda p: figure.savefig(p, dpi=dpi, format="png"))
+
+
+def report_archive(
+    path: str | os.PathLike,
+    out_dir: str | os.PathLike = "results",
+    *,
+    stop_time_s: float | None = None,
+    step_size_s: float | None = None,
+    algorithm: str | None = None,
+    plots: bool = True,
+    as_json: bool = False,
+) -> str:
+    """Run an ``.ssp`` / ``.ssd`` with our master, write its results, return the report.
+
+    Writes ``<archive stem>.csv`` (every output) with its units sidecar. When the archive
+    is the study's (``hmcvt export-ssp``: the instances ``pedal``, ``controller``, ``plant``
+    of our three FMUs and a step profile of the pedal), also ``metrics.json`` and the
+    figures, and the report is the paper-vs-simulation table (or its JSON rows), as for
+    ``hmcvt simulate``.
+
+    Parameters
+    ----------
+    path : path
+        The archive (untrusted: extracted safely into a temporary folder).
+    out_dir : path
+        Results folder (:class:`ResultsFolder`).
+    stop_time_s, step_size_s : float or None
+        Replace the archive's stop time and macro step [s]; None keeps them.
+    algorithm : {"gauss-seidel", "jacobi"} or None
+        None: the study's default (:class:`cosim.study.StudySettings`).
+    plots : bool
+        Write the figures of a study archive.
+    as_json : bool
+        Return JSON instead of text.
+
+    Returns
+    -------
+    str
+    """
+    from dataclasses import replace
+
+    from cosim.master import simulate
+    from cosim.ssp import open_system
+    from cosim.study import StudySettings, archive_pedal, comparison_table, summary_rows
+
+    algorithm = StudySettings.from_options(algorithm=algorithm).algorithm
+    with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
+        system = open_system(path, tmp)
+        changes = {"stop_time_s": stop_time_s, "step_size_s": step_size_s}
+        experiment = replace(
+            system.experiment, **{k: v for k, v in changes.items() if v is not None}
+        )
+        system = replace(system, experiment=experiment)
+        recording = simulate(system, algorithm=algorithm)
+        fmus = {c.name: Path(c.fmu) for c in system.components}
+        units = column_units(fmus, recording.dtype.names[1:])
+        study = archive_pedal(system)
+    folder = ResultsFolder(out_dir)
+    csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
+    info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
+    if study is None:
+        return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
+    from cosim.metrics import start_metrics
+
+    metrics = [start_metrics(recording, *study)]
+    rows = summary_rows(metrics)
+    folder.write_json("metrics.json", rows)
+    if plots:
+        from cosim.plots import study_figures
+
+        label = f"pedal {100 * study[0]:g} %"
+        for stem, figure in study_figures([(label, recording)]).items():
+            folder.save_figure(f"{stem}.png", figure)
+    if as_json:
+        return json.dumps(rows, indent=2)
+    written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
+    return f"{comparison_table(metrics)}\n({written} in {out_dir})"

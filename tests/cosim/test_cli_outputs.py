@@ -1,0 +1,135 @@
+"""What ``hmcvt simulate`` and ``export-ssp`` write: units, one file per pedal, no stale files."""
+
+import json
+from pathlib import Path
+
+import pytest
+from fmpy.util import read_csv
+
+from cosim.cli import main
+from cosim.results import MANIFEST, ResultsFolder
+
+pytestmark = pytest.mark.integration
+
+SHORT = ["--stop-time", "2", "--no-plots"]
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(built_fmus) -> Path:
+    return Path(next(iter(built_fmus.values()))).parent
+
+
+def _simulate(capsys, fmu_dir, out, *argv) -> tuple[str, str]:
+    assert main(["simulate", "--fmu-dir", str(fmu_dir), "--out", str(out), *argv]) == 0
+    captured = capsys.readouterr()
+    return captured.out, captured.err
+
+
+def test_csv_has_a_units_sidecar_and_reads_back_with_fmpy(capsys, fmu_dir, tmp_path):
+    _simulate(capsys, fmu_dir, tmp_path, "--pedal", "0.5", *SHORT)
+    rec = read_csv(tmp_path / "start_pedal50.csv")
+    units = json.loads((tmp_path / "start_pedal50.units.json").read_text())
+    assert list(units) == list(rec.dtype.names)
+    assert units["plant.engine_speed"] == {
+        "unit": "rad/s",
+        "display_unit": "rpm",
+        "display_factor": pytest.approx(30 / 3.141592653589793),
+        "description": "Engine crankshaft speed [rad/s]",
+    }
+    assert units["controller.start_complete"]["unit"] == ""
+    assert units["plant.pressure_difference"]["display_factor"] == 1e-6
+
+
+def test_each_pedal_gets_its_own_file_and_a_rerun_replaces_the_last(capsys, fmu_dir, tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    _, err = _simulate(capsys, fmu_dir, tmp_path, "--pedal", "0.331", "0.334", *SHORT)
+    assert "[1/2] pedal 33.1 %" in err and "[2/2] pedal 33.4 %" in err
+    first = {p.name for p in tmp_path.iterdir()}
+    assert {"start_pedal33.1.csv", "start_pedal33.4.csv", "metrics.json", MANIFEST} <= first
+    _, err = _simulate(capsys, fmu_dir, tmp_path, "--pedal", "0.5", *SHORT)
+    assert err == ""  # one start: no progress lines
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        MANIFEST,
+        "metrics.json",
+        "notes.txt",
+        "start_pedal50.csv",
+        "start_pedal50.units.json",
+    ]
+    assert [r["pedal"] for r in json.loads((tmp_path / "metrics.json").read_text())] == [0.5]
+
+
+def test_an_incomplete_start_is_reported_as_such(capsys, fmu_dir, tmp_path):
+    out, _ = _simulate(capsys, fmu_dir, tmp_path, "--pedal", "0.25", *SHORT)
+    row = out.splitlines()[2].split()
+    assert row[2:4] == ["n/c", "n/c"] and row[6] == "n/c"  # start sim, start error, drop error
+    assert "n/c: start not complete within the run" in out
+    assert "(time series and metrics.json in" in out  # --no-plots: no figures announced
+    assert json.loads((tmp_path / "metrics.json").read_text())[0]["start_complete"] is False
+
+
+def test_duplicate_pedals_and_a_file_as_folder_are_refused(capsys, fmu_dir, tmp_path):
+    argv = ["simulate", "--fmu-dir", str(fmu_dir), *SHORT]
+    assert main([*argv, "--out", str(tmp_path), "--pedal", "0.5", "0.5"]) == 2
+    assert "each pedal opening once: start_pedal50.csv twice" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert main([*argv, "--out", str(tmp_path / "file"), "--pedal", "0.5"]) == 2
+    assert (
+        f"results folder {tmp_path / 'file'} exists and is not a folder" in capsys.readouterr().err
+    )
+
+
+def test_ssp_honours_or_refuses_every_option_and_reports_a_study_archive(capsys, fmu_dir, tmp_path):
+    ssp = tmp_path / "new" / "sub" / "study.ssp"  # export-ssp creates the folders
+    assert (
+        main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir), "--pedal", "0.75"]) == 0
+    )
+    capsys.readouterr()
+    for extra in (
+        ["--fmu-dir", str(fmu_dir)],
+        ["--pedal", "0.5"],
+        ["--set", "plant.vehicle_mass=1"],
+    ):
+        assert main(["simulate", "--ssp", str(ssp), *extra]) == 2
+        assert "exclude each other" in capsys.readouterr().err
+    out = tmp_path / "r"
+    assert (
+        main(["simulate", "--ssp", str(ssp), "--out", str(out), "--stop-time", "1", "--json"]) == 0
+    )
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["pedal"] for r in rows] == [0.75] and rows[0]["paper_start_time_s"] == 7.0
+    assert len(read_csv(out / "study.csv")) == 201  # 1 s of 5 ms steps: --stop-time honoured
+    assert (out / "study.units.json").is_file() and (out / "fig5_engine_speed.png").is_file()
+    assert main(["simulate", "--ssp", str(tmp_path), "--out", str(out)]) == 2
+    assert (
+        f"{tmp_path} is a folder; give an .ssp archive or an .ssd file" in capsys.readouterr().err
+    )
+
+
+def test_version_and_os_errors_are_one_line(capsys, tmp_path):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.startswith("hmcvt ")
+    folder = tmp_path / "x.ssp"
+    folder.mkdir()
+    code = main(["export-ssp", "--out", str(folder)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Errno" not in err and "Traceback" not in err
+
+
+def test_results_folder_writes_atomically_and_keeps_foreign_files(tmp_path):
+    folder = ResultsFolder(tmp_path)
+    folder.write_json("a.json", {"x": 1})
+    with pytest.raises(ValueError, match="written twice"):
+        folder.write_json("a.json", {})
+
+    class Broken:
+        def savefig(self, path, **kwargs):
+            Path(path).write_bytes(b"half")
+            raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        folder.save_figure("b.png", Broken())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", MANIFEST]
+    (tmp_path / "mine.txt").write_text("keep")
+    ResultsFolder(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
