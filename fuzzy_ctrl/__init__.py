@@ -3,7 +3,7 @@
 from fuzzy_ctrl import io_fcl, io_fis
 from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
-from fuzzy_ctrl.intention import intention_fis
+from fuzzy_ctrl.intention import intention_fis, intention_table
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
 from fuzzy_ctrl.params import (
@@ -18,7 +18,14 @@ from fuzzy_ctrl.params import (
     params_from_flat,
     params_to_flat,
 )
-from fuzzy_ctrl.query_table import QueryTable, format_table, query_table, surface
+from fuzzy_ctrl.query_table import (
+    QueryTable,
+    format_table,
+    grid_points,
+    grid_table,
+    query_table,
+    surface,
+)
 from fuzzy_ctrl.rate import rate_fis
 from fuzzy_ctrl.rules import Rule
 from fuzzy_ctrl.table_text import table_text
@@ -44,7 +51,10 @@ __all__ = [
     "StartController",
     "default_controller_params",
     "format_table",
+    "grid_points",
+    "grid_table",
     "intention_fis",
+    "intention_table",
     "io_fcl",
     "io_fis",
     "params_from_flat",

@@ -2,16 +2,19 @@
 
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
+from fuzzy_ctrl.query_table import QueryTable, grid_table
 from fuzzy_ctrl.rate import intention_variable
 from fuzzy_ctrl.rules import rules_from_table
 
 __all__ = [
+    "INTENTION_GRID_STEPS",
     "INTENTION_TABLE",
     "PEDAL_RATE_RANGE",
     "PEDAL_RATE_TERMS",
     "PEDAL_TERMS",
     "VS_PLATEAU_END",
     "intention_fis",
+    "intention_table",
 ]
 
 PEDAL_TERMS = ("VS", "S", "M", "B", "VB")
@@ -22,6 +25,10 @@ PEDAL_RATE_TERMS = ("N", "Z", "P")
 #: 25 % pedal gives I = 1.00 (and, by symmetry, 75 % gives I = 7.00).
 VS_PLATEAU_END = 0.2422
 _S_PEAK = 1.0 / 3.0
+#: Even-grid spacing of the intention query table: pedal [1], pedal rate [1/s]. The
+#: corners of the pedal sets off that grid (0.2422, 1/3, 2/3, 0.7578) are added
+#: (105 x 41 points).
+INTENTION_GRID_STEPS = (0.01, 0.1)
 
 #: ``INTENTION_TABLE[pedal term][rate term]`` -> intention term: the opening sets
 #: the level, a fast press raises it one level, a fast release lowers it one level.
@@ -72,3 +79,17 @@ def intention_fis() -> MamdaniFis:
     out = intention_variable()
     rules = rules_from_table(INTENTION_TABLE, pedal, rate, out)
     return MamdaniFis("driving_intention", (pedal, rate), out, rules)
+
+
+def intention_table() -> QueryTable:
+    """Return the query table of :func:`intention_fis` (read on line).
+
+    Rows: pedal opening 0..1 in steps of 0.01 plus the corners of the pedal sets;
+    columns: pedal rate -2..2 1/s in steps of 0.1 (:data:`INTENTION_GRID_STEPS`,
+    :func:`~fuzzy_ctrl.query_table.grid_table`), exact centroid.
+
+    Returns
+    -------
+    QueryTable
+    """
+    return grid_table(intention_fis(), INTENTION_GRID_STEPS)

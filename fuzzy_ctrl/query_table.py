@@ -1,13 +1,17 @@
 """Query table of a two-input FIS ("vector test") and its lookup."""
 
+import bisect
+import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.mamdani import MATLAB_POINTS, MamdaniFis
+from fuzzy_ctrl.mf import LinguisticVariable
 
-__all__ = ["QueryTable", "format_table", "query_table", "surface"]
+__all__ = ["QueryTable", "format_table", "grid_points", "grid_table", "query_table", "surface"]
 
 
 def _integer_points(low: float, high: float, name: str) -> np.ndarray:
@@ -42,6 +46,67 @@ def query_table(
     cols = _integer_points(*fis.inputs[1].range, fis.inputs[1].name)
     r, c = np.meshgrid(rows, cols, indexing="ij")
     return fis.evaluate(r, c, centroid=centroid, n_points=n_points)
+
+
+def grid_points(var: LinguisticVariable, step: float) -> np.ndarray:
+    """Return an even grid over a variable's range plus every corner of its sets.
+
+    Between two grid points no set of the variable has a corner, so the
+    memberships, though not the centroid, are linear there.
+
+    Parameters
+    ----------
+    var : LinguisticVariable
+    step : float, > 0
+        Spacing of the even grid, in the variable's unit; the range must be a whole
+        number of steps (to 1e-9).
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted unique points, from the range start to its end (a corner within
+        1e-9 of the range of an even point is not added again).
+    """
+    low, high = var.range
+    n = (high - low) / step if step > 0 else math.nan
+    if not (math.isfinite(n) and n >= 1 and abs(n - round(n)) < 1e-9):
+        raise ControllerError(
+            f"grid step of {var.name!r} must be > 0 and divide its range [{low:g}, {high:g}], "
+            f"got {step}"
+        )
+    even = np.linspace(low, high, round(n) + 1)
+    corners = [
+        x
+        for t in var.terms
+        for x, _ in t.corners
+        if low < x < high and np.min(np.abs(even - x)) > 1e-9 * (high - low)
+    ]
+    return np.unique(np.concatenate([even, corners]))
+
+
+def grid_table(fis: MamdaniFis, steps: tuple[float, float]) -> "QueryTable":
+    """Tabulate a two-input FIS on :func:`grid_points` of both inputs.
+
+    Parameters
+    ----------
+    fis : MamdaniFis
+        Two inputs (exact centroid).
+    steps : tuple of float, > 0
+        Even-grid spacing of the first and second input, in their units.
+
+    Returns
+    -------
+    QueryTable
+        Rows: first input; columns: second input.
+    """
+    if len(fis.inputs) != 2 or len(steps) != 2:
+        raise ControllerError(
+            f"a grid table needs a 2-input FIS and 2 steps, got {len(fis.inputs)} inputs "
+            f"and {len(steps)} steps"
+        )
+    rows, cols = (grid_points(v, h) for v, h in zip(fis.inputs, steps, strict=True))
+    r, c = np.meshgrid(rows, cols, indexing="ij")
+    return QueryTable(fis.evaluate(r, c), rows.tolist(), cols.tolist())
 
 
 def surface(
@@ -98,18 +163,46 @@ def format_table(
     return "\n".join(lines) + "\n"
 
 
+def _axis(points: "int | Sequence[float]", n: int, name: str) -> list[float]:
+    """Return the grid points of one table axis (see :class:`QueryTable`)."""
+    if isinstance(points, int | np.integer) and not isinstance(points, bool):
+        return [float(points + k) for k in range(n)]
+    axis = [float(v) for v in points]
+    if len(axis) != n or not all(math.isfinite(v) for v in axis):
+        raise ControllerError(f"{name} points must be {n} finite numbers, got {points!r}")
+    if any(b <= a for a, b in itertools.pairwise(axis)):
+        raise ControllerError(f"{name} points must be strictly increasing, got {axis}")
+    return axis
+
+
+def _locate(axis: list[float], x: float) -> tuple[int, float]:
+    """Return the cell i (axis[i] <= x <= axis[i+1]) and the fraction in it; x clamped."""
+    last = len(axis) - 2
+    i = bisect.bisect_right(axis, x) - 1
+    i = 0 if i < 0 else (last if i > last else i)
+    frac = (x - axis[i]) / (axis[i + 1] - axis[i])
+    return i, (0.0 if frac < 0.0 else (1.0 if frac > 1.0 else frac))
+
+
 class QueryTable:
     """Pure-Python lookup in a query table (fast single-point access).
 
     Parameters
     ----------
     table : array_like, shape (rows, columns)
-        Output values at integer inputs.
-    row_start, col_start : int
-        Input values of the first row and the first column.
+        Output values at the grid points.
+    rows, columns : int or sequence of float
+        Grid points of the first and second input: an int is the first of
+        consecutive integers (the paper's "vector test", e.g. 0 for I = 0..8 and
+        -5 for E = -5..5); a sequence gives every point, strictly increasing.
     """
 
-    def __init__(self, table: np.ndarray, row_start: int, col_start: int) -> None:
+    def __init__(
+        self,
+        table: np.ndarray,
+        rows: "int | Sequence[float]",
+        columns: "int | Sequence[float]",
+    ) -> None:
         values = np.asarray(table, dtype=float)
         if values.ndim != 2 or min(values.shape) < 2 or not np.isfinite(values).all():
             raise ControllerError(
@@ -117,15 +210,13 @@ class QueryTable:
                 f"{values.shape}"
             )
         self.rows: list[list[float]] = values.tolist()
-        self.row_start = int(row_start)
-        self.col_start = int(col_start)
-        self._imax = values.shape[0] - 1
-        self._jmax = values.shape[1] - 1
+        self.row_points = _axis(rows, values.shape[0], "row")
+        self.column_points = _axis(columns, values.shape[1], "column")
 
     def nearest(self, x1: float, x2: float) -> float:
-        """Return the entry at the nearest integer inputs.
+        """Return the entry at the nearest grid point.
 
-        Ties round up; inputs outside the table are clamped to its edge.
+        Ties go to the upper point; inputs outside the table are clamped to its edge.
 
         Parameters
         ----------
@@ -135,13 +226,11 @@ class QueryTable:
         Returns
         -------
         float
-            Table entry (output-universe units).
+            Table entry (output units).
         """
-        i = math.floor(x1 - self.row_start + 0.5)
-        j = math.floor(x2 - self.col_start + 0.5)
-        i = 0 if i < 0 else (self._imax if i > self._imax else i)
-        j = 0 if j < 0 else (self._jmax if j > self._jmax else j)
-        return self.rows[i][j]
+        i, fu = _locate(self.row_points, x1)
+        j, fv = _locate(self.column_points, x2)
+        return self.rows[i + (fu >= 0.5)][j + (fv >= 0.5)]
 
     def bilinear(self, x1: float, x2: float) -> float:
         """Return the bilinear interpolation of the table.
@@ -156,15 +245,10 @@ class QueryTable:
         Returns
         -------
         float
-            Interpolated value (output-universe units).
+            Interpolated value (output units).
         """
-        u = x1 - self.row_start
-        v = x2 - self.col_start
-        u = 0.0 if u < 0.0 else (self._imax if u > self._imax else u)
-        v = 0.0 if v < 0.0 else (self._jmax if v > self._jmax else v)
-        i = min(int(u), self._imax - 1)
-        j = min(int(v), self._jmax - 1)
-        fu, fv = u - i, v - j
+        i, fu = _locate(self.row_points, x1)
+        j, fv = _locate(self.column_points, x2)
         r0, r1 = self.rows[i], self.rows[i + 1]
         low = r0[j] + fv * (r0[j + 1] - r0[j])
         high = r1[j] + fv * (r1[j + 1] - r1[j])

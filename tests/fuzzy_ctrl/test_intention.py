@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from fuzzy_refs import cpp_fuzzylite_evaluate
 
-from fuzzy_ctrl import io_fcl
+from fuzzy_ctrl import intention_table, io_fcl
 
 
 @pytest.mark.parametrize(("pedal", "level"), [(0.25, 1.0), (0.5, 4.0), (0.75, 7.0)])
@@ -30,3 +30,22 @@ def test_intention_fcl_loads_in_cpp_fuzzylite(intention, tmp_path):
     pedal, rate = np.meshgrid(np.linspace(0, 1, 9), np.linspace(-2, 2, 5))
     ref = cpp_fuzzylite_evaluate(path, "fcl", ("pedal", "pedal_rate"), (pedal, rate), tmp_path)
     np.testing.assert_allclose(intention.evaluate(pedal, rate), ref, atol=1e-3)
+
+
+def test_intention_table_grid_holds_the_pedal_set_corners():
+    qt = intention_table()
+    assert len(qt.row_points) == 105 and len(qt.column_points) == 41
+    for corner in (0.2422, 1 / 3, 2 / 3, 0.7578):
+        assert min(abs(x - corner) for x in qt.row_points) < 1e-12
+
+
+def test_intention_table_bilinear_is_within_stated_tolerance_of_inference(intention):
+    """docs/controller.md: bilinear within 0.12 (mean 0.003) of inference; steady within 0.015."""
+    qt = intention_table()
+    pedal, rate = np.meshgrid(np.linspace(0, 1, 501), np.linspace(-2, 2, 201), indexing="ij")
+    error = np.abs(np.vectorize(qt.bilinear)(pedal, rate) - intention.evaluate(pedal, rate))
+    assert error.max() < 0.12 and error.mean() < 0.003
+    steady = np.linspace(0, 1, 2001)
+    table = np.array([qt.bilinear(p, 0.0) for p in steady])
+    assert np.max(np.abs(table - intention.evaluate(steady, 0.0))) < 0.015
+    assert np.all(np.diff(table) >= 0.0)  # monotone in the pedal like the FIS

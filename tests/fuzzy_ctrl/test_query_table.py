@@ -7,6 +7,8 @@ from fuzzy_ctrl import (
     ControllerError,
     QueryTable,
     format_table,
+    grid_points,
+    grid_table,
     query_table,
     surface,
     table_text,
@@ -62,6 +64,48 @@ def test_query_table_needs_two_inputs(intention):
 def test_query_table_rejects_bad_array():
     with pytest.raises(ControllerError, match="2 x 2"):
         QueryTable(np.zeros(3), 0, 0)
+
+
+def test_query_table_on_an_uneven_grid():
+    # f(x, y) = 2 x + 3 y + x y is bilinear: the lookup is exact for it on any grid
+    xs, ys = [0.0, 0.25, 0.75, 1.0], [-2.0, 0.0, 3.0]
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    qt = QueryTable(2 * x + 3 * y + x * y, xs, ys)
+    for u, v in [(0.05, -1.0), (0.3, 2.0), (0.99, 2.9), (0.5, 0.0)]:
+        assert qt.bilinear(u, v) == pytest.approx(2 * u + 3 * v + u * v)
+    assert qt.bilinear(-5.0, 9.0) == pytest.approx(0.0 + 9.0)  # clamped to (0, 3)
+    assert qt.nearest(0.5, 1.5) == qt.rows[2][2]  # midpoints: ties go up
+    assert qt.nearest(0.49, 1.49) == qt.rows[1][1]
+
+
+@pytest.mark.parametrize(
+    ("rows", "match"),
+    [([0.0, 1.0], "row points must be 3 finite numbers"), ([0.0, 2.0, 1.0], "strictly increasing")],
+)
+def test_query_table_rejects_bad_points(rows, match):
+    with pytest.raises(ControllerError, match=match):
+        QueryTable(np.zeros((3, 2)), rows, 0)
+
+
+def test_grid_points_add_the_set_corners(intention):
+    pedal = grid_points(intention.inputs[0], 0.25)
+    assert pedal.tolist() == pytest.approx(
+        [0.0, 0.2422, 0.25, 1 / 3, 0.5, 2 / 3, 0.75, 0.7578, 1.0]
+    )
+    assert grid_points(intention.inputs[1], 1.0).tolist() == [-2.0, -1.0, 0.0, 1.0, 2.0]
+
+
+@pytest.mark.parametrize("step", [0.3, 0.0, -0.1])
+def test_grid_points_need_a_step_dividing_the_range(intention, step):
+    with pytest.raises(ControllerError, match="must be > 0 and divide its range"):
+        grid_points(intention.inputs[0], step)
+
+
+def test_grid_table_equals_inference_at_its_nodes(rate):
+    qt = grid_table(rate, (0.5, 0.5))
+    i, e = np.meshgrid(qt.row_points, qt.column_points, indexing="ij")
+    np.testing.assert_allclose(qt.rows, rate.evaluate(i, e), rtol=0, atol=1e-12)
+    assert len(qt.row_points) == 17 and qt.column_points[1] == -4.5
 
 
 def test_format_table_text_and_csv():
