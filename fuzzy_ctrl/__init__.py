@@ -3,6 +3,7 @@
 from fuzzy_ctrl import io_fcl, io_fis
 from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
+from fuzzy_ctrl.firing import firing_strengths, rules_fired
 from fuzzy_ctrl.intention import intention_fis, intention_table
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
@@ -50,6 +51,7 @@ __all__ = [
     "ShiftParams",
     "StartController",
     "default_controller_params",
+    "firing_strengths",
     "format_table",
     "grid_points",
     "grid_table",
@@ -61,6 +63,7 @@ __all__ = [
     "params_to_flat",
     "query_table",
     "rate_fis",
+    "rules_fired",
     "surface",
     "table_text",
 ]
