@@ -1,4 +1,4 @@
-"""Accelerator pedal profiles of the driver: step, ramp, piecewise linear."""
+"""Accelerator pedal profiles of the driver: step, ramp, table, tip-in."""
 
 import math
 from collections.abc import Mapping
@@ -12,7 +12,11 @@ from hmcvt_plant.errors import ParameterError
 from hmcvt_plant.params import _par
 
 __all__ = [
+    "PIECEWISE_LINEAR",
     "PWL_MAX_POINTS",
+    "RAMP",
+    "STEP",
+    "TIP_IN",
     "PedalParams",
     "PedalProfile",
     "default_pedal_params",
@@ -23,7 +27,7 @@ __all__ = [
 #: Number of breakpoints of the piecewise-linear profile (FMI 2.0 has no arrays).
 PWL_MAX_POINTS = 8
 
-STEP, RAMP, PIECEWISE_LINEAR = 0, 1, 2
+STEP, RAMP, PIECEWISE_LINEAR, TIP_IN = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
@@ -32,10 +36,10 @@ class PedalParams:
 
     Parameters
     ----------
-    profile : int in {0, 1, 2}
-        0 = step, 1 = ramp, 2 = piecewise linear.
+    profile : int in {0, 1, 2, 3}
+        0 = step, 1 = ramp, 2 = piecewise linear, 3 = tip-in.
     initial_opening : float within [0, 1]
-        Opening before the step or the ramp.
+        Opening before the step, the ramp or the tip-in.
     step_opening, step_time : float
         Opening [0, 1] after the step and step instant [s], >= 0.
     ramp_opening, ramp_start_time, ramp_rise_time : float
@@ -46,10 +50,19 @@ class PedalParams:
     pwl_time, pwl_opening : tuple of PWL_MAX_POINTS floats
         Breakpoints [s] (strictly increasing over the used points) and
         openings [0, 1]; constant before the first and after the last point.
+    tipin_opening, tipin_start_time, tipin_rise_time : float
+        Tip-in: the pedal is pressed from the initial opening to
+        ``tipin_opening`` [0, 1], starting at ``tipin_start_time`` [s], >= 0,
+        over ``tipin_rise_time`` [s], >= 0 (0 = a step).
+    tipin_hold_time : float, >= 0
+        How long the tip-in opening is held [s].
+    tipin_release_opening, tipin_release_time : float
+        Then the pedal is partly released to ``tipin_release_opening`` [0, 1],
+        below ``tipin_opening``, over ``tipin_release_time`` [s], >= 0, and held.
     """
 
-    profile: int = _par(RAMP, "1", "Profile: 0 step, 1 ramp, 2 table", 0, 2)
-    initial_opening: float = _par(0.0, "1", "Pedal opening before the step or ramp", 0.0, 1.0)
+    profile: int = _par(RAMP, "1", "Profile: 0 step, 1 ramp, 2 table, 3 tip-in", 0, 3)
+    initial_opening: float = _par(0.0, "1", "Pedal opening before the profile acts", 0.0, 1.0)
     step_opening: float = _par(0.6, "1", "Pedal opening after the step", 0.0, 1.0)
     step_time: float = _par(1.0, "s", "Instant of the step", 0.0)
     ramp_opening: float = _par(0.6, "1", "Pedal opening at the end of the ramp", 0.0, 1.0)
@@ -61,6 +74,16 @@ class PedalParams:
     )
     pwl_opening: tuple[float, ...] = _par(
         (0.0, 0.0, 0.5, 0.5, 0.9, 0.2, 0.0, 0.0), "1", "Table pedal opening", 0.0, 1.0
+    )
+    tipin_opening: float = _par(0.8, "1", "Tip-in: opening pressed to", 0.0, 1.0)
+    tipin_start_time: float = _par(1.0, "s", "Tip-in: start of the press", 0.0)
+    tipin_rise_time: float = _par(0.3, "s", "Tip-in: duration of the press (0 = step)", 0.0)
+    tipin_hold_time: float = _par(2.0, "s", "Tip-in: time the pressed opening is held", 0.0)
+    tipin_release_opening: float = _par(
+        0.5, "1", "Tip-in: opening after the partial release", 0.0, 1.0
+    )
+    tipin_release_time: float = _par(
+        0.5, "s", "Tip-in: duration of the partial release (0 = step)", 0.0
     )
 
     def __post_init__(self) -> None:
@@ -74,6 +97,12 @@ class PedalParams:
                 raise ParameterError(
                     f"{name} must have {PWL_MAX_POINTS} entries, got {len(getattr(self, name))}"
                 )
+        if not self.tipin_release_opening < self.tipin_opening:
+            raise ParameterError(
+                "tipin_release_opening must be below tipin_opening "
+                f"({self.tipin_opening!r}) for a partial release, got "
+                f"{self.tipin_release_opening!r}"
+            )
         used = self.pwl_time[: self.pwl_points]
         for i in range(1, len(used)):
             if not used[i] > used[i - 1]:
@@ -93,6 +122,18 @@ def _check(name: str, value: Any, meta: Mapping[str, Any], kind: type) -> None:
         raise ParameterError(
             f"{name} must be within [{low:g}, {high:g}] [{meta['unit']}], got {value!r}"
         )
+
+
+def _fraction(t: np.ndarray, start_s: float, duration_s: float) -> np.ndarray:
+    """Return 0 before ``start_s``, 1 after ``start_s + duration_s``, linear between."""
+    if duration_s == 0.0:
+        return np.where(t >= start_s, 1.0, 0.0)
+    return np.clip((t - start_s) / duration_s, 0.0, 1.0)
+
+
+def _blend(y0: float, y1: float, frac: np.ndarray) -> np.ndarray:
+    """Return y0 + (y1 - y0) frac, exactly y0 at 0 and y1 at 1."""
+    return np.where(frac >= 1.0, y1, np.where(frac <= 0.0, y0, y0 + (y1 - y0) * frac))
 
 
 def default_pedal_params() -> PedalParams:
@@ -192,16 +233,23 @@ class PedalProfile:
             Opening within [0, 1], the shape of ``t_s``.
         """
         p, t = self.params, np.asarray(t_s, dtype=float)
+        y0 = p.initial_opening
         if p.profile == STEP:
-            y = np.where(t >= p.step_time, p.step_opening, p.initial_opening)
-        elif p.profile == RAMP and p.ramp_rise_time == 0.0:
-            y = np.where(t >= p.ramp_start_time, p.ramp_opening, p.initial_opening)
+            y = _blend(y0, p.step_opening, _fraction(t, p.step_time, 0.0))
         elif p.profile == RAMP:
-            frac = np.clip((t - p.ramp_start_time) / p.ramp_rise_time, 0.0, 1.0)
-            y = p.initial_opening + (p.ramp_opening - p.initial_opening) * frac
-        else:
+            y = _blend(y0, p.ramp_opening, _fraction(t, p.ramp_start_time, p.ramp_rise_time))
+        elif p.profile == PIECEWISE_LINEAR:
             n = p.pwl_points
             y = np.interp(t, p.pwl_time[:n], p.pwl_opening[:n])
+        else:
+            press = _fraction(t, p.tipin_start_time, p.tipin_rise_time)
+            release_start = p.tipin_start_time + p.tipin_rise_time + p.tipin_hold_time
+            release = _fraction(t, release_start, p.tipin_release_time)
+            y = np.where(
+                release > 0.0,
+                _blend(p.tipin_opening, p.tipin_release_opening, release),
+                _blend(y0, p.tipin_opening, press),
+            )
         return float(y) if y.ndim == 0 else y
 
     def reset(self) -> None:

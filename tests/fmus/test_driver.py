@@ -5,6 +5,7 @@ import pytest
 
 from hmcvt_plant.driver import (
     PWL_MAX_POINTS,
+    TIP_IN,
     PedalParams,
     PedalProfile,
     default_pedal_params,
@@ -35,6 +36,29 @@ def test_pedal_profile_table_interpolates_and_holds_the_ends():
     assert profile.value([-1.0, 2.0, 3.0, 50.0]) == pytest.approx([0.0, 0.25, 0.5, 0.5])
 
 
+def test_pedal_profile_tip_in_presses_holds_and_partly_releases():
+    p = PedalParams(
+        profile=TIP_IN,
+        initial_opening=0.1,
+        tipin_opening=0.9,
+        tipin_start_time=1.0,
+        tipin_rise_time=0.4,
+        tipin_hold_time=2.0,
+        tipin_release_opening=0.3,
+        tipin_release_time=1.0,
+    )
+    t = [0.0, 1.0, 1.1, 1.4, 3.0, 3.4, 3.9, 4.4, 20.0]
+    # press 0.1 -> 0.9 over 1.0..1.4 s, hold to 3.4 s, release to 0.3 over 3.4..4.4 s
+    expected = [0.1, 0.1, 0.3, 0.9, 0.9, 0.9, 0.6, 0.3, 0.3]
+    assert PedalProfile(p).value(t) == pytest.approx(expected)
+
+
+def test_pedal_profile_tip_in_with_zero_durations_steps():
+    p = PedalParams(profile=TIP_IN, tipin_rise_time=0.0, tipin_release_time=0.0)
+    # defaults: press to 0.8 at 1 s, held 2 s, released to 0.5 at 3 s
+    assert PedalProfile(p).value([0.999, 1.0, 2.999, 3.0]).tolist() == [0.0, 0.8, 0.8, 0.5]
+
+
 def test_pedal_profile_steps_to_the_end_of_the_step():
     profile = PedalProfile(default_pedal_params(), start_time_s=1.5)
     assert profile.outputs() == {"pedal": pytest.approx(0.15)}
@@ -51,7 +75,9 @@ def test_pedal_profile_steps_to_the_end_of_the_step():
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        ({"profile": 3}, r"profile must be within \[0, 2\]"),
+        ({"profile": 4}, r"profile must be within \[0, 3\]"),
+        ({"tipin_hold_time": -0.1}, r"tipin_hold_time must be within \[0, inf\]"),
+        ({"tipin_release_opening": 0.8}, "tipin_release_opening must be below tipin_opening"),
         ({"step_opening": 1.2}, r"step_opening must be within \[0, 1\]"),
         ({"ramp_rise_time": -1.0}, r"ramp_rise_time must be within \[0, inf\]"),
         ({"ramp_start_time": float("nan")}, "ramp_start_time"),

@@ -160,6 +160,7 @@ LIBRARY_CASES = [
     ("PedalSource", {"profile": 1, "ramp_rise_time": 0.0}),
     ("PedalSource", {"profile": 1}),
     ("PedalSource", {"profile": 2}),
+    ("PedalSource", {"profile": 3}),
     ("HmcvtPlant", {}),
     ("HmcvtPlant", {"plant_model": 1}),
     ("FuzzyStartController", {}),
