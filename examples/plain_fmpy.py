@@ -1,9 +1,10 @@
 """The study's three FMUs wired with plain fmpy (FMU2Slave), without our master.
 
 Usage: ``python examples/plain_fmpy.py [FMU_DIR] [PEDAL] [OUT.csv]`` (FMUs from
-``hmcvt build-fmus``). Each 5 ms step: pedal.do_step; every 55 ms the controller reads
-the pedal now and the plant from t and steps; the plant reads pedal and sigma_cmd and
-steps (docs/conventions.md). Value references are looked up by name.
+``hmcvt build-fmus``). Each 5 ms step: pedal.do_step; every control period (the
+controller FMU's ``control_sample_period``, 60 ms by default) the controller reads the
+pedal now and the plant from t and steps; the plant reads pedal and sigma_cmd and steps
+(docs/conventions.md). Value references are looked up by name.
 """
 
 import sys
@@ -13,7 +14,14 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-H_NS, T_NS, STOP_NS = 5_000_000, 55_000_000, 30_000_000_000  # integer nanoseconds
+H_NS, STOP_NS = 5_000_000, 30_000_000_000  # integer nanoseconds
+
+
+def control_period_ns(fmu_dir):
+    """Return the controller FMU's default ``control_sample_period`` in nanoseconds."""
+    md = read_model_description(str(Path(fmu_dir) / "FuzzyStartController.fmu"))
+    (period,) = (v.start for v in md.modelVariables if v.name == "control_sample_period")
+    return round(float(period) * 1e9)
 
 
 def load(fmu_dir, model, instance, parameters):
@@ -46,17 +54,18 @@ def run(fmu_dir, pedal):
     for s in (ped, ctl, plant):
         s.exitInitializationMode()
     feedback = ["engine_speed", "engine_speed_target", "speed_ratio"]
+    period_ns = control_period_ns(fmu_dir)
     rows = []
     for k in range(STOP_NS // H_NS):
         t_ns = k * H_NS
         ped.doStep(t_ns / 1e9, H_NS / 1e9)
         p = ped.getReal([pv["pedal"]])[0]
-        if t_ns % T_NS == 0:  # controller: pedal now, plant outputs from t
+        if t_ns % period_ns == 0:  # controller: pedal now, plant outputs from t
             ctl.setReal(
                 [cv["pedal"]] + [cv[n] for n in feedback],
                 [p, *plant.getReal([qv[n] for n in feedback])],
             )
-            ctl.doStep(t_ns / 1e9, T_NS / 1e9)
+            ctl.doStep(t_ns / 1e9, period_ns / 1e9)
         sigma_cmd = ctl.getReal([cv["sigma_cmd"]])[0]
         plant.setReal([qv["pedal"], qv["sigma_cmd"]], [p, sigma_cmd])
         plant.doStep(t_ns / 1e9, H_NS / 1e9)

@@ -1,7 +1,7 @@
 """Fuzzy start controller for the HMCVT (paper section 4), numpy + stdlib only."""
 
 from fuzzy_ctrl import io_fcl, io_fis
-from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController
+from fuzzy_ctrl.controller import INPUT_NAMES, OUTPUT_NAMES, StartController, ramp_rate
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
 from fuzzy_ctrl.firing import firing_strengths, rules_fired
 from fuzzy_ctrl.intention import intention_fis, intention_table
@@ -10,9 +10,13 @@ from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
 from fuzzy_ctrl.params import (
     ControllerParams,
     ControlParams,
+    ControlStrategy,
     IntentionParams,
     LookupMode,
+    PiParams,
     ProtectionParams,
+    RampParams,
+    ReferenceParams,
     ReleaseParams,
     ShiftParams,
     default_controller_params,
@@ -28,6 +32,7 @@ from fuzzy_ctrl.query_table import (
     surface,
 )
 from fuzzy_ctrl.rate import rate_fis
+from fuzzy_ctrl.reference import load_fraction, reference_speed
 from fuzzy_ctrl.rules import Rule
 from fuzzy_ctrl.table_text import table_text
 
@@ -35,6 +40,7 @@ __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "ControlParams",
+    "ControlStrategy",
     "ControllerError",
     "ControllerParams",
     "FisFormatError",
@@ -44,8 +50,11 @@ __all__ = [
     "MamdaniFis",
     "MembershipFunction",
     "ParameterError",
+    "PiParams",
     "ProtectionParams",
     "QueryTable",
+    "RampParams",
+    "ReferenceParams",
     "ReleaseParams",
     "Rule",
     "ShiftParams",
@@ -59,10 +68,13 @@ __all__ = [
     "intention_table",
     "io_fcl",
     "io_fis",
+    "load_fraction",
     "params_from_flat",
     "params_to_flat",
     "query_table",
+    "ramp_rate",
     "rate_fis",
+    "reference_speed",
     "rules_fired",
     "surface",
     "table_text",

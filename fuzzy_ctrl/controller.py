@@ -5,12 +5,14 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from fuzzy_ctrl.errors import ControllerError
-from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis
-from fuzzy_ctrl.params import ControllerParams, LookupMode
+from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis, intention_table
+from fuzzy_ctrl.mamdani import MamdaniFis
+from fuzzy_ctrl.params import ControllerParams, ControlStrategy, LookupMode, RampParams
 from fuzzy_ctrl.query_table import QueryTable, query_table
 from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
+from fuzzy_ctrl.reference import reference_speed
 
-__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "StartController"]
+__all__ = ["INPUT_NAMES", "OUTPUT_NAMES", "RAMP_PEDALS", "StartController", "ramp_rate"]
 
 #: Input keys of :meth:`StartController.step` (SI; see docs/conventions.md).
 INPUT_NAMES = ("pedal", "engine_speed", "engine_speed_target", "speed_ratio")
@@ -20,6 +22,7 @@ OUTPUT_NAMES = (
     "sigma_rate",
     "intention",
     "speed_deviation",
+    "engine_speed_reference",
     "start_complete",
     "c0_release",
     "c1_engage",
@@ -35,6 +38,8 @@ _INITIAL_STATE = MappingProxyType(
         "sigma_rate": 0.0,
         "intention": 0.0,
         "speed_deviation": 0.0,
+        "engine_speed_reference": 0.0,
+        "pi_integral": 0.0,
         "hold": False,
         "backoff": False,
         "released": False,
@@ -50,18 +55,50 @@ _WINDOWS = ("ratio_window", "engine_window")
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
 
+#: Pedal openings [1] at which :class:`~fuzzy_ctrl.params.RampParams` gives the rate.
+RAMP_PEDALS = (0.25, 0.5, 0.75)
+
+
 def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
-class StartController:
-    """Fuzzy HM0 start controller, sampled with period ``sample_time_s``.
+def ramp_rate(pedal: float, p: RampParams) -> float:
+    """Return the calibrated ramp rate of sigma_cmd at a pedal opening.
 
-    Each sample: filter the pedal and identify the intention I; quantize the
-    relative engine-speed deviation to E = k (n_e - n_t)/n_t clamped to [-5, 5];
-    get the rate U(I, E) (table or inference); integrate
-    ``sigma_cmd += scale_factor * U`` clamped to [0, 1]; apply stall protection and
-    pedal release; detect the end of the start. See docs/controller.md.
+    Piecewise linear through (0.25, ``rate_pedal_25``), (0.5, ``rate_pedal_50``),
+    (0.75, ``rate_pedal_75``), continued linearly beyond the end points and never
+    negative (the controller also clips it to the common rate limits).
+
+    Parameters
+    ----------
+    pedal : float within [0, 1]
+        Pedal opening [1].
+    p : RampParams
+
+    Returns
+    -------
+    float
+        Rate [1/s], >= 0.
+    """
+    (p0, p1, p2), (r0, r1, r2) = RAMP_PEDALS, (p.rate_pedal_25, p.rate_pedal_50, p.rate_pedal_75)
+    if pedal <= p1:
+        rate = r0 + (pedal - p0) * (r1 - r0) / (p1 - p0)
+    else:
+        rate = r1 + (pedal - p1) * (r2 - r1) / (p2 - p1)
+    return max(rate, 0.0)
+
+
+class StartController:
+    """HM0 start controller, sampled with period ``sample_time_s``.
+
+    Each sample: filter the pedal and identify the intention I; place the target
+    speed n_t = n_set (1 - droop f(I)) on the governor's droop line; quantize the
+    deviation in droop bands to E = k (n_e - n_t) / (droop n_set) clamped to
+    [-5, 5]; get the rate from the strategy (fuzzy U(I, E), ramp, or ramp + PI on
+    (n_e - n_t) / n_t) and integrate sigma_cmd, clamped to [0, 1]; apply stall
+    protection (on (n_e - n_t) / n_t) and pedal release; detect the end of the
+    start. See docs/controller.md.
 
     Parameters
     ----------
@@ -73,12 +110,18 @@ class StartController:
             raise ControllerError(f"params must be ControllerParams, got {type(params).__name__}")
         self.params = params
         self.intention_fis = intention_fis()
+        self.intention_table = intention_table()
         self.rate_fis = rate_fis()
         self.table = QueryTable(
             query_table(self.rate_fis), int(INTENTION_RANGE[0]), int(DEVIATION_RANGE[0])
         )
         c, s = params.control, params.shift
         self.sample_time_s = c.sample_period
+        flat = [u for row in self.table.rows for u in row]
+        #: Rate limits of every strategy [1/s]: what the fuzzy table can give.
+        self.rate_limits = tuple(
+            c.scale_factor * u / c.sample_period for u in (min(flat), max(flat))
+        )
         self._alpha = (
             1.0
             if params.intention.pedal_filter_time_constant == 0.0
@@ -130,8 +173,10 @@ class StartController:
         -------
         dict
             OUTPUT_NAMES: ``sigma_cmd`` [1], ``sigma_rate`` [1/s], ``intention`` [1],
-            ``speed_deviation`` [1] (universe units, -5..5), and the bool flags
-            ``start_complete``, ``c0_release``, ``c1_engage``, ``protection_active``.
+            ``speed_deviation`` E [1] (universe units, -5..5, continuous),
+            ``engine_speed_reference`` n_t [rad/s] (0 before the first sample), and
+            the bool flags ``start_complete``, ``c0_release``, ``c1_engage``,
+            ``protection_active``.
         """
         s = self._s
         return {
@@ -139,6 +184,7 @@ class StartController:
             "sigma_rate": s["sigma_rate"],
             "intention": s["intention"],
             "speed_deviation": s["speed_deviation"],
+            "engine_speed_reference": s["engine_speed_reference"],
             "start_complete": s["start_complete"],
             "c0_release": s["c0_release"],
             "c1_engage": s["c1_engage"],
@@ -159,7 +205,8 @@ class StartController:
             Step size [s].
         inputs : dict
             ``pedal`` [1] within [0, 1], ``engine_speed`` [rad/s] >= 0,
-            ``engine_speed_target`` [rad/s] > 0, ``speed_ratio`` [1].
+            ``engine_speed_target`` (the governor set point n_set) [rad/s] > 0,
+            ``speed_ratio`` [1].
 
         Raises
         ------
@@ -170,12 +217,12 @@ class StartController:
             raise ControllerError(f"step start time must be finite and >= 0 s, got {t_s}")
         if not (math.isfinite(h_s) and h_s >= 0.0):
             raise ControllerError(f"step size must be finite and >= 0 s, got {h_s}")
-        pedal, n_e, n_t, ratio = self._check_inputs(inputs)
+        pedal, n_e, n_set, ratio = self._check_inputs(inputs)
         period = self.sample_time_s
         k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
         end = (t_s + h_s) / period - _TIME_TOL
         while k < end:
-            self._sample(pedal, n_e, n_t, ratio)
+            self._sample(pedal, n_e, n_set, ratio)
             k += 1
             self._s["next_sample"] = k
 
@@ -184,34 +231,64 @@ class StartController:
         missing = [k for k in INPUT_NAMES if k not in inputs]
         if missing:
             raise ControllerError(f"controller inputs lack {missing}; needed are {INPUT_NAMES}")
-        pedal, n_e, n_t, ratio = (float(inputs[k]) for k in INPUT_NAMES)
+        pedal, n_e, n_set, ratio = (float(inputs[k]) for k in INPUT_NAMES)
         if not (0.0 <= pedal <= 1.0):
             raise ControllerError(f"pedal must be within [0, 1], got {pedal}")
         if not (math.isfinite(n_e) and n_e >= 0.0):
             raise ControllerError(f"engine_speed must be finite and >= 0 rad/s, got {n_e}")
-        if not (math.isfinite(n_t) and n_t > 0.0):
-            raise ControllerError(f"engine_speed_target must be finite and > 0 rad/s, got {n_t}")
+        if not (math.isfinite(n_set) and n_set > 0.0):
+            raise ControllerError(f"engine_speed_target must be finite and > 0 rad/s, got {n_set}")
         if not math.isfinite(ratio):
             raise ControllerError(f"speed_ratio must be finite, got {ratio}")
-        return pedal, n_e, n_t, ratio
+        return pedal, n_e, n_set, ratio
 
-    def _rate(self, intention: float, e: float) -> float:
-        mode = self.params.control.lookup_mode
+    @staticmethod
+    def _lookup(
+        table: QueryTable, fis: MamdaniFis, mode: LookupMode, x1: float, x2: float
+    ) -> float:
+        """Read a two-input FIS by its table (nearest / bilinear) or by inference."""
         if mode is LookupMode.NEAREST:
-            return self.table.nearest(intention, e)
+            return table.nearest(x1, x2)
         if mode is LookupMode.BILINEAR:
-            return self.table.bilinear(intention, e)
-        return float(self.rate_fis.evaluate(intention, e))
+            return table.bilinear(x1, x2)
+        return float(fis.evaluate(x1, x2))
 
-    def _sample(self, pedal: float, n_e: float, n_t: float, ratio: float) -> None:
+    def _increment(self, pedal: float, intention: float, e: float, deviation: float) -> float:
+        """Return the sigma_cmd change of the strategy over one period; update its state."""
+        p, period = self.params, self.sample_time_s
+        strategy = p.control.strategy
+        if strategy is ControlStrategy.FUZZY:
+            u = self._lookup(self.table, self.rate_fis, p.control.lookup_mode, intention, e)
+            return p.control.scale_factor * u
+        low, high = self.rate_limits
+        feed_forward = ramp_rate(pedal, p.ramp)
+        if strategy is ControlStrategy.RAMP:
+            return period * _clamp(feed_forward, low, high)
+        # PI: conditional integration, frozen while the rate would saturate further (and,
+        # as this is not called then, while protection or pedal release decide)
+        z = self._s["pi_integral"]
+        z_new = z + period * deviation
+        gain, reset = p.pi.proportional_gain, p.pi.reset_rate
+        raw = feed_forward * (1.0 + gain * (deviation + reset * z_new))
+        if (raw > high and deviation > 0.0) or (raw < low and deviation < 0.0):
+            z_new = z
+            raw = feed_forward * (1.0 + gain * (deviation + reset * z))
+        self._s["pi_integral"] = z_new
+        return period * _clamp(raw, low, high)
+
+    def _sample(self, pedal: float, n_e: float, n_set: float, ratio: float) -> None:
         s, p, period = self._s, self.params, self.sample_time_s
         previous = s["pedal_filtered"] if s["filter_ready"] else pedal
         filtered = previous + self._alpha * (pedal - previous)
         s["pedal_filtered"], s["filter_ready"] = filtered, True
         pedal_rate = _clamp((filtered - previous) / period, *PEDAL_RATE_RANGE)
-        intention = float(self.intention_fis.evaluate(pedal, pedal_rate))
+        intention = self._lookup(
+            self.intention_table, self.intention_fis, p.intention.lookup_mode, pedal, pedal_rate
+        )
+        n_t = reference_speed(n_set, intention, p.reference)
         deviation = (n_e - n_t) / n_t
-        e = _clamp(p.control.quantization_factor * deviation, *DEVIATION_RANGE)
+        band = (n_e - n_t) / (p.reference.droop * n_set)  # in droop bands
+        e = _clamp(p.control.quantization_factor * band, *DEVIATION_RANGE)
         pr = p.protection
         if deviation < pr.hold_deviation:
             s["hold"] = True
@@ -227,10 +304,11 @@ class StartController:
         elif s["hold"]:
             new = sigma
         else:
-            new = sigma + p.control.scale_factor * self._rate(intention, e)
+            new = sigma + self._increment(pedal, intention, e, deviation)
         new = _clamp(new, 0.0, 1.0)
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
+        s["engine_speed_reference"] = n_t
         self._update_shift(ratio, n_e)
 
     def _update_shift(self, ratio: float, n_e: float) -> None:

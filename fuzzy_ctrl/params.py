@@ -9,10 +9,14 @@ from fuzzy_ctrl.errors import ParameterError
 
 __all__ = [
     "ControlParams",
+    "ControlStrategy",
     "ControllerParams",
     "IntentionParams",
     "LookupMode",
+    "PiParams",
     "ProtectionParams",
+    "RampParams",
+    "ReferenceParams",
     "ReleaseParams",
     "ShiftParams",
     "default_controller_params",
@@ -21,25 +25,23 @@ __all__ = [
 ]
 
 
-class LookupMode(IntEnum):
-    """How the on-line controller gets the rate from (I, E)."""
-
-    NEAREST = 0  #: query table at the nearest integer point (the paper's way)
-    BILINEAR = 1  #: query table, bilinear interpolation
-    INFERENCE = 2  #: full Mamdani inference with the exact centroid
+class _Coded(IntEnum):
+    """An FMI Integer parameter with named codes."""
 
     @classmethod
-    def parse(cls, value: "LookupMode | int | str") -> "LookupMode":
-        """Return the mode for an int code or a case-insensitive name.
+    def parse(cls, value: "_Coded | int | str", name: str) -> "_Coded":
+        """Return the member for an int code or a case-insensitive name.
 
         Parameters
         ----------
-        value : LookupMode, int or str
-            0 / 1 / 2 or ``"nearest"`` / ``"bilinear"`` / ``"inference"``.
+        value : member, int or str
+            The integer code or the member name (any case).
+        name : str
+            Parameter name for the error message.
 
         Returns
         -------
-        LookupMode
+        member of the enum
 
         Raises
         ------
@@ -57,7 +59,34 @@ class LookupMode(IntEnum):
             except ValueError:
                 pass
         allowed = ", ".join(f"{m.value} = {m.name.lower()}" for m in cls)
-        raise ParameterError(f"control lookup mode must be one of {allowed}; got {value!r}")
+        raise ParameterError(f"{name} must be one of {allowed}; got {value!r}")
+
+
+class LookupMode(_Coded):
+    """How a FIS is read on line: its query table or full inference."""
+
+    NEAREST = 0  #: query table at the nearest grid point (the paper's way)
+    BILINEAR = 1  #: query table, bilinear interpolation
+    INFERENCE = 2  #: full Mamdani inference with the exact centroid
+
+
+class ControlStrategy(_Coded):
+    """Which law sets the rate of sigma_cmd (docs/controller.md, strategies)."""
+
+    FUZZY = 0  #: paper Table 1: rate U(I, E)
+    RAMP = 1  #: open-loop ramp, rate calibrated against the pedal opening
+    PI = 2  #: the ramp's rate plus a PI correction on the engine-speed deviation
+
+
+def _coded(cls: type[_Coded], description: str) -> dict:
+    """Return the field metadata of an integer-coded parameter."""
+    return {
+        "unit": "1",
+        "description": description,
+        "min": min(m.value for m in cls),
+        "max": max(m.value for m in cls),
+        "enum": tuple(m.name.lower() for m in cls),
+    }
 
 
 def _p(default, unit: str, description: str, lo: float | None = None, hi: float | None = None):
@@ -72,7 +101,8 @@ def _p(default, unit: str, description: str, lo: float | None = None, hi: float 
 def _check_ranges(obj, group: str) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        if isinstance(value, IntEnum):
+        if "enum" in f.metadata:
+            object.__setattr__(obj, f.name, type(f.default).parse(value, f"{group}_{f.name}"))
             continue
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParameterError(f"{group}_{f.name} must be a number, got {value!r}")
@@ -87,41 +117,111 @@ def _check_ranges(obj, group: str) -> None:
 
 @dataclass(frozen=True)
 class ControlParams:
-    """Sampling and the scaling of the displacement-ratio-rate FIS."""
+    """Sampling, strategy and the scaling of the displacement-ratio-rate FIS."""
 
-    sample_period: float = _p(0.055, "s", "Control period T; the rate is per period", 0.001, 10.0)
+    sample_period: float = _p(0.06, "s", "Control period T; the rate is per period", 0.001, 10.0)
+    strategy: ControlStrategy = field(
+        default=ControlStrategy.FUZZY,
+        metadata=_coded(
+            ControlStrategy, "Rate law: 0 = fuzzy Table 1, 1 = open-loop ramp, 2 = ramp + PI"
+        ),
+    )
     lookup_mode: LookupMode = field(
-        default=LookupMode.NEAREST,
-        metadata={
-            "unit": "1",
-            "description": "Rate lookup: 0 = table nearest, 1 = table bilinear, 2 = inference",
-            "min": 0,
-            "max": 2,
-            "enum": tuple(m.name.lower() for m in LookupMode),
-        },
+        default=LookupMode.BILINEAR,
+        metadata=_coded(
+            LookupMode, "Rate lookup: 0 = table nearest, 1 = table bilinear, 2 = inference"
+        ),
     )
     quantization_factor: float = _p(
-        10.0, "1", "Deviation universe units per unit relative speed deviation", 0.001, 1e6
+        10.0, "1", "Deviation universe units per droop band of speed deviation", 0.001, 1e6
     )
     scale_factor: float = _p(
         0.001, "1", "Displacement-ratio change per period per output-universe unit", 0.0, 1.0
     )
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lookup_mode", LookupMode.parse(self.lookup_mode))
         _check_ranges(self, "control")
 
 
 @dataclass(frozen=True)
 class IntentionParams:
-    """Pedal-rate filter of the driving-intention identification."""
+    """Driving-intention identification: pedal-rate filter and lookup."""
 
     pedal_filter_time_constant: float = _p(
         0.1, "s", "First-order low-pass time constant of the pedal before the rate", 0.0, 10.0
     )
+    lookup_mode: LookupMode = field(
+        default=LookupMode.BILINEAR,
+        metadata=_coded(
+            LookupMode, "Intention lookup: 0 = table nearest, 1 = table bilinear, 2 = inference"
+        ),
+    )
 
     def __post_init__(self) -> None:
         _check_ranges(self, "intention")
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    """The controller's target speed n_t on the governor's droop line.
+
+    n_t = n_set (1 - droop f(I)), f(I) = f_min + (f_max - f_min) I / 8: the speed at
+    which the governor, at its set point n_set, delivers the fraction f(I) of the
+    full-load torque (docs/controller.md, target speed).
+    """
+
+    droop: float = _p(
+        0.105, "1", "Governor droop: (set point - full-torque speed) / set point", 0.01, 0.5
+    )
+    load_fraction_min: float = _p(
+        0.4, "1", "Governor torque fraction f at which n_t lies, at intention I = 0", 0.0, 1.0
+    )
+    load_fraction_max: float = _p(
+        0.7, "1", "Governor torque fraction f at which n_t lies, at intention I = 8", 0.0, 1.0
+    )
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "reference")
+        if self.load_fraction_min > self.load_fraction_max:
+            raise ParameterError(
+                "reference_load_fraction_min must be <= reference_load_fraction_max (f(I) "
+                f"non-decreasing), got {self.load_fraction_min} > {self.load_fraction_max}"
+            )
+
+
+@dataclass(frozen=True)
+class RampParams:
+    """Open-loop ramp: rate of sigma_cmd against the pedal opening.
+
+    Piecewise linear through the three study openings 25 / 50 / 75 %, extended
+    linearly beyond them, clipped to the rate limits common to all strategies.
+    """
+
+    rate_pedal_25: float = _p(0.0467, "1/s", "Ramp rate of sigma_cmd at 25 % pedal", 0.0, 100.0)
+    rate_pedal_50: float = _p(0.0938, "1/s", "Ramp rate of sigma_cmd at 50 % pedal", 0.0, 100.0)
+    rate_pedal_75: float = _p(0.1353, "1/s", "Ramp rate of sigma_cmd at 75 % pedal", 0.0, 100.0)
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "ramp")
+
+
+@dataclass(frozen=True)
+class PiParams:
+    """PI correction of the ramp rate on the relative engine-speed deviation.
+
+    rate = ramp rate * (1 + K_p (dev + reset_rate * integral of dev dt)),
+    dev = (n_e - n_t) / n_t.
+    """
+
+    proportional_gain: float = _p(
+        2.5, "1", "Relative change of the ramp rate per unit (n_e - n_t)/n_t", 0.0, 1e3
+    )
+    reset_rate: float = _p(
+        0.11, "1/s", "Integral action: repeats of the proportional action per second", 0.0, 1e3
+    )
+
+    def __post_init__(self) -> None:
+        _check_ranges(self, "pi")
 
 
 @dataclass(frozen=True)
@@ -190,6 +290,9 @@ class ControllerParams:
 
     control: ControlParams = field(default_factory=ControlParams)
     intention: IntentionParams = field(default_factory=IntentionParams)
+    reference: ReferenceParams = field(default_factory=ReferenceParams)
+    ramp: RampParams = field(default_factory=RampParams)
+    pi: PiParams = field(default_factory=PiParams)
     protection: ProtectionParams = field(default_factory=ProtectionParams)
     release: ReleaseParams = field(default_factory=ReleaseParams)
     shift: ShiftParams = field(default_factory=ShiftParams)
@@ -218,8 +321,8 @@ def params_to_flat(p: ControllerParams) -> dict[str, float | int]:
     Returns
     -------
     dict of str to float or int
-        ``{"<group>_<field>": value}`` (units in the field metadata); the lookup
-        mode as its int code.
+        ``{"<group>_<field>": value}`` (units in the field metadata); lookup modes
+        and the strategy as their int codes.
     """
     flat: dict[str, float | int] = {}
     for g in dataclasses.fields(p):
@@ -238,7 +341,8 @@ def params_from_flat(flat: dict[str, float | int | str]) -> ControllerParams:
     Parameters
     ----------
     flat : dict of str to float, int or str
-        ``{"<group>_<field>": value}``; the lookup mode also by name.
+        ``{"<group>_<field>": value}``; lookup modes and the strategy also by
+        name.
 
     Returns
     -------

@@ -6,6 +6,8 @@ import pytest
 from fuzzy_ctrl import (
     ControllerParams,
     ControlParams,
+    ControlStrategy,
+    IntentionParams,
     LookupMode,
     ParameterError,
     ProtectionParams,
@@ -16,10 +18,20 @@ from fuzzy_ctrl import (
 
 FLAT_NAMES = {
     "control_sample_period",
+    "control_strategy",
     "control_lookup_mode",
     "control_quantization_factor",
     "control_scale_factor",
     "intention_pedal_filter_time_constant",
+    "intention_lookup_mode",
+    "reference_droop",
+    "reference_load_fraction_min",
+    "reference_load_fraction_max",
+    "ramp_rate_pedal_25",
+    "ramp_rate_pedal_50",
+    "ramp_rate_pedal_75",
+    "pi_proportional_gain",
+    "pi_reset_rate",
     "protection_hold_deviation",
     "protection_release_deviation",
     "protection_backoff_deviation",
@@ -38,8 +50,11 @@ def test_params_flat_names_and_round_trip():
     p = default_controller_params()
     flat = params_to_flat(p)
     assert set(flat) == FLAT_NAMES
-    assert flat["control_sample_period"] == 0.055
-    assert flat["control_lookup_mode"] == 0 and type(flat["control_lookup_mode"]) is int
+    assert flat["control_sample_period"] == 0.06
+    for name in ("control_strategy", "control_lookup_mode", "intention_lookup_mode"):
+        assert type(flat[name]) is int
+    assert (flat["control_strategy"], flat["control_lookup_mode"]) == (0, 1)
+    assert flat["intention_lookup_mode"] == 1
     assert params_from_flat(flat) == p
     assert pickle.loads(pickle.dumps(p)) == p
 
@@ -47,7 +62,7 @@ def test_params_flat_names_and_round_trip():
 def test_params_every_field_has_unit_and_description():
     for group in dataclasses.fields(ControllerParams):
         for f in dataclasses.fields(group.default_factory):
-            assert f.metadata["unit"] in ("1", "s", "1/s")
+            assert f.metadata["unit"] in ("1", "s", "1/s")  # units the FMU base knows
             assert f.metadata["description"]
             assert f.metadata["min"] <= f.metadata["max"]
 
@@ -61,8 +76,23 @@ def test_lookup_mode_accepts_int_and_name(value, mode):
 
 @pytest.mark.parametrize("value", [3, "cubic", 1.5, None])
 def test_lookup_mode_rejects_unknown(value):
-    with pytest.raises(ParameterError, match="lookup mode must be one of 0 = nearest"):
+    with pytest.raises(ParameterError, match="control_lookup_mode must be one of 0 = nearest"):
         ControlParams(lookup_mode=value)
+    with pytest.raises(ParameterError, match="intention_lookup_mode must be one of 0 = near"):
+        IntentionParams(lookup_mode=value)
+
+
+@pytest.mark.parametrize(("value", "strategy"), [(2, "PI"), ("ramp", "RAMP"), (" Fuzzy ", "FUZZY")])
+def test_strategy_accepts_int_and_name(value, strategy):
+    p = params_from_flat({"control_strategy": value})
+    assert p.control.strategy is ControlStrategy[strategy]
+
+
+def test_strategy_rejects_unknown():
+    with pytest.raises(
+        ParameterError, match="control_strategy must be one of 0 = fuzzy, 1 = ramp, 2 = pi; got 3"
+    ):
+        params_from_flat({"control_strategy": 3})
 
 
 @pytest.mark.parametrize(
