@@ -1,5 +1,6 @@
 import dataclasses
 import pickle
+from pathlib import Path
 
 import pytest
 
@@ -118,3 +119,17 @@ def test_protection_thresholds_must_be_ordered():
 def test_controller_params_rejects_wrong_group_type():
     with pytest.raises(ParameterError, match="control must be a ControlParams"):
         ControllerParams(control=ProtectionParams())
+
+
+def test_params_table_in_docs_lists_every_default():
+    """docs/controller.md "Parameters (FMU names)": one row per field, default and metadata."""
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "controller.md").read_text()
+    flat = params_to_flat(default_controller_params())
+    for group in dataclasses.fields(ControllerParams):
+        for f in dataclasses.fields(group.default_factory):
+            name, m = f"{group.name}_{f.name}", f.metadata
+            row = (
+                f"| `{name}` | {flat[name]} | {m['unit']} | [{m['min']:g}, {m['max']:g}] | "
+                f"{m['description']} |"
+            )
+            assert row in doc, row
