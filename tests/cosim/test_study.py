@@ -79,6 +79,29 @@ def test_study_reproduces_paper_within_15_percent(study):
     assert drops == sorted(drops)  # the drop grows with pedal opening
 
 
+def test_study_equals_the_library_loop(study):
+    """The FMU study and tests/cosim/library_loop.py step the same objects in the same order."""
+    from library_loop import held_pedal, run
+
+    for row in study[1]:
+        r = run(held_pedal(row["pedal"]))
+        assert row["start_time_s"] == pytest.approx(r.start_time_s, abs=1e-9)
+        assert row["engine_speed_drop_rpm"] == pytest.approx(r.drop_rad_s * 30 / np.pi, rel=1e-12)
+
+
+def test_study_deviation_takes_both_signs_and_fires_12_rules(study):
+    """Both halves of Table 1 act in every start; >= 12 distinct rules over the three."""
+    from fuzzy_ctrl import rules_fired
+
+    fired = set()
+    for pedal in (25, 50, 75):
+        rec = read_csv(study[0] / f"start_pedal{pedal}.csv")[1:]  # controller samples on
+        e = rec["controller.speed_deviation"]
+        assert e.min() <= -0.35 and e.max() >= 0.35
+        fired |= set(rules_fired(rec["controller.intention"], e))
+    assert len(fired) >= 12  # measured 35
+
+
 def test_study_start_quality_metrics_are_plausible(study):
     _, rows, _ = study
     for row in rows:
