@@ -133,10 +133,26 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _overrides(items: Sequence[str]) -> dict[str, str]:
-    """Return ``--set`` items as ``{"component.variable": "value"}``."""
-    found = {}
-    for item in items:
+def _add_strategy(parser: argparse.ArgumentParser) -> None:
+    """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp): the controller's law."""
+    from cosim.study import STRATEGY_PARAMETER, strategies
+
+    parser.add_argument(
+        "--strategy",
+        choices=strategies(),
+        default=None,
+        help=f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, fuzzy)",
+    )
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, str | int]:
+    """Return ``--set`` items and ``--strategy`` as ``{"component.variable": value}``."""
+    from cosim.study import strategy_override
+
+    found: dict[str, str | int] = {}
+    if args.strategy is not None:
+        found |= strategy_override(args.strategy)
+    for item in args.set:
         key, eq, value = item.partition("=")
         if not (eq and key.strip() and value.strip()):
             raise UsageError(f"--set takes COMPONENT.VARIABLE=VALUE, got {item!r}")
@@ -200,6 +216,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     _add_experiment(parser)
     _add_set(parser)
+    _add_strategy(parser)
     parser.add_argument(
         "--algorithm",
         choices=ALGORITHMS,
@@ -226,7 +243,7 @@ def _simulate(args: argparse.Namespace) -> int:
             settings=settings,
             plots=not args.no_plots,
             as_json=args.json,
-            overrides=_overrides(args.set),
+            overrides=_overrides(args),
             progress=_progress if args.pedal is None or len(args.pedal) > 1 else None,
         )
     )
@@ -242,6 +259,7 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     from cosim.results import report_archive
 
     refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
+    refused["--strategy"] = args.strategy is not None
     refused["--fmu-dir"] = args.fmu_dir is not None
     for option, given in refused.items():
         if given:
@@ -285,6 +303,7 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     _add_fmu_dir(parser)
     _add_experiment(parser)
     _add_set(parser)
+    _add_strategy(parser)
     parser.set_defaults(handler=_export_ssp)
 
 
@@ -297,13 +316,86 @@ def _export_ssp(args: argparse.Namespace) -> int:
         pedal=args.pedal,
         fmu_dir=args.fmu_dir,
         settings=settings,
-        overrides=_overrides(args.set),
+        overrides=_overrides(args),
     )
     print(path)
     return 0
 
 
 _SUBCOMMANDS.append(_add_export_ssp)
+
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
+    from cosim.compare import DRAWBAR_FACTORS, MASS_FACTORS
+    from cosim.study import PAPER_PEDALS, strategies
+
+    parser = sub.add_parser(
+        "compare",
+        help="compare the strategies (fuzzy, ramp, PI) over drawbar pull, vehicle mass, pedal",
+        description=(
+            "Run every strategy on every case (drawbar pull and vehicle mass relative to the "
+            "defaults, pedal opening) through the FMUs; write compare.json and compare.png "
+            "into --out and print the summary (docs/controller.md)."
+        ),
+    )
+    parser.add_argument("--out", type=Path, default=Path("results/compare"))
+    _add_fmu_dir(parser)
+    parser.add_argument("--strategy", nargs="+", choices=strategies(), default=None)
+    parser.add_argument(
+        "--drawbar",
+        type=float,
+        nargs="+",
+        default=list(DRAWBAR_FACTORS),
+        help="drawbar pull factors [1] (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--mass",
+        type=float,
+        nargs="+",
+        default=list(MASS_FACTORS),
+        help="vehicle mass factors [1] (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--pedal",
+        type=float,
+        nargs="+",
+        default=list(PAPER_PEDALS),
+        help="pedal openings (default: %(default)s)",
+    )
+    _add_experiment(parser)
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON")
+    parser.add_argument("--no-plots", action="store_true", help="skip compare.png")
+    parser.set_defaults(handler=_compare)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from cosim.compare import comparison_report
+    from cosim.study import StudySettings
+
+    for name, values in (("--drawbar", args.drawbar), ("--mass", args.mass)):
+        bad = [v for v in values if not (v > 0 and v < 100)]
+        if bad:
+            raise UsageError(f"{name} factors must be within (0, 100), got {bad}")
+    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    print(
+        comparison_report(
+            out_dir=args.out,
+            fmu_dir=args.fmu_dir,
+            strategy_names=args.strategy,
+            drawbar_factors=args.drawbar,
+            mass_factors=args.mass,
+            pedals=args.pedal,
+            settings=settings,
+            plots=not args.no_plots,
+            as_json=args.json,
+            progress=_progress,
+        )
+    )
+    return 0
+
+
+_SUBCOMMANDS.append(_add_compare)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

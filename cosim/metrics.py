@@ -243,6 +243,20 @@ class StartMetrics:
         From the pedal step until sigma_cmd reaches 1 [s].
     hm0_end_time_s : float
         From the pedal step until the controller releases c0 (HM0 -> HM1) [s].
+    min_engine_speed_time_s : float
+        From the pedal step until the engine speed is lowest (paper Fig. 5) [s].
+    engine_speed_recovery_rad_s : float
+        How much the engine speed rises from its minimum until the HM0 end (nan without
+        one) [rad/s].
+    deviation_min, deviation_max : float
+        Range of the controller's engine-speed deviation E after the pedal step
+        (universe units, -5..5).
+    rules_fired : tuple of int
+        Table 1 rules (row-major 1..35) that reached a firing strength of at least 0.2
+        at (I, E) of some sample (:func:`fuzzy_ctrl.rules_fired`); they set the rate only
+        for the fuzzy strategy.
+    strategy : str
+        The controller's strategy (``fuzzy``, ``ramp``, ``pi``), "" if not known.
     """
 
     pedal: float
@@ -254,6 +268,12 @@ class StartMetrics:
     max_pressure_difference_pa: float
     sigma_full_time_s: float
     hm0_end_time_s: float
+    min_engine_speed_time_s: float = math.nan
+    engine_speed_recovery_rad_s: float = math.nan
+    deviation_min: float = math.nan
+    deviation_max: float = math.nan
+    rules_fired: tuple[int, ...] = ()
+    strategy: str = ""
 
     def as_dict(self) -> dict[str, float]:
         """Return the fields as a plain dict (SI units)."""
@@ -267,22 +287,30 @@ class StartMetrics:
     def display(self) -> dict[str, float | bool | None]:
         """Return the metrics in display units; the one conversion for tables and JSON.
 
-        Keys: ``pedal`` [1], ``start_complete``, ``start_time_s``, ``engine_speed_drop_rpm``,
-        ``max_jerk_mps3``, ``engine_speed_before_rpm``, ``min_engine_speed_rpm``,
-        ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``; a value
-        that is not defined (nan, e.g. the start time of an incomplete start) is None.
+        Keys: ``pedal`` [1], ``strategy``, ``start_complete``, ``start_time_s``,
+        ``engine_speed_drop_rpm``, ``max_jerk_mps3``, ``engine_speed_before_rpm``,
+        ``min_engine_speed_rpm``, ``min_engine_speed_time_s``, ``engine_speed_recovery_rpm``,
+        ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
+        ``deviation_min``, ``deviation_max``, ``rules_fired`` (a list); a value that is not
+        defined (nan, e.g. the start time of an incomplete start) is None.
         """
         row = {
             "pedal": self.pedal,
+            "strategy": self.strategy,
             "start_complete": self.start_complete,
             "start_time_s": self.start_time_s,
             "engine_speed_drop_rpm": rad_s_to_rpm(self.engine_speed_drop_rad_s),
             "max_jerk_mps3": self.max_jerk_mps3,
             "engine_speed_before_rpm": rad_s_to_rpm(self.engine_speed_before_rad_s),
             "min_engine_speed_rpm": rad_s_to_rpm(self.min_engine_speed_rad_s),
+            "min_engine_speed_time_s": self.min_engine_speed_time_s,
+            "engine_speed_recovery_rpm": rad_s_to_rpm(self.engine_speed_recovery_rad_s),
             "max_pressure_difference_mpa": pa_to_mpa(self.max_pressure_difference_pa),
             "sigma_full_time_s": self.sigma_full_time_s,
             "hm0_end_time_s": self.hm0_end_time_s,
+            "deviation_min": self.deviation_min,
+            "deviation_max": self.deviation_max,
+            "rules_fired": list(self.rules_fired),
         }
         return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
 
@@ -301,33 +329,52 @@ class StartMetrics:
         )
 
 
-def start_metrics(recording: np.ndarray, pedal: float, pedal_step_time_s: float) -> StartMetrics:
+def start_metrics(
+    recording: np.ndarray, pedal: float, pedal_step_time_s: float, strategy: str = ""
+) -> StartMetrics:
     """Compute :class:`StartMetrics` from a study recording.
+
+    A start counts as complete only if the controller also released c0 (the HM0 -> HM1
+    shift) within the recording; otherwise its start time is nan.
 
     Parameters
     ----------
     recording : numpy.ndarray
         Structured array with ``time`` and the study's columns ``plant.engine_speed``,
         ``plant.speed_ratio``, ``plant.vehicle_jerk``, ``plant.pressure_difference``,
-        ``controller.sigma_cmd`` and ``controller.c0_release``.
+        ``controller.sigma_cmd``, ``controller.c0_release``, ``controller.intention``
+        and ``controller.speed_deviation``.
     pedal : float
         Pedal opening of the run [1].
     pedal_step_time_s : float
         Instant of the pedal step [s].
+    strategy : str
+        The controller's strategy, reported as is.
 
     Returns
     -------
     StartMetrics
     """
+    from fuzzy_ctrl import rules_fired
+
     t = recording["time"]
     sigma_cmd = recording["controller.sigma_cmd"]
-    drop, before, minimum = engine_speed_drop(t, recording["plant.engine_speed"], pedal_step_time_s)
+    engine = recording["plant.engine_speed"]
+    drop, before, minimum = engine_speed_drop(t, engine, pedal_step_time_s)
     after = t >= pedal_step_time_s
+    sampled = t > pedal_step_time_s  # the controller's outputs after its first sample
     sigma_full = first_time_at_or_above(t[after], sigma_cmd[after], _SIGMA_FULL)
     hm0_end = first_true_time(t[after], recording["controller.c0_release"][after])
+    start = start_time(t, sigma_cmd, recording["plant.speed_ratio"], pedal_step_time_s)
+    lowest = int(np.argmin(np.where(after, engine, np.inf)))
+    recovery = math.nan
+    if math.isfinite(hm0_end):
+        recovery = float(engine[np.searchsorted(t, hm0_end)]) - minimum
+    deviation = recording["controller.speed_deviation"][sampled]
+    fired = rules_fired(recording["controller.intention"][sampled], deviation)
     return StartMetrics(
         pedal=float(pedal),
-        start_time_s=start_time(t, sigma_cmd, recording["plant.speed_ratio"], pedal_step_time_s),
+        start_time_s=start if math.isfinite(hm0_end) else math.nan,
         engine_speed_before_rad_s=before,
         min_engine_speed_rad_s=minimum,
         engine_speed_drop_rad_s=drop,
@@ -337,4 +384,10 @@ def start_metrics(recording: np.ndarray, pedal: float, pedal_step_time_s: float)
         ),
         sigma_full_time_s=sigma_full - pedal_step_time_s,
         hm0_end_time_s=hm0_end - pedal_step_time_s,
+        min_engine_speed_time_s=float(t[lowest]) - pedal_step_time_s,
+        engine_speed_recovery_rad_s=recovery,
+        deviation_min=float(np.min(deviation)) if deviation.size else math.nan,
+        deviation_max=float(np.max(deviation)) if deviation.size else math.nan,
+        rules_fired=tuple(int(k) for k in fired),
+        strategy=strategy,
     )

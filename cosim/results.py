@@ -194,7 +194,15 @@ def report_archive(
 
     from cosim.master import simulate
     from cosim.ssp import open_system
-    from cosim.study import StudySettings, archive_pedal, comparison_table, summary_rows
+    from cosim.study import (
+        StudySettings,
+        archive_pedal,
+        check_overrides,
+        comparison_table,
+        strategy_name,
+        summary_rows,
+    )
+    from cosim.system import CONTROLLER
 
     algorithm = StudySettings.from_options(algorithm=algorithm).algorithm
     with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
@@ -208,6 +216,11 @@ def report_archive(
         fmus = {c.name: Path(c.fmu) for c in system.components}
         units = column_units(fmus, recording.dtype.names[1:])
         study = archive_pedal(system)
+        if study is not None:
+            controller = system.component(CONTROLLER).parameters
+            strategy = strategy_name(
+                check_overrides({f"{CONTROLLER}.{k}": v for k, v in controller.items()})
+            )
     folder = ResultsFolder(out_dir)
     csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
     info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
@@ -215,7 +228,7 @@ def report_archive(
         return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
     from cosim.metrics import start_metrics
 
-    metrics = [start_metrics(recording, *study)]
+    metrics = [start_metrics(recording, *study, strategy)]
     rows = summary_rows(metrics)
     folder.write_json("metrics.json", rows)
     if plots:

@@ -35,6 +35,7 @@ __all__ = [
     "PAPER_PEDALS",
     "PAPER_RESULTS",
     "PEDAL_STEP_TIME_S",
+    "STRATEGY_PARAMETER",
     "StudyResult",
     "StudySettings",
     "archive_pedal",
@@ -49,6 +50,9 @@ __all__ = [
     "run_study",
     "scenario_system",
     "simulate_study",
+    "strategies",
+    "strategy_name",
+    "strategy_override",
     "study_report",
     "summary_rows",
 ]
@@ -205,6 +209,43 @@ def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | 
     if problems:
         raise ConfigurationError(problems)
     return checked
+
+
+STRATEGY_PARAMETER = "controller.control_strategy"
+"""The controller FMU parameter that selects the strategy (``fuzzy_ctrl.ControlStrategy``)."""
+
+
+def strategies() -> tuple[str, ...]:
+    """Return the controller's strategy names: ``("fuzzy", "ramp", "pi")``."""
+    from fuzzy_ctrl import ControlStrategy
+
+    return tuple(m.name.lower() for m in ControlStrategy)
+
+
+def strategy_override(name: str) -> dict[str, int]:
+    """Return the override that selects a strategy by name, ``{STRATEGY_PARAMETER: code}``.
+
+    Raises
+    ------
+    ConfigurationError
+        For an unknown name (the known ones are named).
+    """
+    from fuzzy_ctrl import ControlStrategy
+
+    if name not in strategies():
+        raise ConfigurationError(
+            [f"strategy must be one of {', '.join(strategies())}, got {name!r}"]
+        )
+    return {STRATEGY_PARAMETER: int(ControlStrategy[name.upper()])}
+
+
+def strategy_name(overrides: Mapping[str, Mapping[str, object]]) -> str:
+    """Return the strategy name that checked overrides select (the default if none)."""
+    from fuzzy_ctrl import ControlStrategy, default_controller_params
+
+    instance, _, name = STRATEGY_PARAMETER.partition(".")
+    code = overrides.get(instance, {}).get(name, default_controller_params().control.strategy)
+    return ControlStrategy(int(code)).name.lower()
 
 
 def archive_pedal(system: System) -> tuple[float, float] | None:
@@ -420,7 +461,7 @@ def _run_start(
     return StudyResult(
         pedal,
         recording,
-        start_metrics(recording, pedal, PEDAL_STEP_TIME_S),
+        start_metrics(recording, pedal, PEDAL_STEP_TIME_S, strategy_name(overrides)),
         label if label is not None else default_label(pedal, flat),
         flat,
     )
@@ -550,7 +591,13 @@ _COLUMNS = (
     ("peak dp", "[MPa]", 7, lambda r: _fmt(r["max_pressure_difference_mpa"], ".2f")),
     ("HM0 end", "[s]", 7, lambda r: _fmt(r["hm0_end_time_s"], ".2f")),
     ("min engine", "[r/min]", 10, lambda r: _fmt(r["min_engine_speed_rpm"], ".0f")),
+    ("E range", "[-5..5]", 12, lambda r: _span(r["deviation_min"], r["deviation_max"])),
+    ("rules", "fired", 5, lambda r: str(len(r["rules_fired"]))),
 )
+
+
+def _span(low: float | None, high: float | None) -> str:
+    return "-" if low is None or high is None else f"{low:+.2f}..{high:+.2f}"
 
 
 def comparison_table(metrics: Sequence[StartMetrics]) -> str:
@@ -558,7 +605,8 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
 
     Columns: pedal [%]; start time paper / simulation / error [s]; engine speed drop
     paper / simulation / error [r/min]; peak jerk [m/s^3]; peak dp [MPa]; time to the
-    HM0 end (c0 release) [s]; minimum engine speed [r/min].
+    HM0 end (c0 release) [s]; minimum engine speed [r/min]; the range of the controller's
+    deviation E; the number of Table 1 rules fired.
     """
     lines = [
         "  ".join(h.rjust(w) for h, _, w, _ in _COLUMNS),

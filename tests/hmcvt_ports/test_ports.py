@@ -111,22 +111,29 @@ SPELLED = {
     "cosim/system.py": "the study's wiring",
     "cosim/metrics.py": "the columns the study measures",
 }
-#: The same words used for something else than a port.
-HOMONYMS = {
-    ("cosim/study.py", "pedal"): "the pedal opening's key in the summary rows",
-    ("cosim/study.py", "start_complete"): "the metric's key (StartMetrics.display)",
-}
+
+
+def _metric_keys() -> set[str]:
+    """The keys of the start metrics in display units: words of cosim/metrics.py, not ports."""
+    import dataclasses
+
+    from cosim.metrics import StartMetrics
+
+    nan = float("nan")
+    fields = {
+        f.name: nan for f in dataclasses.fields(StartMetrics) if f.default is dataclasses.MISSING
+    }
+    return set(StartMetrics(**fields).display())
 
 
 def test_no_adapter_or_host_module_spells_a_port_name():
     names = {p.name for cls in (Plant, StartController, PedalProfile) for p in cls.ports}
+    names -= _metric_keys()  # "pedal", "start_complete": metrics' keys too (their own module)
     found = []
     for package in ("fmus", "cosim"):
         for path in sorted((ROOT / package).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
             if rel in SPELLED:
                 continue
-            for word in sorted(_string_constants(path) & names):
-                if (rel, word) not in HOMONYMS:
-                    found.append(f"{rel}: {word!r}")
+            found += [f"{rel}: {word!r}" for word in sorted(_string_constants(path) & names)]
     assert not found, "read these names from the library declarations (Ports): " + str(found)

@@ -1,0 +1,271 @@
+"""Fuzzy vs ramp vs PI over drawbar pull, vehicle mass and pedal: the comparison of issue 9.
+
+Every case is a full co-simulation of the three FMUs (:func:`cosim.study.run_start`), with
+the strategy and the plant's drawbar pull and mass set as FMU parameters. A stall (the plant
+FMU refuses the step) is recorded, not raised. ``hmcvt compare`` runs it and writes the rows,
+the summary table and the figure.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from cosim.errors import CosimStepError
+from cosim.study import (
+    PAPER_PEDALS,
+    StudySettings,
+    check_overrides,
+    check_pedals,
+    run_start,
+    strategies,
+    strategy_override,
+)
+
+__all__ = [
+    "DRAWBAR_FACTORS",
+    "MASS_FACTORS",
+    "compare_strategies",
+    "comparison_figure",
+    "comparison_report",
+    "comparison_summary",
+]
+
+DRAWBAR_FACTORS = (0.8, 0.9, 1.0, 1.1, 1.2)
+"""Drawbar pull of the cases relative to the calibrated default [1]."""
+MASS_FACTORS = (0.8, 1.0, 1.2)
+"""Vehicle mass of the cases relative to the default [1]."""
+
+_DRAWBAR, _MASS = "plant.vehicle_drawbar_force", "plant.vehicle_mass"
+
+
+def compare_strategies(
+    fmus: Mapping[str, Path],
+    *,
+    strategy_names: Sequence[str] | None = None,
+    drawbar_factors: Sequence[float] = DRAWBAR_FACTORS,
+    mass_factors: Sequence[float] = MASS_FACTORS,
+    pedals: Sequence[float] = PAPER_PEDALS,
+    settings: StudySettings | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every strategy on every (drawbar, mass, pedal) case; return one row per run.
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+        The study's FMUs (:func:`cosim.study.find_fmus`).
+    strategy_names : sequence of str or None
+        Names of :func:`cosim.study.strategies`; None: all.
+    drawbar_factors, mass_factors : sequence of float, > 0
+        Drawbar pull and vehicle mass relative to the plant's defaults [1].
+    pedals : sequence of float within [0, 1]
+    settings : StudySettings or None
+    progress : callable or None
+        Called with one line per finished run.
+
+    Returns
+    -------
+    list of dict
+        ``strategy``, ``drawbar_factor``, ``mass_factor``, the keys of
+        :meth:`cosim.metrics.StartMetrics.display` (None after a stall), ``stalled`` and
+        ``stall_time_s`` (None without a stall).
+    """
+    from hmcvt_plant import default_params
+
+    names = list(strategies() if strategy_names is None else strategy_names)
+    for name in names:
+        strategy_override(name)  # refuses unknown names
+    pedals = check_pedals(pedals)
+    vehicle = default_params().vehicle
+    cases = list(itertools.product(names, drawbar_factors, mass_factors, pedals))
+    overrides = {
+        case: {
+            **strategy_override(case[0]),
+            _DRAWBAR: case[1] * vehicle.drawbar_force,
+            _MASS: case[2] * vehicle.mass,
+        }
+        for case in cases
+    }
+    for values in overrides.values():
+        check_overrides(values)  # every case checked before the first run
+    rows = []
+    for k, case in enumerate(cases, 1):
+        name, drawbar, mass, pedal = case
+        row = {"strategy": name, "drawbar_factor": drawbar, "mass_factor": mass}
+        try:
+            result = run_start(fmus, pedal, settings, overrides=overrides[case])
+        except CosimStepError as err:
+            if not any("engine stalled" in line for line in err.log):
+                raise
+            row |= {"pedal": pedal, "stalled": True, "stall_time_s": err.time_s}
+        else:
+            row |= result.metrics.display() | {"stalled": False, "stall_time_s": None}
+        rows.append(row)
+        if progress is not None:
+            state = "stall" if row["stalled"] else "ok"
+            case = f"{name}, drawbar x{drawbar:g}, mass x{mass:g}, pedal {100 * pedal:g} %"
+            progress(f"[{k}/{len(cases)}] {case}: {state}")
+    return rows
+
+
+def _nominal(rows: Sequence[dict], strategy: str, pedal: float) -> dict | None:
+    for r in rows:
+        if (r["strategy"], r["drawbar_factor"], r["mass_factor"], r["pedal"]) == (
+            strategy,
+            1.0,
+            1.0,
+            pedal,
+        ):
+            return r
+    return None
+
+
+def _worst(values: Sequence[float | None]) -> float:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return max(finite) if finite else math.nan
+
+
+def comparison_summary(rows: Sequence[dict]) -> str:
+    """Return the summary table: per strategy stalls, completions, worst drop and time.
+
+    Columns: runs; stalls; completed starts (c0 released); worst engine speed drop over all
+    runs and over completed starts [r/min]; the drop at +10 % drawbar relative to the
+    nominal drop, per pedal [1]; the worst completed start time [s]; the peak jerk [m/s^3].
+    """
+    pedals = sorted({r["pedal"] for r in rows})
+    head = ["strategy", "runs", "stalls", "done", "worst drop", "worst drop done"]
+    head += [f"+10% x nom. {100 * p:g}%" for p in pedals] + ["worst start", "peak jerk"]
+    units = ["", "", "", "", "[r/min]", "[r/min]", *[""] * len(pedals), "[s]", "[m/s^3]"]
+    lines = [head, units]
+    for name in dict.fromkeys(r["strategy"] for r in rows):
+        mine = [r for r in rows if r["strategy"] == name]
+        done = [r for r in mine if not r["stalled"] and r["start_complete"]]
+        ratios = []
+        for p in pedals:
+            nominal = _nominal(rows, name, p)
+            heavy = [
+                r
+                for r in mine
+                if r["pedal"] == p and r["mass_factor"] == 1.0 and r["drawbar_factor"] == 1.1
+            ]
+            ok = nominal and heavy and not (nominal["stalled"] or heavy[0]["stalled"])
+            ratio = (
+                heavy[0]["engine_speed_drop_rpm"] / nominal["engine_speed_drop_rpm"] if ok else None
+            )
+            ratios.append("-" if ratio is None else f"{ratio:.2f}")
+        lines.append(
+            [
+                name,
+                str(len(mine)),
+                str(sum(r["stalled"] for r in mine)),
+                str(len(done)),
+                f"{_worst([r.get('engine_speed_drop_rpm') for r in mine]):.1f}",
+                f"{_worst([r['engine_speed_drop_rpm'] for r in done]):.1f}",
+                *ratios,
+                f"{_worst([r['start_time_s'] for r in done]):.2f}",
+                f"{_worst([r.get('max_jerk_mps3') for r in mine]):.2f}",
+            ]
+        )
+    widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
+    return "\n".join(
+        "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines
+    )
+
+
+def comparison_figure(rows: Sequence[dict]) -> Figure:
+    """Return the engine speed drop against the drawbar pull (nominal mass), per strategy.
+
+    One panel per pedal opening; a cross marks a stall, an open marker a start that did
+    not complete.
+    """
+    pedals = sorted({r["pedal"] for r in rows})
+    fig = Figure(figsize=(4.0 * len(pedals), 3.8))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(pedals), squeeze=False)[0]
+    for ax, pedal in zip(axes, pedals, strict=True):
+        for name in dict.fromkeys(r["strategy"] for r in rows):
+            mine = sorted(
+                (
+                    r
+                    for r in rows
+                    if (r["strategy"], r["pedal"], r["mass_factor"]) == (name, pedal, 1.0)
+                ),
+                key=lambda r: r["drawbar_factor"],
+            )
+            ran = [r for r in mine if not r["stalled"]]
+            (line,) = ax.plot(
+                [100 * r["drawbar_factor"] for r in ran],
+                [r["engine_speed_drop_rpm"] for r in ran],
+                marker="o",
+                label=name,
+            )
+            open_ = [r for r in ran if not r["start_complete"]]
+            ax.plot(
+                [100 * r["drawbar_factor"] for r in open_],
+                [r["engine_speed_drop_rpm"] for r in open_],
+                "o",
+                markerfacecolor="white",
+                color=line.get_color(),
+            )
+            stalls = [r for r in mine if r["stalled"]]
+            if stalls:
+                top = ax.get_ylim()[1]
+                ax.plot(
+                    [100 * r["drawbar_factor"] for r in stalls],
+                    [top] * len(stalls),
+                    "x",
+                    color=line.get_color(),
+                )
+        ax.set_title(f"pedal {100 * pedal:g} %")
+        ax.set_xlabel("drawbar pull [% of default]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("engine speed drop [r/min]")
+    axes[0].legend(title="open: not complete, x: stall")
+    fig.tight_layout()
+    return fig
+
+
+def comparison_report(
+    *,
+    out_dir: str | Path = "results/compare",
+    fmu_dir: str | Path | None = None,
+    strategy_names: Sequence[str] | None = None,
+    drawbar_factors: Sequence[float] = DRAWBAR_FACTORS,
+    mass_factors: Sequence[float] = MASS_FACTORS,
+    pedals: Sequence[float] = PAPER_PEDALS,
+    settings: StudySettings | None = None,
+    plots: bool = True,
+    as_json: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> str:
+    """Run :func:`compare_strategies`, write ``compare.json`` (and ``compare.png``), report.
+
+    The folder is a :class:`cosim.results.ResultsFolder`. Returns the summary table
+    (:func:`comparison_summary`), or the rows as JSON.
+    """
+    import json
+
+    from cosim.results import ResultsFolder
+    from cosim.study import find_fmus
+
+    rows = compare_strategies(
+        find_fmus(fmu_dir),
+        strategy_names=strategy_names,
+        drawbar_factors=drawbar_factors,
+        mass_factors=mass_factors,
+        pedals=pedals,
+        settings=settings,
+        progress=progress,
+    )
+    folder = ResultsFolder(out_dir)
+    folder.write_json("compare.json", rows)
+    if plots:
+        folder.save_figure("compare.png", comparison_figure(rows))
+    return json.dumps(rows, indent=2) if as_json else comparison_summary(rows)
