@@ -208,7 +208,13 @@ class InitialParams(_Validated):
     """Initial condition: pedal whose no-load governed speed starts the engine."""
 
     _group = "initial"
-    pedal: float = _par(0.0, "1", "pedal fixing the outputs before the first step", 0.0, 1.0)
+    pedal: float = _par(
+        0.6,
+        "1",
+        "pedal fixing the outputs before the first step (= the pedal input's start)",
+        0.0,
+        1.0,
+    )
 
 
 @dataclass(frozen=True)
