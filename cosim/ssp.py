@@ -22,6 +22,7 @@ from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, Sy
 
 __all__ = [
     "NAMESPACES",
+    "PARAMETER_SET",
     "open_system",
     "read_ssd",
     "read_ssp",
@@ -39,6 +40,9 @@ NAMESPACES = {
 """XML namespaces of the SSD; ``osp`` is the Open Simulation Platform annotation."""
 
 OSP_ANNOTATION = "com.opensimulationplatform"
+PARAMETER_SET = "parameters"
+"""Name of every component's inline ParameterSet: tools that apply sets by name (ecos:
+``init(parameter_set="parameters")``) apply the whole system's values with this one name."""
 
 for _prefix, _uri in NAMESPACES.items():
     ET.register_namespace(_prefix, _uri)
@@ -118,7 +122,7 @@ def ssd_xml(system: System) -> bytes:
             binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
             values = ET.SubElement(binding, _q("ssd:ParameterValues"))
             pset = ET.SubElement(
-                values, _q("ssv:ParameterSet"), version="1.0", name=f"{comp.name}_parameters"
+                values, _q("ssv:ParameterSet"), version="1.0", name=PARAMETER_SET
             )
             params = ET.SubElement(pset, _q("ssv:Parameters"))
             for name, value in comp.parameters.items():
