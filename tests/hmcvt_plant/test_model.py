@@ -195,39 +195,11 @@ def test_plant_rk4_convergence_order(params, simulate):
 
 
 # ---------------------------------------------------------------- physics
-def test_plant_energy_balance_over_a_start(params, simulate):
-    p = params
-    e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
-    r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
-    w0 = engine.no_load_speed(0.5, e, p.governor)
-
-    def series(key, initial=0.0):
-        return np.r_[initial, r[key]]
-
-    t = series("time")
-    w_e, t_e = series("engine_speed", w0), series("engine_torque", e.accessory_torque)
-    dp, w_m, w_o = series("pressure_difference"), series("motor_speed"), series("output_speed")
-    speed, accel = series("vehicle_speed"), series("vehicle_acceleration")
-    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
-    trap = np.trapezoid
-    engine_work = trap(t_e * w_e, t)
-    terms = {
-        "engine kinetic": 0.5 * e.inertia * (w_e[-1] ** 2 - w_e[0] ** 2),
-        "accessories": trap(e.accessory_torque * w_e, t),
-        "pump mechanical": trap(series("pump_torque") * w_e / h.pump_gear_ratio
-                                - dp * series("pump_flow"), t),
-        "leakage": trap(dp * series("leakage_flow"), t),
-        "relief": trap(dp * series("relief_flow"), t),
-        "compression": 0.5 * h.volume / h.bulk_modulus * dp[-1] ** 2,
-        "motor": trap((h.motor_torque_loss * h.motor_displacement * np.abs(dp)
-                       + h.motor_damping * w_m) * w_m, t),
-        "driveline": trap((1.0 / d.efficiency - 1.0) * (force + v.mass * accel) * speed, t),
-        "load": trap(force * speed + v.bench_torque * w_o, t),
-        "vehicle kinetic": 0.5 * v.mass * speed[-1] ** 2 + 0.5 * d.output_inertia * w_o[-1] ** 2
-        + 0.5 * h.motor_inertia * w_m[-1] ** 2,
-    }  # fmt: skip
-    assert terms["load"] > 0.5 * engine_work
-    assert abs(sum(terms.values()) - engine_work) < 0.01 * engine_work
+def test_plant_energy_balance_over_a_start(params, simulate, energy_terms):
+    r = simulate(params, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
+    supplied, terms = energy_terms(params, r, 0.5)
+    assert terms["load"] > 0.5 * supplied
+    assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
 
 
 def test_plant_relief_limits_dp(params, simulate):
@@ -340,42 +312,21 @@ def test_plant_bench_mode_holds_the_engine_speed(params, simulate):
     assert np.all(free["bench_engine_torque"] == 0.0)
 
 
-def test_plant_bench_mode_energy_and_flow_balance(params, simulate):
+def test_plant_bench_mode_energy_and_flow_balance(params, simulate, energy_terms):
     """Engine plus bench work is what the transmission dissipates and stores (1 %)."""
     p = held(params)
-    e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
+    h = p.hydraulic
     r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
-    w0 = engine.no_load_speed(0.5, e, p.governor)
-
-    def series(key, initial=0.0):
-        return np.r_[initial, r[key]]
-
-    t = series("time")
-    w_e, t_e = series("engine_speed", w0), series("engine_torque", e.accessory_torque)
-    dp, w_m, w_o = series("pressure_difference"), series("motor_speed"), series("output_speed")
-    speed, accel = series("vehicle_speed"), series("vehicle_acceleration")
-    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
-    trap = np.trapezoid
-    supplied = trap((t_e + series("bench_engine_torque")) * w_e, t)
-    terms = {
-        "accessories": trap(e.accessory_torque * w_e, t),
-        "pump mechanical": trap(series("pump_torque") * w_e / h.pump_gear_ratio
-                                - dp * series("pump_flow"), t),
-        "leakage": trap(dp * series("leakage_flow"), t),
-        "relief": trap(dp * series("relief_flow"), t),
-        "compression": 0.5 * h.volume / h.bulk_modulus * dp[-1] ** 2,
-        "motor": trap((h.motor_torque_loss * h.motor_displacement * np.abs(dp)
-                       + h.motor_damping * w_m) * w_m, t),
-        "driveline": trap((1.0 / d.efficiency - 1.0) * (force + v.mass * accel) * speed, t),
-        "load": trap(force * speed + v.bench_torque * w_o, t),
-        "vehicle kinetic": 0.5 * v.mass * speed[-1] ** 2 + 0.5 * d.output_inertia * w_o[-1] ** 2
-        + 0.5 * h.motor_inertia * w_m[-1] ** 2,
-    }  # fmt: skip
+    supplied, terms = energy_terms(p, r, 0.5)
+    assert terms["engine kinetic"] == 0.0  # the bench holds the speed
     assert terms["load"] > 0.5 * supplied
     assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
-    net_flow = series("pump_flow") - series("motor_flow") - series("leakage_flow")
-    stored = trap(net_flow - series("relief_flow"), t)
-    assert stored == pytest.approx(h.volume / h.bulk_modulus * dp[-1], rel=0.01)
+    t = np.r_[0.0, r["time"]]
+    net_flow = r["pump_flow"] - r["motor_flow"] - r["leakage_flow"] - r["relief_flow"]
+    stored = np.trapezoid(np.r_[0.0, net_flow], t)
+    assert stored == pytest.approx(
+        h.volume / h.bulk_modulus * r["pressure_difference"][-1], rel=0.01
+    )
 
 
 def test_plant_bench_mode_step_follows_the_engine_held_linearisation(params):
@@ -398,3 +349,28 @@ def test_plant_bench_mode_step_follows_the_engine_held_linearisation(params):
     t = h_s * np.arange(1, 301)
     _, lin, _ = signal.lsim((a, b, c, d), np.full(301, 0.01), np.r_[0.0, t], interp=False)
     np.testing.assert_allclose(rows, lin[1:], atol=2e-4 * 0.01 * 0.27)
+
+
+def _cycling_pedal(t_s: float) -> float:
+    """Press to 60 % over 1 s, hold to 40 s, release over 1 s, rest; every 60 s."""
+    phase = t_s % 60.0
+    return 0.6 * min(1.0, phase, max(0.0, 41.0 - phase))
+
+
+@pytest.mark.slow
+def test_one_hour_with_the_pedal_cycling_stays_finite_physical_and_balanced(
+    params, simulate, energy_terms
+):
+    from fuzzy_ctrl import StartController, default_controller_params
+
+    controller = StartController(default_controller_params())
+    r = simulate(params, _cycling_pedal, controller, 3600.0, 0.01)
+    assert all(np.isfinite(values).all() for values in r.values())
+    e, h = params.engine, params.hydraulic
+    assert e.stall_speed < r["engine_speed"].min() and r["engine_speed"].max() <= e.high_idle_speed
+    assert np.abs(r["pressure_difference"]).max() <= h.relief_pressure
+    assert r["vehicle_speed"].min() >= 0.0  # never rolls back
+    assert 0.0 <= r["sigma"].min() and r["sigma"].max() <= 1.0
+    supplied, terms = energy_terms(params, r, _cycling_pedal(0.0))
+    assert terms["load"] > 0.3 * supplied
+    assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
