@@ -281,6 +281,11 @@ class StartController:
             raise ControllerError(f"step start time must be finite and >= 0 s, got {t_s}")
         if not (math.isfinite(h_s) and h_s >= 0.0):
             raise ControllerError(f"step size must be finite and >= 0 s, got {h_s}")
+        if h_s > self.params.control.max_step:
+            raise ControllerError(
+                f"step size {h_s!r} s exceeds control_max_step = {self.params.control.max_step!r} s"
+                " (the largest step the controller takes; raise it to allow longer steps)"
+            )
         pedal, n_e, n_set, ratio = PORTS.read_inputs(inputs, "controller", ControllerError)
         if n_set == 0.0:
             raise ControllerError(

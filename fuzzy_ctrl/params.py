@@ -138,6 +138,9 @@ class ControlParams:
     scale_factor: float = _p(
         0.001, "1", "Displacement-ratio change per period per output-universe unit", 0.0, 1.0
     )
+    max_step: float = _p(
+        600.0, "s", "Largest step accepted (bounds the samples one step runs)", 0.001, 1e6
+    )
 
     def __post_init__(self) -> None:
         _check_ranges(self, "control")

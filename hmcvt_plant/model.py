@@ -376,9 +376,10 @@ class Plant:
         ----------
         t_s : float
             Start time of the step [s].
-        h_s : float, > 0
+        h_s : float, > 0 and <= ``numerics_max_communication_step``
             Communication step [s]; the physical model uses ceil(h_s / max_step)
-            equal RK4 sub-steps, the identified model one exact ZOH step.
+            equal RK4 sub-steps, the identified model one exact ZOH step. The limit bounds
+            the time one step takes (600 s of simulated time: about 1.5 s of RK4 here).
         inputs : dict
             ``pedal`` and ``sigma_cmd``, each within [0, 1] (:data:`PORTS`).
 
@@ -390,6 +391,12 @@ class Plant:
         """
         if not (math.isfinite(h_s) and h_s > 0.0):
             raise PlantError(f"step size h_s must be finite and > 0 s, got {h_s!r}")
+        limit = self.params.numerics.max_communication_step
+        if h_s > limit:
+            raise PlantError(
+                f"step size h_s = {h_s!r} s exceeds numerics_max_communication_step = {limit!r} s "
+                "(the largest step the plant takes; raise it to allow longer steps)"
+            )
         if not math.isfinite(t_s):
             raise PlantError(f"step start time t_s must be finite [s], got {t_s!r}")
         u = PORTS.read_inputs(inputs, "plant", PlantError)

@@ -223,6 +223,9 @@ class NumericsParams(_Validated):
 
     _group = "numerics"
     max_step: float = _par(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
+    max_communication_step: float = _par(
+        600.0, "s", "largest step accepted (bounds the time one step takes)", 1.0e-3, 1.0e6
+    )
 
 
 _GROUPS = {

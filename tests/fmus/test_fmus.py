@@ -238,9 +238,9 @@ def test_fmu_two_instances_do_not_share_state(instantiate, name):
 
 
 # -- bad input --------------------------------------------------------------------------------
-def _discarded(inst, t: float) -> bool:
+def _discarded(inst, t: float, h: float = H) -> bool:
     with pytest.raises(FMICallException) as info:
-        inst.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        inst.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
     return info.value.status == DISCARD
 
 
@@ -400,3 +400,17 @@ def test_controller_fmu_library_error_is_discarded(instantiate):
     assert _discarded(inst, 10 * H)
     assert any("engine_speed_target" in m and "> 0" in m for m in inst.errors())
     assert np.array_equal(inst.run(10 * H, 20, H, signals), reference[10:])
+
+
+@pytest.mark.parametrize("model", ["HmcvtPlant", "FuzzyStartController", "PedalSource"])
+def test_fmu_step_of_a_million_seconds_returns_at_once(instantiate, model):
+    """Every doStep returns in bounded time: a step above the documented limit is refused."""
+    inst = instantiate(model).initialize()
+    if model == "PedalSource":  # no integration: any step is one evaluation
+        inst.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e6)
+        assert inst.get("pedal") == pytest.approx(0.6)
+    else:
+        assert _discarded(inst, 0.0, h=1e6)
+        limit = "numerics_max_communication_step" if model == "HmcvtPlant" else "control_max_step"
+        assert any(f"exceeds {limit} = 600.0 s" in m for m in inst.errors())
+        inst.run(0.0, 1, 600.0, input_signals(model))  # the limit itself is accepted

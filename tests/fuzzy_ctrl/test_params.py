@@ -23,6 +23,7 @@ FLAT_NAMES = {
     "control_lookup_mode",
     "control_quantization_factor",
     "control_scale_factor",
+    "control_max_step",
     "intention_pedal_filter_time_constant",
     "intention_lookup_mode",
     "reference_droop",
