@@ -108,6 +108,8 @@ _INITIAL_STATE = MappingProxyType(
         "c0_release": False,
         "c1_engage": False,
         "overlap_samples": 0,
+        "measured": False,
+        "waited": False,
         "ratio_window": (),
         "engine_window": (),
     }
@@ -198,6 +200,17 @@ class StartController:
     def reset(self) -> None:
         """Return to the initial state: sigma_cmd = 0, no sample taken."""
         self._restore(_INITIAL_STATE)
+        self._notices: list[str] = []
+
+    def drain_notices(self) -> list[str]:
+        """Return the notices since the last call (things a host should log), and forget them.
+
+        The controller emits one: when it is stepped with both engine speeds at 0 before any
+        real measurement, as a master that starts every connector at 0.0 does; it then holds
+        sigma_cmd and skips the sample instead of refusing the inputs.
+        """
+        notices, self._notices = self._notices, []
+        return notices
 
     def _restore(self, state: Mapping) -> None:
         """Take the values of ``state``, with private copies of the windows."""
@@ -270,7 +283,8 @@ class StartController:
         inputs : dict
             The inputs of :data:`PORTS`: ``pedal`` [1] within [0, 1], ``engine_speed``
             [rad/s] >= 0, ``engine_speed_target`` (the governor set point n_set) [rad/s] > 0,
-            ``speed_ratio`` [1].
+            ``speed_ratio`` [1]. Until the first real sample, both engine speeds at 0 mean
+            "no measurement yet": the step holds sigma_cmd (:meth:`drain_notices`).
 
         Raises
         ------
@@ -287,11 +301,20 @@ class StartController:
                 " (the largest step the controller takes; raise it to allow longer steps)"
             )
         pedal, n_e, n_set, ratio = PORTS.read_inputs(inputs, "controller", ControllerError)
+        if n_set == 0.0 and n_e == 0.0 and not self._s["measured"]:
+            if not self._s["waited"]:  # a master that starts its connectors at 0 (fmpy.ssp)
+                self._s["waited"] = True
+                self._notices.append(
+                    f"no measurement yet at t = {t_s!r} s (engine_speed and engine_speed_target "
+                    "are 0): sigma_cmd is held until the first real sample"
+                )
+            return
         if n_set == 0.0:
             raise ControllerError(
                 "controller input engine_speed_target must be > 0 rad/s to form the relative "
                 "speed deviation, got 0.0"
             )
+        self._s["measured"] = True
         period = self.sample_time_s
         k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
         end = (t_s + h_s) / period - _TIME_TOL

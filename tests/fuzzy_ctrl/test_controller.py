@@ -384,3 +384,19 @@ def test_controller_rejects_bad_step_and_state(ctrl):
         ctrl.set_state({"sigma_cmd": 0.5})
     with pytest.raises(ControllerError, match="ControllerParams"):
         StartController({})
+
+
+def test_controller_holds_while_no_measurement_arrived_yet(ctrl):
+    """A master that starts connectors at 0 (fmpy.ssp) gets a hold and one notice."""
+    zeros = inputs(n_e=0.0, n_set=0.0)
+    ctrl.step(0.0, T, zeros)
+    ctrl.step(T, T, zeros)
+    assert ctrl.outputs()["sigma_cmd"] == 0.0 and ctrl.outputs()["intention"] == 0.0
+    (notice,) = ctrl.drain_notices()
+    assert "no measurement yet at t = 0.0 s" in notice and ctrl.drain_notices() == []
+    ctrl.step(2 * T, T, inputs())  # the first real sample
+    assert ctrl.outputs()["sigma_cmd"] > 0.0
+    with pytest.raises(ControllerError, match="engine_speed_target must be > 0 rad/s"):
+        ctrl.step(3 * T, T, zeros)  # after a real sample zeros are refused again
+    state = ctrl.get_state()
+    assert state["measured"] and state["waited"]
