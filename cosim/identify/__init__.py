@@ -1,0 +1,47 @@
+"""System identification of the start-up from step tests (paper section 3.2).
+
+The five steps of the paper, one module each: :mod:`~cosim.identify.data` (step tests,
+CSV files), :mod:`~cosim.identify.pretreat` (offsets, trimming, resampling, low-pass),
+:mod:`~cosim.identify.structures` (the candidates), :mod:`~cosim.identify.estimate` (ARX
+start, output-error fit), :mod:`~cosim.identify.check` (fit, residuals),
+:mod:`~cosim.identify.select` (all candidates, the selection) and
+:mod:`~cosim.identify.plots` (the figure); :mod:`~cosim.identify.models` holds the
+continuous-time model. docs/identify.md describes them.
+"""
+
+from cosim.identify.check import RESID_CONFIDENCE, ResidualCheck, fit_percent, residual_check
+from cosim.identify.data import MIN_SAMPLES, StepTest, load_csv
+from cosim.identify.estimate import FitReport, arx_initial_model, fit_structure
+from cosim.identify.models import ContinuousModel, StepMetrics, step_metrics
+from cosim.identify.plots import plot_identification
+from cosim.identify.pretreat import lowpass, remove_offsets, resample, trim
+from cosim.identify.select import BIC_FORMULA, CandidateFit, IdentificationResult, identify
+from cosim.identify.structures import PAPER_STRUCTURE, Structure, candidate_structures
+
+__all__ = [
+    "BIC_FORMULA",
+    "MIN_SAMPLES",
+    "PAPER_STRUCTURE",
+    "RESID_CONFIDENCE",
+    "CandidateFit",
+    "ContinuousModel",
+    "FitReport",
+    "IdentificationResult",
+    "ResidualCheck",
+    "StepMetrics",
+    "StepTest",
+    "Structure",
+    "arx_initial_model",
+    "candidate_structures",
+    "fit_percent",
+    "fit_structure",
+    "identify",
+    "load_csv",
+    "lowpass",
+    "plot_identification",
+    "remove_offsets",
+    "resample",
+    "residual_check",
+    "step_metrics",
+    "trim",
+]
