@@ -15,7 +15,7 @@ __all__ = ["HmcvtPlant"]
 class HmcvtPlant(HmcvtSlave):
     """The HM0 (pure-hydraulic start) plant, physical or identified."""
 
-    description = "HMCVT HM0 start-up plant (physical model or identified paper eq. 9)"
+    description = "HMCVT HM0 start-up plant (physical model or identified third-order model)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.02)
     ports = Plant.ports
     extra_parameters = (MODEL_PARAMETER,)

@@ -1,4 +1,4 @@
-"""Identified model of the paper (eq. 9) and its exact zero-order-hold discretization."""
+"""Identified third-order models (paper eq. 9) and their exact zero-order-hold discretization."""
 
 import math
 
@@ -7,9 +7,9 @@ import numpy as np
 __all__ = [
     "EQ9_DENOMINATOR",
     "EQ9_GAIN",
-    "eq9_factors",
-    "eq9_state_space",
     "expm",
+    "lag_factors",
+    "lag_state_space",
     "zoh_discretize",
 ]
 
@@ -20,37 +20,66 @@ EQ9_GAIN = 0.253
 EQ9_DENOMINATOR = (0.00072, 0.01341, 0.16653, 1.0)
 
 
-def eq9_factors() -> tuple[float, float, float]:
-    """Return the factors (T, a, b) of the eq. 9 denominator.
+def lag_factors(
+    denominator: tuple[float, float, float, float], lag_time_constant_s: float
+) -> tuple[float, float, float]:
+    """Return the factors (T, a, b) of a stable third-order denominator.
 
-    den = (T s + 1)(a s^2 + b s + 1), from the roots of eq. 9.
+    den = a3 s^3 + a2 s^2 + a1 s + 1 = (T s + 1)(a s^2 + b s + 1), from its roots
+    (``numpy.roots``). A real cubic has at least one real root: T = -1/r for it. When all
+    three roots are real, r is the one nearest -1/``lag_time_constant_s`` (the plant's
+    displacement actuator), so that the first-order factor stays the actuator lag. The
+    other two roots give a and b (a complex pair p: a = 1/|p|^2, b = -2 Re(p)/|p|^2).
+
+    Parameters
+    ----------
+    denominator : tuple of 4 float
+        (a3 [s^3], a2 [s^2], a1 [s], 1), stable (all roots in the left half-plane).
+    lag_time_constant_s : float, > 0
+        Time constant of the actuator lag [s], deciding among three real roots.
 
     Returns
     -------
     tuple of float
-        Actuator lag T [s], second-order coefficients a [s^2] and b [s].
+        Lag T [s], second-order coefficients a [s^2] and b [s].
     """
-    roots = np.roots(np.asarray(EQ9_DENOMINATOR))
-    real = roots[np.argmin(np.abs(roots.imag))].real
-    pair = roots[np.argmax(roots.imag)]
-    mag2 = float(abs(pair) ** 2)
-    return -1.0 / float(real), 1.0 / mag2, -2.0 * float(pair.real) / mag2
+    roots = np.roots(np.asarray(denominator))
+    imag = np.abs(roots.imag)
+    real = np.flatnonzero(imag == np.min(imag))
+    k = int(real[np.argmin(np.abs(roots[real].real + 1.0 / lag_time_constant_s))])
+    rest = np.delete(roots, k)
+    t_lag = -1.0 / float(roots[k].real)
+    if np.any(rest.imag != 0.0):
+        pair = rest[np.argmax(rest.imag)]
+        mag2 = float(abs(pair) ** 2)
+        return t_lag, 1.0 / mag2, -2.0 * float(pair.real) / mag2
+    prod = float(rest[0].real * rest[1].real)
+    return t_lag, 1.0 / prod, -float(rest[0].real + rest[1].real) / prod
 
 
-def eq9_state_space() -> tuple[np.ndarray, np.ndarray]:
-    """Return the state-space matrices (A, B) of eq. 9.
+def lag_state_space(
+    gain: float, factors: tuple[float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return the state-space matrices (A, B) of gain / ((T s + 1)(a s^2 + b s + 1)).
 
-    States (sigma [1], eps [1], d eps/dt [1/s]), input sigma_cmd [1]. sigma follows the
-    actuator lag 1/(T s + 1); eps follows a eps'' + b eps' + eps = K sigma, so
-    eps/sigma_cmd is eq. 9.
+    States (sigma [1], eps [1], d eps/dt [1/s]), input sigma_cmd [1]: sigma follows the
+    lag 1/(T s + 1); eps follows a eps'' + b eps' + eps = gain sigma, so eps/sigma_cmd is
+    the third-order model (eq. 9 with its coefficients).
+
+    Parameters
+    ----------
+    gain : float
+        DC gain [1].
+    factors : tuple of float
+        (T [s], a [s^2], b [s]) from :func:`lag_factors`.
 
     Returns
     -------
     tuple of ndarray
         A, shape (3, 3) [1/s]; B, shape (3,) [1/s].
     """
-    t_act, a, b = eq9_factors()
-    a_mat = np.array([[-1.0 / t_act, 0.0, 0.0], [0.0, 0.0, 1.0], [EQ9_GAIN / a, -1.0 / a, -b / a]])
+    t_act, a, b = factors
+    a_mat = np.array([[-1.0 / t_act, 0.0, 0.0], [0.0, 0.0, 1.0], [gain / a, -1.0 / a, -b / a]])
     b_vec = np.array([1.0 / t_act, 0.0, 0.0])
     return a_mat, b_vec
 

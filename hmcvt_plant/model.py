@@ -32,7 +32,7 @@ MODELS = ("physical", "identified")
 MODEL_PARAMETER = Port(
     "plant_model",
     "parameter",
-    "Model: 0 physical, 1 identified eq. 9",
+    "Model: 0 physical, 1 identified (identified_* coefficients, default eq. 9)",
     kind=int,
     start=0,
     min=0,
@@ -256,9 +256,10 @@ class Plant:
 
     Two models share this interface (``reset``, ``step``, ``outputs``, ``get_state``,
     ``set_state``) and :data:`PORTS`: :class:`PhysicalPlant`, the full nonlinear model,
-    and :class:`IdentifiedPlant`, paper eq. 9 simulated exactly (ZOH). ``Plant(p)`` gives
-    a PhysicalPlant and ``Plant(p, model="identified")`` an IdentifiedPlant, as
-    ``pathlib.Path`` gives a ``PosixPath``: the model is chosen once, at construction.
+    and :class:`IdentifiedPlant`, a third-order identified model (default paper eq. 9)
+    simulated exactly (ZOH). ``Plant(p)`` gives a PhysicalPlant and
+    ``Plant(p, model="identified")`` an IdentifiedPlant, as ``pathlib.Path`` gives a
+    ``PosixPath``: the model is chosen once, at construction.
 
     Parameters
     ----------
@@ -568,19 +569,27 @@ class PhysicalPlant(Plant):
 
 
 class IdentifiedPlant(Plant):
-    """Paper eq. 9 from sigma_cmd to the speed ratio, simulated by exact ZOH steps.
+    """An identified model from sigma_cmd to the speed ratio, simulated by exact ZOH steps.
 
-    States (sigma [1], eps [1], d eps/dt [1/s]); the engine sits at the no-load governed
-    speed of the pedal (the linearisation's assumption), so pressures and torques are not
-    modelled and read 0 (the engine torque reads the accessory torque).
+    G(s) = K / (a3 s^3 + a2 s^2 + a1 s + 1), the ``identified_*`` parameters (default
+    paper eq. 9), factored as K / ((T s + 1)(a s^2 + b s + 1))
+    (:func:`hmcvt_plant.identified.lag_factors`). States (sigma [1], eps [1], d eps/dt
+    [1/s]): sigma is the state of the first-order factor (for eq. 9 the displacement
+    actuator), eps the speed ratio. The engine sits at the no-load governed speed of the
+    pedal (the linearisation's assumption), so pressures and torques are not modelled and
+    read 0 (the engine torque reads the accessory torque).
     """
 
     model = "identified"
     n_states = 3
 
     def _prepare(self) -> None:
-        self._id_a, self._id_b = identified.eq9_state_space()
-        self._id_factors = identified.eq9_factors()
+        p = self.params
+        i = p.identified
+        self._id_factors = identified.lag_factors(
+            (i.a3, i.a2, i.a1, 1.0), p.hydraulic.actuator_time_constant
+        )
+        self._id_a, self._id_b = identified.lag_state_space(i.gain, self._id_factors)
         self._zoh_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def _initial_state(self, pedal: float) -> list[float]:
@@ -606,7 +615,7 @@ class IdentifiedPlant(Plant):
         pedal = self._u[0]
         sig, eps, eps_dot = self._x
         _, a, b = self._id_factors
-        eps_ddot = (identified.EQ9_GAIN * sig - eps - b * eps_dot) / a
+        eps_ddot = (p.identified.gain * sig - eps - b * eps_dot) / a
         w_e = engine.no_load_speed(pedal, e, p.governor)
         w_o = eps * w_e
         wheel = v.wheel_radius / d.final_drive_ratio
@@ -626,7 +635,7 @@ class IdentifiedPlant(Plant):
             "vehicle_speed": wheel * w_o,
             "vehicle_acceleration": wheel * eps_dot * w_e,
             "vehicle_jerk": wheel * eps_ddot * w_e,
-            "hm0_end_speed_ratio": identified.EQ9_GAIN,
+            "hm0_end_speed_ratio": p.identified.gain,
         }
 
 

@@ -8,12 +8,14 @@ from typing import Any
 
 from hmcvt_plant import units
 from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 __all__ = [
     "DrivelineParams",
     "EngineParams",
     "GovernorParams",
     "HydraulicParams",
+    "IdentifiedParams",
     "InitialParams",
     "NumericsParams",
     "PlantParams",
@@ -219,6 +221,32 @@ class NumericsParams(_Validated):
     max_step: float = _par(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
 
 
+@dataclass(frozen=True)
+class IdentifiedParams(_Validated):
+    """Identified model G(s) = gain / (a3 s^3 + a2 s^2 + a1 s + 1) of ``plant_model`` 1.
+
+    From sigma_cmd to the speed ratio; the defaults are paper eq. 9. The denominator must
+    be stable: every coefficient positive and, by the Hurwitz criterion for a cubic with
+    constant term 1, a2 a1 > a3 (docs/plant.md section 7). ``hmcvt identify --out DIR``
+    writes these values for a user's identified model.
+    """
+
+    _group = "identified"
+    gain: float = _par(EQ9_GAIN, "1", "identified model: DC gain K (speed ratio per sigma_cmd)")
+    a3: float = _pos(EQ9_DENOMINATOR[0], "s3", "identified model: denominator coefficient of s^3")
+    a2: float = _pos(EQ9_DENOMINATOR[1], "s2", "identified model: denominator coefficient of s^2")
+    a1: float = _pos(EQ9_DENOMINATOR[2], "s", "identified model: denominator coefficient of s")
+
+    def _check(self) -> None:
+        if not self.a2 * self.a1 > self.a3:
+            raise ParameterError(
+                "identified model a3 s^3 + a2 s^2 + a1 s + 1 is unstable: the Hurwitz "
+                "criterion needs identified_a2 * identified_a1 > identified_a3, got "
+                f"identified_a2 = {self.a2!r} s^2, identified_a1 = {self.a1!r} s "
+                f"(product {self.a2 * self.a1!r} s^3), identified_a3 = {self.a3!r} s^3"
+            )
+
+
 _GROUPS = {
     "engine": EngineParams,
     "governor": GovernorParams,
@@ -227,6 +255,7 @@ _GROUPS = {
     "vehicle": VehicleParams,
     "initial": InitialParams,
     "numerics": NumericsParams,
+    "identified": IdentifiedParams,
 }
 
 
@@ -241,6 +270,7 @@ class PlantParams:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     initial: InitialParams = field(default_factory=InitialParams)
     numerics: NumericsParams = field(default_factory=NumericsParams)
+    identified: IdentifiedParams = field(default_factory=IdentifiedParams)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():

@@ -22,6 +22,8 @@ __all__ = ["CAUSALITIES", "KINDS", "UNITS", "VARIABILITIES", "Port", "Ports"]
 UNITS: dict[str, tuple[dict[str, int], tuple[tuple[str, float], ...]]] = {
     "1": ({}, ()),
     "s": ({"s": 1}, ()),
+    "s2": ({"s": 2}, ()),
+    "s3": ({"s": 3}, ()),
     "rad": ({"rad": 1}, ()),
     "rad/s": ({"rad": 1, "s": -1}, (("rpm", 30.0 / math.pi),)),
     "rad/s2": ({"rad": 1, "s": -2}, ()),

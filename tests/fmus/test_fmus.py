@@ -162,6 +162,7 @@ LIBRARY_CASES = [
     ("PedalSource", {"profile": 2}),
     ("HmcvtPlant", {}),
     ("HmcvtPlant", {"plant_model": 1}),
+    ("HmcvtPlant", {"plant_model": 1, "identified_gain": 0.3, "identified_a3": 0.002}),
     ("FuzzyStartController", {}),
     ("FuzzyStartController", {"control_lookup_mode": 1}),
     ("FuzzyStartController", {"control_lookup_mode": 2}),

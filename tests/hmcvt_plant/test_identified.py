@@ -1,4 +1,6 @@
-"""Tests of the identified eq. 9 model and the numpy-only ZOH discretization."""
+"""Tests of the identified third-order model and the numpy-only ZOH discretization."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -8,11 +10,12 @@ import scipy.signal
 from hmcvt_plant.identified import (
     EQ9_DENOMINATOR,
     EQ9_GAIN,
-    eq9_factors,
-    eq9_state_space,
     expm,
+    lag_factors,
+    lag_state_space,
     zoh_discretize,
 )
+from hmcvt_plant.params import IdentifiedParams, ParameterError, params_from_flat
 
 EQ9 = scipy.signal.TransferFunction([EQ9_GAIN], list(EQ9_DENOMINATOR))
 
@@ -27,7 +30,7 @@ def test_expm_matches_scipy(scale):
 
 @pytest.mark.parametrize("h_s", [1e-4, 0.005, 0.055, 0.5, 3.0])
 def test_zoh_discretize_matches_cont2discrete(h_s):
-    a, b = eq9_state_space()
+    a, b = lag_state_space(EQ9_GAIN, lag_factors(EQ9_DENOMINATOR, 0.1041))
     phi, gamma = zoh_discretize(a, b, h_s)
     phi_ref, gamma_ref, *_ = scipy.signal.cont2discrete(
         (a, b.reshape(3, 1), np.eye(3), np.zeros((3, 1))), h_s, method="zoh"
@@ -37,9 +40,80 @@ def test_zoh_discretize_matches_cont2discrete(h_s):
 
 
 def test_eq9_factors_reproduce_denominator():
-    t_act, a, b = eq9_factors()
+    t_act, a, b = lag_factors(EQ9_DENOMINATOR, 0.1041)
     np.testing.assert_allclose(np.polymul([t_act, 1.0], [a, b, 1.0]), EQ9_DENOMINATOR, rtol=1e-12)
     assert t_act == pytest.approx(0.1041, abs=5e-4)
+
+
+#: Stable cubics (a3, a2, a1, 1) from their roots [1/s]: three real, a faster pair, a triple root.
+CUBICS = {
+    "three real": (-3.0, -9.0, -40.0),
+    "fast pair": (-20.0, -2.0 + 30.0j, -2.0 - 30.0j),
+    "triple": (-10.0, -10.0, -10.0),
+}
+
+
+def _den(roots):
+    den = np.real(np.poly(roots))
+    return tuple(float(v) for v in den / den[-1])
+
+
+@pytest.mark.parametrize("roots", CUBICS.values(), ids=CUBICS.keys())
+def test_lag_factors_reproduce_any_stable_cubic(roots):
+    den = _den(roots)
+    t_act, a, b = lag_factors(den, 0.1041)
+    np.testing.assert_allclose(np.polymul([t_act, 1.0], [a, b, 1.0]), den, rtol=1e-7)
+    assert t_act > 0.0 and a > 0.0 and b > 0.0
+
+
+def test_lag_factors_with_three_real_roots_take_the_one_nearest_the_actuator():
+    den = _den(CUBICS["three real"])
+    assert lag_factors(den, 0.1041)[0] == pytest.approx(1.0 / 9.0)  # -9 is nearest -9.6
+    assert lag_factors(den, 0.4)[0] == pytest.approx(1.0 / 3.0)
+    assert lag_factors(den, 0.01)[0] == pytest.approx(1.0 / 40.0)
+
+
+@pytest.mark.parametrize("roots", CUBICS.values(), ids=CUBICS.keys())
+def test_identified_plant_follows_its_parameters_exactly(params, simulate, roots):
+    """Any stable cubic and gain: the ZOH steps match scipy.signal.lsim to 1e-9."""
+    a3, a2, a1, _ = _den(roots)
+    p = dataclasses.replace(params, identified=IdentifiedParams(gain=0.31, a3=a3, a2=a2, a1=a1))
+
+    def u_of_t(t):
+        return 0.2 + 0.6 * (t >= 0.1) - 0.3 * (t >= 0.7)
+
+    rec = simulate(p, lambda t: 0.5, u_of_t, 1.5, 0.005, model="identified")
+    t = np.r_[0.0, rec["time"]]
+    tf = scipy.signal.TransferFunction([0.31], [a3, a2, a1, 1.0])
+    _, y_ref, _ = scipy.signal.lsim(tf, [u_of_t(tk) for tk in t], t, interp=False)
+    np.testing.assert_allclose(rec["speed_ratio"], y_ref[1:], rtol=0, atol=1e-9)
+    assert rec["hm0_end_speed_ratio"][-1] == 0.31
+
+
+def test_identified_params_default_to_eq9_and_are_fmu_parameters():
+    i = IdentifiedParams()
+    assert (i.gain, i.a3, i.a2, i.a1) == (EQ9_GAIN, *EQ9_DENOMINATOR[:3])
+    p = params_from_flat({"identified_gain": 0.2, "identified_a1": 0.2})
+    assert p.identified.gain == 0.2 and p.identified.a1 == 0.2
+
+
+@pytest.mark.parametrize(
+    ("values", "match"),
+    [
+        (
+            {"a3": 0.01, "a2": 0.01341, "a1": 0.16653},
+            r"unstable: the Hurwitz criterion needs identified_a2 \* identified_a1 > "
+            r"identified_a3, got identified_a2 = 0.01341 s\^2, identified_a1 = 0.16653 s "
+            r"\(product 0.00223\d* s\^3\), identified_a3 = 0.01 s\^3",
+        ),
+        ({"a3": -0.00072}, r"identified_a3 .* within \(0, inf\) s3, got -0.00072"),
+        ({"a2": 0.0}, r"identified_a2 .* within \(0, inf\) s2, got 0.0"),
+        ({"gain": float("nan")}, r"identified_gain .* got nan"),
+    ],
+)
+def test_identified_params_refuse_unstable_or_bad_values(values, match):
+    with pytest.raises(ParameterError, match=match):
+        IdentifiedParams(**values)
 
 
 def test_identified_step_response_matches_scipy_step(params, simulate):

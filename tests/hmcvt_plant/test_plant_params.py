@@ -22,8 +22,9 @@ from hmcvt_plant import (
 )
 
 FMI_UNITS = {
-    "1", "s", "rad", "rad/s", "rad/s2", "Pa", "Pa.s", "m3", "m3/rad", "m3/s", "m3/(s.Pa)",
-    "N.m", "N.m.s/rad", "kg.m2", "kg", "m", "m/s", "m/s2", "m/s3", "N", "W", "J", "1/s",
+    "1", "s", "s2", "s3", "rad", "rad/s", "rad/s2", "Pa", "Pa.s", "m3", "m3/rad", "m3/s",
+    "m3/(s.Pa)", "N.m", "N.m.s/rad", "kg.m2", "kg", "m", "m/s", "m/s2", "m/s3", "N", "W", "J",
+    "1/s",
 }  # fmt: skip
 
 
