@@ -116,7 +116,7 @@ def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_set(parser: argparse.ArgumentParser) -> None:
-    """Add ``--set component.variable=value`` (simulate, export-ssp)."""
+    """Add ``--set component.variable=value`` and ``--set-file FILE`` (simulate, export-ssp)."""
     parser.add_argument(
         "--set",
         action="append",
@@ -124,12 +124,22 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
         metavar="COMPONENT.VARIABLE=VALUE",
         help="set an FMU parameter, SI units (e.g. plant.vehicle_drawbar_force=29150); repeatable",
     )
+    parser.add_argument(
+        "--set-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="read component.variable=value lines from FILE (e.g. the identified_model.txt of "
+        "`hmcvt identify --out`); --set wins over it",
+    )
 
 
-def _overrides(items: Sequence[str]) -> dict[str, str]:
-    """Return ``--set`` items as ``{"component.variable": "value"}``."""
-    found = {}
-    for item in items:
+def _overrides(args: argparse.Namespace) -> dict[str, str]:
+    """Return ``--set-file``'s, then ``--set``'s items as ``{"component.variable": "value"}``."""
+    from cosim.study import read_overrides
+
+    found = {} if args.set_file is None else read_overrides(args.set_file)
+    for item in args.set:
         key, eq, value = item.partition("=")
         if not (eq and key.strip() and value.strip()):
             raise UsageError(f"--set takes COMPONENT.VARIABLE=VALUE, got {item!r}")
@@ -219,7 +229,7 @@ def _simulate(args: argparse.Namespace) -> int:
             settings=settings,
             plots=not args.no_plots,
             as_json=args.json,
-            overrides=_overrides(args.set),
+            overrides=_overrides(args),
         )
     )
     return 0
@@ -233,7 +243,11 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     from cosim.ssp import simulate_ssp
     from cosim.study import StudySettings
 
-    for given, option in ((args.pedal is not None, "--pedal"), (bool(args.set), "--set")):
+    for given, option in (
+        (args.pedal is not None, "--pedal"),
+        (bool(args.set), "--set"),
+        (args.set_file is not None, "--set-file"),
+    ):
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
     algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
@@ -283,7 +297,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
         pedal=args.pedal,
         fmu_dir=args.fmu_dir,
         settings=settings,
-        overrides=_overrides(args.set),
+        overrides=_overrides(args),
     )
     print(path)
     return 0

@@ -42,12 +42,14 @@ __all__ = [
     "default_label",
     "export_study_ssp",
     "find_fmus",
+    "read_overrides",
     "run_start",
     "run_study",
     "scenario_system",
     "simulate_study",
     "study_report",
     "summary_rows",
+    "write_overrides",
 ]
 
 PAPER_PEDALS = (0.25, 0.5, 0.75)
@@ -202,6 +204,90 @@ def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | 
     if problems:
         raise ConfigurationError(problems)
     return checked
+
+
+def read_overrides(path: str | Path) -> dict[str, str]:
+    """Read a parameter file and check it as :func:`check_overrides` does.
+
+    One ``component.variable=value`` per line (SI units, the names of ``--set``); blank
+    lines are skipped and ``#`` starts a comment. :func:`write_overrides` writes this
+    format (``hmcvt identify --out DIR`` writes ``identified_model.txt``); the command
+    line reads it with ``--set-file FILE``.
+
+    Parameters
+    ----------
+    path : path
+        The parameter file (UTF-8 text).
+
+    Returns
+    -------
+    dict of str to str
+        ``"component.variable" -> value text``, in file order; pass it as ``overrides``.
+
+    Raises
+    ------
+    ConfigurationError
+        Naming the file, and the line where the syntax is wrong or a name repeats, then
+        every value :func:`check_overrides` refuses; also for a missing, unreadable or
+        empty file.
+    """
+    source = str(path)
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = "no such file" if isinstance(err, FileNotFoundError) else str(err)
+        raise ConfigurationError([f"parameter file {source}: cannot be read ({reason})"]) from err
+    found: dict[str, str] = {}
+    where: dict[str, int] = {}
+    problems = []
+    for number, line in enumerate(lines, start=1):
+        text = line.partition("#")[0].strip()
+        if not text:
+            continue
+        key, eq, value = (part.strip() for part in text.partition("="))
+        if not (eq and key and value):
+            problems.append(
+                f"{source}, line {number}: expected component.variable=value, got {text!r}"
+            )
+        elif key in found:
+            problems.append(f"{source}, line {number}: {key} is already set on line {where[key]}")
+        else:
+            found[key], where[key] = value, number
+    if not found and not problems:
+        problems.append(f"{source}: no component.variable=value line")
+    if problems:
+        raise ConfigurationError(problems)
+    try:
+        check_overrides(found)
+    except ConfigurationError as err:
+        raise ConfigurationError([f"{source}: {p}" for p in err.problems]) from err
+    return found
+
+
+def write_overrides(
+    path: str | Path, overrides: Mapping[str, float | int | bool], comments: Sequence[str] = ()
+) -> Path:
+    """Write a parameter file that :func:`read_overrides` reads.
+
+    Parameters
+    ----------
+    path : path
+        The file to write.
+    overrides : mapping
+        ``"component.variable" -> value`` (SI); floats are written with ``repr``, so they
+        are read back exactly.
+    comments : sequence of str
+        Lines written first, each after ``# ``.
+
+    Returns
+    -------
+    Path
+    """
+    lines = [f"# {c}" for c in comments]
+    lines += [f"{key}={value!r}" for key, value in overrides.items()]
+    out = Path(path)
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return out
 
 
 def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:

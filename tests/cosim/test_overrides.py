@@ -4,7 +4,13 @@ import pytest
 
 from cosim.cli import main
 from cosim.errors import ConfigurationError
-from cosim.study import check_overrides, default_label, scenario_system
+from cosim.study import (
+    check_overrides,
+    default_label,
+    read_overrides,
+    scenario_system,
+    write_overrides,
+)
 
 
 @pytest.mark.parametrize(
@@ -94,3 +100,103 @@ def test_cli_set_refuses_unknown_names_and_bad_values(capsys, tmp_path, argv, me
     assert main(["simulate", "--fmu-dir", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------- parameter files (--set-file)
+def test_write_then_read_overrides_round_trips_exactly(tmp_path):
+    values = {
+        "plant.plant_model": 1,
+        "plant.identified_gain": 0.1 + 0.2,
+        "plant.identified_a1": 0.2,
+    }
+    path = write_overrides(tmp_path / "model.txt", values, ["identified by a test", "SI units"])
+    text = path.read_text()
+    assert text.startswith("# identified by a test\n# SI units\nplant.plant_model=1\n")
+    got = read_overrides(path)
+    assert got == {k: repr(v) for k, v in values.items()}
+    assert check_overrides(got)["plant"]["identified_gain"] == 0.1 + 0.2  # bit for bit
+
+
+def test_read_overrides_skips_blank_lines_and_comments(tmp_path):
+    path = tmp_path / "p.txt"
+    path.write_text("\n# a comment\n plant.vehicle_mass = 7000  # kg\n\n")
+    assert read_overrides(path) == {"plant.vehicle_mass": "7000"}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("plant.vehicle_mass 7000\n", "p.txt, line 1: expected component.variable=value, got"),
+        ("\nplant.vehicle_mass=\n", "p.txt, line 2: expected component.variable=value"),
+        (
+            "plant.vehicle_mass=7000\nplant.vehicle_mass=7100\n",
+            "p.txt, line 2: plant.vehicle_mass is already set on line 1",
+        ),
+        ("# only a comment\n", "p.txt: no component.variable=value line"),
+        ("plant.vehicle_mass=-1\n", "p.txt: plant: vehicle_mass must be within (0, inf) [kg]"),
+        ("plant.vehicle_masss=1\n", "did you mean vehicle_mass"),
+        (
+            "plant.identified_a3=0.01\n",
+            "p.txt: plant: invalid parameters: identified model a3 s^3 + a2 s^2 + a1 s + 1 is "
+            "unstable: the Hurwitz criterion needs identified_a2 * identified_a1 > identified_a3",
+        ),
+    ],
+)
+def test_read_overrides_refuses_with_file_and_line(tmp_path, text, message):
+    path = tmp_path / "p.txt"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError) as info:
+        read_overrides(path)
+    assert any(message in p for p in info.value.problems), info.value.problems
+
+
+def test_read_overrides_missing_or_unreadable_file(tmp_path):
+    with pytest.raises(ConfigurationError, match=r"nope.txt: cannot be read \(no such file\)"):
+        read_overrides(tmp_path / "nope.txt")
+    (tmp_path / "bin.txt").write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(ConfigurationError, match=r"bin\.txt: cannot be read"):
+        read_overrides(tmp_path / "bin.txt")
+    with pytest.raises(ConfigurationError, match="cannot be read"):
+        read_overrides(tmp_path)  # a folder
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("plant.vehicle_mass 1\n", "p.txt, line 1: expected component.variable=value"),
+        ("plant.identified_a2=0.001\n", "needs identified_a2 * identified_a1 > identified_a3"),
+        (None, "p.txt: cannot be read (no such file)"),
+    ],
+)
+def test_cli_set_file_refusals_exit_2(capsys, tmp_path, text, message):
+    path = tmp_path / "p.txt"
+    if text is not None:
+        path.write_text(text)
+    for command in (["simulate"], ["export-ssp", "--out", str(tmp_path / "x.ssp")]):
+        assert main([*command, "--fmu-dir", str(tmp_path), "--set-file", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"hmcvt {command[0]}: error: ") and message in err, err
+        assert "Traceback" not in err and err.count("\n") == 1
+
+
+def test_cli_set_file_and_ssp_exclude_each_other(capsys, tmp_path):
+    path = tmp_path / "p.txt"
+    path.write_text("plant.vehicle_mass=7000\n")
+    argv = ["simulate", "--ssp", str(tmp_path / "a.ssp"), "--set-file", str(path)]
+    assert main(argv) == 2
+    assert "--set-file and --ssp exclude each other" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_cli_set_wins_over_set_file(built_fmus, tmp_path):
+    from cosim.ssp import read_ssp
+
+    path = write_overrides(
+        tmp_path / "p.txt", {"plant.vehicle_mass": 7000.0, "plant.vehicle_drawbar_force": 25000.0}
+    )
+    fmu_dir = next(iter(built_fmus.values())).parent
+    out = tmp_path / "s.ssp"
+    argv = ["export-ssp", "--out", str(out), "--fmu-dir", str(fmu_dir), "--set-file", str(path)]
+    assert main([*argv, "--set", "plant.vehicle_mass=7200"]) == 0
+    plant = read_ssp(out, tmp_path / "x").component("plant").parameters
+    assert plant["vehicle_mass"] == 7200.0 and plant["vehicle_drawbar_force"] == 25000.0
