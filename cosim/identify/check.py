@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -12,7 +13,14 @@ from scipy import signal, stats
 from cosim.errors import IdentificationError
 from cosim.identify.data import StepTest
 
-__all__ = ["RESID_CONFIDENCE", "ResidualCheck", "fit_percent", "pooled_fit", "residual_check"]
+__all__ = [
+    "RESID_CONFIDENCE",
+    "ResidualCheck",
+    "fit_percent",
+    "pole_error",
+    "pooled_fit",
+    "residual_check",
+]
 
 RESID_CONFIDENCE = 0.99
 """Confidence level of the residual-correlation bounds (MATLAB ``resid`` default)."""
@@ -148,3 +156,37 @@ def residual_check(
     cross = full_eu[n - 1 - lags : n + lags] / scale if scale > 0.0 else np.zeros(2 * lags + 1)
     bound = float(stats.norm.ppf(0.5 + 0.5 * RESID_CONFIDENCE)) / math.sqrt(n)
     return ResidualCheck(name, lags, auto, cross, bound)
+
+
+def pole_error(poles: Sequence[complex], reference: Sequence[complex]) -> float:
+    """Return the largest relative distance of poles from reference poles.
+
+    max_k |p_k - r_k| / |r_k| for the pairing of the poles with the reference poles
+    that makes it least (every permutation is tried).
+
+    Parameters
+    ----------
+    poles, reference : sequence of complex
+        Poles [1/s], as many of each (at most 6), reference poles non-zero.
+
+    Returns
+    -------
+    float
+        The relative error [1] (0.1 = 10 %).
+
+    Raises
+    ------
+    IdentificationError
+        For different numbers of poles or a zero reference pole.
+    """
+    p = np.asarray(poles, dtype=complex)
+    r = np.asarray(reference, dtype=complex)
+    if p.size != r.size or not 1 <= p.size <= 6 or np.any(r == 0):
+        raise IdentificationError(
+            f"pole_error needs as many poles as reference poles (1 to 6, reference non-zero), "
+            f"got {p.tolist()} and {r.tolist()}"
+        )
+    return min(
+        float(np.max(np.abs(np.asarray(perm) - r) / np.abs(r)))
+        for perm in itertools.permutations(p)
+    )

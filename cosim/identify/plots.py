@@ -6,11 +6,11 @@ from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cosim.identify.data import StepTest
+from cosim.identify.models import ContinuousModel
 from cosim.identify.select import IdentificationResult
 
 __all__ = ["plot_identification"]
@@ -21,14 +21,15 @@ def plot_identification(
     estimation: Sequence[StepTest],
     validation: Sequence[StepTest],
     path: str | PathLike,
-    reference_poles: Sequence[complex] = (),
+    reference: ContinuousModel | None = None,
     reference_label: str = "reference",
     dpi: int = 120,
 ) -> Path:
     """Write measured vs model step responses and the pole map as a PNG.
 
-    Left: every test (measured, thin) with the selected model (solid) and the paper's
-    structure (dashed). Right: poles of both models and optional reference poles.
+    Left: every test (measured, thin) with the selected model (solid), the paper's
+    structure (dashed) and the reference model's response to the same input (dotted).
+    Right: poles of the models and of the reference (circles).
 
     Parameters
     ----------
@@ -37,10 +38,10 @@ def plot_identification(
         The data passed to :func:`identify`.
     path : str or path-like
         The PNG file.
-    reference_poles : sequence of complex
-        Poles drawn for comparison [1/s], e.g. those of paper eq. 9.
+    reference : ContinuousModel or None
+        A model drawn for comparison, e.g. paper eq. 9; None: none.
     reference_label : str
-        Legend text of the reference poles.
+        Its legend text.
     dpi : int
         Resolution.
 
@@ -60,25 +61,30 @@ def plot_identification(
             (line,) = ax_t.plot(
                 test.time_s, test.y, linewidth=0.7, alpha=0.6, label=f"{test.name} ({role})"
             )
-            for cand, style in models:
+            drawn = [(cand.model, style) for cand, style in models]
+            if reference is not None:
+                drawn.append((reference, ":"))
+            for model, style in drawn:
                 ax_t.plot(
                     test.time_s,
-                    cand.model.simulate(test.time_s, test.u),
+                    model.simulate(test.time_s, test.u),
                     style,
                     color=line.get_color(),
                     linewidth=1.4,
                 )
     ax_t.set_xlabel("time [s]")
     ax_t.set_ylabel("output change from the initial value")
-    names = " (solid), ".join(c.name for c, _ in models)
-    ax_t.set_title(f"Measured (thin) and model: {names}" + (" (dashed)" if len(models) > 1 else ""))
+    names = [f"{models[0][0].name} (solid)"]
+    names += [f"{cand.name} (dashed)" for cand, _ in models[1:]]
+    names += [f"{reference_label} (dotted)"] if reference is not None else []
+    ax_t.set_title(f"Measured (thin) and model: {', '.join(names)}")
     ax_t.grid(True, alpha=0.3)
     ax_t.legend(fontsize=7)
     for (cand, _), marker in zip(models, ("x", "+"), strict=False):
         p = cand.model.poles
         ax_p.plot(p.real, p.imag, marker, markersize=9, linestyle="none", label=cand.name)
-    if len(reference_poles):
-        r = np.asarray(reference_poles, dtype=complex)
+    if reference is not None:
+        r = reference.poles
         ax_p.plot(r.real, r.imag, "o", markerfacecolor="none", markersize=9, label=reference_label)
     ax_p.axvline(0.0, color="k", linewidth=0.6)
     ax_p.axhline(0.0, color="k", linewidth=0.6)

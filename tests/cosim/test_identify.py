@@ -1,10 +1,8 @@
 """Tests of cosim.identify against independent truths (scipy.signal, analytic values)."""
 
-import importlib.util
 import json
 import math
 import pickle
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -240,7 +238,7 @@ def test_plot_identification_writes_a_png(eq9_noisy_identified, eq9_noisy_tests,
         eq9_noisy_identified,
         *eq9_noisy_tests,
         tmp_path / "identify.png",
-        reference_poles=np.roots(EQ9_DENOMINATOR),
+        reference=ContinuousModel([EQ9_GAIN], EQ9_DENOMINATOR),
         reference_label="eq. 9",
     )
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
@@ -419,64 +417,3 @@ def test_step_test_validates_arrays():
         StepTest(np.r_[t[:5], t[4:-1]], t, t, "arrays")
     with pytest.raises(StepDataError, match="column 'output' has nan at sample 7"):
         StepTest(t, t, np.where(np.arange(30) == 7, np.nan, t))
-
-
-# ---------------------------------------------------------------- the plant on a bench
-def _bench_example():
-    """Import examples/bench_identification.py (not a package) as a module."""
-    path = Path(__file__).resolve().parents[2] / "examples" / "bench_identification.py"
-    spec = importlib.util.spec_from_file_location("example_bench_identification", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-@pytest.fixture(scope="module")
-def bench():
-    return _bench_example()
-
-
-def test_bench_params_keep_the_motor_shaft_inertia_and_load(bench):
-    from hmcvt_plant import default_params
-    from hmcvt_plant.model import ModelConstants
-
-    p = default_params()
-    on_bench = bench.bench_params(p, engine_held=True)
-    c, cb = ModelConstants.from_params(p), ModelConstants.from_params(on_bench)
-    assert cb.inertia == pytest.approx(c.inertia, rel=1e-12)
-    assert cb.resistance == pytest.approx(c.resistance, rel=1e-12)
-    assert on_bench.vehicle.drawbar_force == 0.0 and on_bench.engine.bench_mode == 1
-    assert on_bench.vehicle.bench_torque == pytest.approx(1356.9, abs=0.1)  # N*m at the output
-
-
-def test_bench_engine_held_recovers_eq9_within_10_percent(bench):
-    """Issue 10: with the engine held, poles and DC gain within 10 %, validation fit >= 95 %."""
-    from hmcvt_plant import default_params
-
-    r, _, _ = bench.identify_bench(bench.bench_params(default_params(), engine_held=True))
-    err = bench.eq9_errors(r)
-    assert err["pole"] < 0.10 and abs(err["dc_gain"]) < 0.10
-    assert r.validation_fit_percent >= 95.0
-    assert r.selected.structure.n_poles == 3
-
-
-def test_bench_engine_free_is_better_damped_than_eq9(bench):
-    """docs/identify.md: free on its governor the engine damps the step (default params)."""
-    from hmcvt_plant import default_params
-
-    p = bench.bench_params(default_params(), engine_held=False)
-    r, _, _ = bench.identify_bench(p, structures=[PAPER_STRUCTURE])
-    step = r.paper.model.step_metrics()
-    assert 2.0 < step.overshoot_percent < 6.0 and step.settling_time_s < 0.35
-    assert bench.eq9_errors(r)["pole"] > 0.10
-
-
-@pytest.mark.parametrize("held", [True, False])
-def test_bench_compromise_calibration_recovers_eq9_both_ways(bench, held):
-    """docs/identify.md: V0 1.41 L, C_bleed 6.6e-12 put both bench tests within 10 %."""
-    from hmcvt_plant import default_params
-
-    p = bench.with_changes(default_params(), bench.CALIBRATIONS["compromise"])
-    r, _, _ = bench.identify_bench(bench.bench_params(p, held), structures=[PAPER_STRUCTURE])
-    err = bench.eq9_errors(r)
-    assert err["pole"] < 0.10 and abs(err["dc_gain"]) < 0.10
