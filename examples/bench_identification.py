@@ -16,13 +16,13 @@ from hmcvt_plant.units import rad_s_to_rpm
 
 CALIBRATIONS = {
     "default": {},
+    "engine-held fit (former default)": {
+        "plant.hydraulic_volume": 1.22e-3,
+        "plant.hydraulic_bleed_coefficient": 7.0e-12,
+    },
     "engine-free fit": {
         "plant.hydraulic_volume": 1.61e-3,
         "plant.hydraulic_bleed_coefficient": 5.74e-12,
-    },
-    "compromise": {
-        "plant.hydraulic_volume": 1.41e-3,
-        "plant.hydraulic_bleed_coefficient": 6.6e-12,
     },
 }
 """V0 [m^3] and C_bleed [m^3/(s Pa)] by name; {} keeps the plant's defaults."""

@@ -156,12 +156,23 @@ def test_identify_engine_held_is_the_analytic_linearisation(held):
 
 
 @pytest.mark.integration
-def test_identify_engine_free_differs_from_eq9_as_documented(free):
-    """docs/identify.md: free on its governor the engine damps the step (fits above 95 %)."""
+def test_identify_engine_free_recovers_eq9_within_10_percent(free):
+    """The default calibration (docs/identify.md 5): engine free, also within 10 % of eq. 9."""
     assert free["bench"]["engine"] == "free" and free["bench"]["engine_bench_mode"] == 0
-    paper = next(c for c in free["candidates"] if c["structure"] == "P3")
-    assert paper["step"]["overshoot_percent"] < EQ9_MODEL.step_metrics().overshoot_percent
+    assert free["eq9"]["max_pole_error"] < 0.10 and abs(free["eq9"]["dc_gain_error"]) < 0.10
     assert free["validation_fit_percent"] > 95.0
+
+
+@pytest.mark.integration
+def test_identify_engine_free_is_better_damped_than_engine_held(held, free):
+    """docs/identify.md 4: free on its governor the engine damps the step."""
+    overshoot = {
+        name: next(c for c in r["candidates"] if c["structure"] == "P3")["step"][
+            "overshoot_percent"
+        ]
+        for name, r in (("held", held[0]), ("free", free))
+    }
+    assert overshoot["free"] < EQ9_MODEL.step_metrics().overshoot_percent < overshoot["held"]
 
 
 @pytest.mark.integration
