@@ -22,7 +22,7 @@ import numpy as np
 from cosim.errors import ConfigurationError
 from cosim.identify.data import StepTest
 from cosim.master import simulate
-from cosim.system import PEDAL, PLANT, Component, Connection, Experiment, System
+from cosim.system import PEDAL, PLANT, STUDY_INSTANCES, Component, Connection, Experiment, System
 from hmcvt_plant import PlantParams, default_params, params_from_flat, params_to_flat
 from hmcvt_plant.driver import PIECEWISE_LINEAR, STEP, PedalProfile, pedal_params_to_flat
 from hmcvt_plant.driver import default_pedal_params as _default_pedal_params
@@ -159,13 +159,26 @@ class BenchConditions:
                 f"bench ramp_s + pre_s ({self.ramp_s + self.pre_s:g} s) must not exceed "
                 f"step_time_s ({self.step_time_s:g} s): the record starts after the ramp"
             )
+        for name in ("step_time_s", "pre_s", "post_s"):
+            n = getattr(self, name) / self.sample_s if not found else 0.0
+            if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                found.append(
+                    f"bench {name} ({getattr(self, name):g} s) must be a whole number of "
+                    f"samples of sample_s = {self.sample_s:g} s"
+                )
+        steps = (*self.estimation, *self.validation)
         if len(self.estimation) < 2 or len(self.validation) < 1:
             found.append(
                 "the bench needs at least two estimation steps and one validation step, got "
                 f"{len(self.estimation)} and {len(self.validation)}"
             )
-        for step in (*self.estimation, *self.validation):
-            found += step.problems()
+        for step in steps:
+            if isinstance(step, BenchStep):
+                found += step.problems()
+            else:
+                found.append(
+                    f"bench steps must be BenchStep(sigma_before, sigma_after), got {step!r}"
+                )
         if found:
             raise ConfigurationError(found)
 
@@ -329,10 +342,11 @@ def bench_system(
         )
     )
     stop = conditions.step_time_s + conditions.post_s + conditions.sample_s
+    source = STUDY_INSTANCES[PEDAL]  # the PedalSource FMU, twice
     components = (
-        Component(PEDAL, Path(fmus["PedalSource"]), pedal),
-        Component(COMMAND, Path(fmus["PedalSource"]), _command_parameters(conditions, step)),
-        Component(PLANT, Path(fmus["HmcvtPlant"]), dict(plant_parameters)),
+        Component(PEDAL, Path(fmus[source]), pedal),
+        Component(COMMAND, Path(fmus[source]), _command_parameters(conditions, step)),
+        Component(PLANT, Path(fmus[STUDY_INSTANCES[PLANT]]), dict(plant_parameters)),
     )
     connections = (
         Connection(PEDAL, _SOURCE, PLANT, _PORTS.pedal.name),

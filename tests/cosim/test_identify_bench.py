@@ -92,6 +92,8 @@ def test_bench_plant_parameters_follow_the_tractor_and_refuse_what_the_bench_set
         ({"estimation": (BenchStep(0.5, 0.6),)}, "at least two estimation steps"),
         ({"validation": (BenchStep(0.4, 0.4),)}, "sigma must change at the step"),
         ({"validation": (BenchStep(0.4, 1.5),)}, "sigma after the step must be within [0, 1]"),
+        ({"validation": ((0.4, 0.5),)}, "bench steps must be BenchStep(sigma_before, sigma_after)"),
+        ({"post_s": 0.0123}, "bench post_s (0.0123 s) must be a whole number of samples"),
     ],
 )
 def test_bench_conditions_refuse_bad_values(kwargs, message):

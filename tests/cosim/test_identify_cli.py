@@ -169,3 +169,24 @@ def test_identify_refuses_bad_usage(capsys, tmp_path, argv, message):
 def test_identify_data_needs_two_files_or_a_validation_file(capsys, eq9_files):
     argv = ["identify", "--data", str(eq9_files[0]), "--time", "t", "--input", "u", "--output", "y"]
     _bad(capsys, argv, "give at least two data files (the last one is held out for validation)")
+
+
+def test_unstable_paper_fit_gets_no_parameter_file(eq9_identified, eq9_tests, tmp_path):
+    """A paper-structure fit the plant would refuse: reported, and no parameter file."""
+    import dataclasses
+
+    from cosim.identify import ContinuousModel, Identification
+    from cosim.identify.workflow import report_text
+
+    bad = ContinuousModel([0.25], [1.0, 0.01, 0.1, 1.0])  # a2 a1 = 0.001 < a3 = 1
+    paper = dataclasses.replace(eq9_identified.paper, model=bad)
+    result = dataclasses.replace(eq9_identified, paper=paper)
+    ident = Identification(result, *eq9_tests)
+    report = ident.as_dict()
+    assert report["parameters"] is None
+    assert "cannot run in the plant's identified mode" in report["parameters_problem"]
+    assert "identified_a2 * identified_a1 > identified_a3" in report["parameters_problem"]
+    assert "no parameter file: the fitted paper structure" in report_text(report)
+    written = ident.write(tmp_path)
+    assert "parameters" not in written and not (tmp_path / "identified_model.txt").exists()
+    assert (tmp_path / "identified_model.json").is_file() and (tmp_path / "identify.png").is_file()
