@@ -121,9 +121,7 @@ def ssd_xml(system: System) -> bytes:
             bindings = ET.SubElement(el, _q("ssd:ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
             values = ET.SubElement(binding, _q("ssd:ParameterValues"))
-            pset = ET.SubElement(
-                values, _q("ssv:ParameterSet"), version="1.0", name=PARAMETER_SET
-            )
+            pset = ET.SubElement(values, _q("ssv:ParameterSet"), version="1.0", name=PARAMETER_SET)
             params = ET.SubElement(pset, _q("ssv:Parameters"))
             for name, value in comp.parameters.items():
                 if name not in variables:

@@ -8,12 +8,14 @@ from typing import Any
 
 from hmcvt_plant import units
 from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 __all__ = [
     "DrivelineParams",
     "EngineParams",
     "GovernorParams",
     "HydraulicParams",
+    "IdentifiedParams",
     "InitialParams",
     "NumericsParams",
     "PlantParams",
@@ -166,10 +168,10 @@ class HydraulicParams(_Validated):
     motor_displacement: float = _pos(units.cc_rev_to_m3_rad(75.0), "m3/rad", "motor disp. q_m")
     pump_gear_ratio: float = _pos(1.0, "1", "engine to pump speed ratio i4")
     bulk_modulus: float = _pos(1.0e9, "Pa", "effective bulk modulus beta_e")
-    volume: float = _pos(1.22e-3, "m3", "oil volume under compression V0")
+    volume: float = _pos(1.41e-3, "m3", "oil volume under compression V0")
     leakage_coefficient: float = _par(5.0e-9, "1", "laminar leakage coefficient Cs", 0.0)
     viscosity: float = _pos(0.03, "Pa.s", "oil dynamic viscosity mu")
-    bleed_coefficient: float = _par(7.0e-12, "m3/(s.Pa)", "loop damping bleed conductance", 0.0)
+    bleed_coefficient: float = _par(6.6e-12, "m3/(s.Pa)", "loop damping bleed conductance", 0.0)
     motor_torque_loss: float = _par(0.03, "1", "motor torque-loss coefficient C_f", 0.0, 1.0)
     motor_damping: float = _par(0.05, "N.m.s/rad", "motor viscous damping f_m", 0.0)
     motor_inertia: float = _par(0.025, "kg.m2", "motor rotor inertia J_m", 0.0)
@@ -228,6 +230,32 @@ class NumericsParams(_Validated):
     )
 
 
+@dataclass(frozen=True)
+class IdentifiedParams(_Validated):
+    """Identified model G(s) = gain / (a3 s^3 + a2 s^2 + a1 s + 1) of ``plant_model`` 1.
+
+    From sigma_cmd to the speed ratio; the defaults are paper eq. 9. The denominator must
+    be stable: every coefficient positive and, by the Hurwitz criterion for a cubic with
+    constant term 1, a2 a1 > a3 (docs/plant.md section 7). ``hmcvt identify --out DIR``
+    writes these values for a user's identified model.
+    """
+
+    _group = "identified"
+    gain: float = _par(EQ9_GAIN, "1", "identified model: DC gain K (speed ratio per sigma_cmd)")
+    a3: float = _pos(EQ9_DENOMINATOR[0], "s3", "identified model: denominator coefficient of s^3")
+    a2: float = _pos(EQ9_DENOMINATOR[1], "s2", "identified model: denominator coefficient of s^2")
+    a1: float = _pos(EQ9_DENOMINATOR[2], "s", "identified model: denominator coefficient of s")
+
+    def _check(self) -> None:
+        if not self.a2 * self.a1 > self.a3:
+            raise ParameterError(
+                "identified model a3 s^3 + a2 s^2 + a1 s + 1 is unstable: the Hurwitz "
+                "criterion needs identified_a2 * identified_a1 > identified_a3, got "
+                f"identified_a2 = {self.a2!r} s^2, identified_a1 = {self.a1!r} s "
+                f"(product {self.a2 * self.a1!r} s^3), identified_a3 = {self.a3!r} s^3"
+            )
+
+
 _GROUPS = {
     "engine": EngineParams,
     "governor": GovernorParams,
@@ -236,6 +264,7 @@ _GROUPS = {
     "vehicle": VehicleParams,
     "initial": InitialParams,
     "numerics": NumericsParams,
+    "identified": IdentifiedParams,
 }
 
 
@@ -250,6 +279,7 @@ class PlantParams:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     initial: InitialParams = field(default_factory=InitialParams)
     numerics: NumericsParams = field(default_factory=NumericsParams)
+    identified: IdentifiedParams = field(default_factory=IdentifiedParams)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():
