@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 SETTLING_BAND_FRAC = 0.02
-"""The speed ratio counts as settled within 2 % of its final value (PAPER.md section 8)."""
+"""The speed ratio counts as settled within 2 % of its final value (docs/paper.md section 8)."""
 
 _SIGMA_FULL = 1.0 - 1e-9  # sigma_cmd "reaches 1" (float tolerance of the clamp)
 

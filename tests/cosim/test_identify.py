@@ -109,9 +109,9 @@ def test_step_metrics_of_eq9_match_an_independent_step_response():
     outside = np.flatnonzero(np.abs(y - EQ9_GAIN) > 0.05 * EQ9_GAIN)
     m = ContinuousModel([EQ9_GAIN], EQ9_DENOMINATOR).step_metrics()
     assert m.overshoot_percent == pytest.approx(overshoot, abs=1e-3)
-    assert 11.5 < m.overshoot_percent < 11.7  # PAPER.md section 3: 11.6 %
+    assert 11.5 < m.overshoot_percent < 11.7  # docs/paper.md section 3: 11.6 %
     assert m.settling_time_s == pytest.approx(t[outside[-1]], abs=2e-4)
-    assert 0.49 < m.settling_time_s < 0.51  # PAPER.md section 3: about 0.5 s
+    assert 0.49 < m.settling_time_s < 0.51  # docs/paper.md section 3: about 0.5 s
     assert m.final_value == EQ9_GAIN
     first = ContinuousModel([1.0], [0.5, 1.0]).step_metrics()  # analytic first order
     assert first.overshoot_percent == 0.0

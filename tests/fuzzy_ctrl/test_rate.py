@@ -4,7 +4,7 @@ import pytest
 from fuzzy_ctrl import query_table
 from fuzzy_ctrl.rate import RATE_TABLE, RATE_TERMS
 
-#: Paper Table 1 transcribed from PAPER.md section 4 (rows I = VS..VB, columns E = VS..VB).
+#: Paper Table 1 transcribed from docs/paper.md section 4 (rows I = VS..VB, columns E = VS..VB).
 PAPER_TABLE_1 = """
 VS  VS  S   LS  LS  LS  M
 S   LS  LS  LS  LS  LS  M
