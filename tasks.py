@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
-Creates ``.venv`` beside this file if needed, installs the project with its test and plot extras
+Creates ``.venv`` beside this file if needed, installs the project with its test, plot and export
+extras
 (skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
 the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
-``test`` installs Debian's ``fuzzylite`` CLI where it can (root on Debian), runs ruff and
-then pytest (extra arguments go to pytest; the tests build their own FMUs).
+``test`` installs Debian's ``fuzzylite`` CLI and ``libtbb12`` (for ecos) where it can (root on
+Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build their own FMUs).
 """
 
 import hashlib
@@ -45,18 +46,32 @@ def ensure_venv() -> None:
     if STAMP.exists() and STAMP.read_text() == digest:
         return
     run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip", quiet=True)
-    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test,plot]", quiet=True)
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test,plot,export]", quiet=True)
     STAMP.write_text(digest)
 
 
-def ensure_fuzzylite_cli() -> None:
-    """Install Debian's C++ ``fuzzylite`` CLI (a cross-check in the tests) where possible."""
-    if shutil.which("fuzzylite") or not shutil.which("apt-get") or os.geteuid() != 0:
+def _debian_package_installed(name: str) -> bool:
+    done = subprocess.run(
+        ["dpkg-query", "-W", "-f=${Status}", name], capture_output=True, text=True
+    )
+    return done.returncode == 0 and "install ok installed" in done.stdout
+
+
+def ensure_debian_packages() -> None:
+    """Install Debian packages the tests use, where possible (root on Debian).
+
+    ``fuzzylite`` (the C++ CLI, a cross-check of the fuzzy engine) and ``libtbb12``
+    (needed by ecospy, the ecos-then-FMPy exit test).
+    """
+    if not shutil.which("apt-get") or os.geteuid() != 0:
+        return
+    wanted = [p for p in ("fuzzylite", "libtbb12") if not _debian_package_installed(p)]
+    if not wanted:
         return
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "fuzzylite"]):
+    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *wanted]):
         if subprocess.call(cmd, env=env, stdout=subprocess.DEVNULL) != 0:
-            print("note: could not install the fuzzylite CLI; its cross-check tests will skip")
+            print(f"note: could not install {', '.join(wanted)}; the tests that need them skip")
             return
 
 
@@ -68,7 +83,7 @@ def main(argv: list[str]) -> int:
     job, extra = argv[0], argv[1:]
     ensure_venv()
     if job == "test":
-        ensure_fuzzylite_cli()
+        ensure_debian_packages()
         run(BIN / "ruff", "check", ".")
         run(BIN / "ruff", "format", "--check", ".")
         run(BIN / "python", "-m", "pytest", "-q", *extra)

@@ -31,11 +31,17 @@ _SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
-    """Register ``hmcvt build-fmus [--out DIR] [--update-reference]``."""
+    """Register ``hmcvt build-fmus [--fmi {2,3}] [--out DIR] [--update-reference]``."""
     parser = sub.add_parser(
         "build-fmus",
         help="build HmcvtPlant, FuzzyStartController and PedalSource FMUs",
-        description="Build the three FMI 2.0 co-simulation FMUs with pythonfmu.",
+        description=(
+            "Build the three co-simulation FMUs: FMI 2.0 with pythonfmu (default) or "
+            "FMI 3.0 with pythonfmu3, from the same declarations (docs/fmus.md)."
+        ),
+    )
+    parser.add_argument(
+        "--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)"
     )
     parser.add_argument(
         "--out", type=Path, default=Path("fmus"), help="output folder (default: fmus/)"
@@ -51,7 +57,7 @@ def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
 def _build_fmus(args: argparse.Namespace) -> int:
     from fmus.build import build_all
 
-    built = build_all(args.out, update_reference=args.update_reference)
+    built = build_all(args.out, update_reference=args.update_reference, fmi=args.fmi)
     for name, path in built.items():
         print(f"{name}: {path}")
     return 0
@@ -105,13 +111,20 @@ _SUBCOMMANDS.append(_add_table)
 
 
 def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
-    """Add ``--fmu-dir`` (simulate, export-ssp)."""
+    """Add ``--fmu-dir`` and ``--fmi`` (simulate, export-ssp)."""
     parser.add_argument(
         "--fmu-dir",
         type=Path,
         default=None,
         help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/ if it holds "
         "them, else built once into the user cache)",
+    )
+    parser.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=None,
+        help="FMI version of the FMUs (default: those in --fmu-dir, else 2)",
     )
 
 
@@ -209,7 +222,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from cosim.study import StudySettings, study_report
 
     settings = StudySettings.from_options(
-        stop_time_s=args.stop_time, step_size_s=args.step, algorithm=args.algorithm
+        stop_time_s=args.stop_time,
+        step_size_s=args.step,
+        algorithm=args.algorithm,
+        fmi_version=args.fmi,
     )
     print(
         study_report(
@@ -233,7 +249,13 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     from cosim.ssp import simulate_ssp
     from cosim.study import StudySettings
 
-    for given, option in ((args.pedal is not None, "--pedal"), (bool(args.set), "--set")):
+    excluded = (
+        (args.pedal is not None, "--pedal"),
+        (bool(args.set), "--set"),
+        (args.fmi is not None, "--fmi"),
+        (args.fmu_dir is not None, "--fmu-dir"),
+    )
+    for given, option in excluded:
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
     algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
@@ -277,7 +299,9 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
 def _export_ssp(args: argparse.Namespace) -> int:
     from cosim.study import StudySettings, export_study_ssp
 
-    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    settings = StudySettings.from_options(
+        stop_time_s=args.stop_time, step_size_s=args.step, fmi_version=args.fmi
+    )
     path = export_study_ssp(
         args.out,
         pedal=args.pedal,

@@ -1,4 +1,10 @@
-"""One FMU instance of the master: typed access by variable name and the captured FMI log."""
+"""One FMU instance of the master (FMI 2.0 or 3.0): typed access by name, calls, its log.
+
+The master speaks FMI through this class only; what differs between the FMI versions
+(the fmpy class, the instantiation, the start time, the names of the typed accessors) is
+decided here once per instance, so the run loop in ``cosim/master.py`` is the same for
+both and a system may mix them.
+"""
 
 from __future__ import annotations
 
@@ -17,27 +23,45 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import ModelDescription
 
 from cosim.archive import safe_extract
 from cosim.errors import ConfigurationError, CosimStepError
 from cosim.system import TICKS_PER_SECOND
 
-__all__ = ["FmuInstance", "Variable", "base_type"]
+__all__ = ["FMI_VERSIONS", "FmuInstance", "Variable", "base_type"]
+
+FMI_VERSIONS = ("2.0", "3.0")
+"""The FMI versions (``fmiVersion``) of the co-simulation FMUs the master runs."""
 
 _LOG_LINES = 50
-_FMI2_ERROR = 3
-_FMI2_FATAL = 4
+_ERROR = 3
+_FATAL = 4
 _LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_FMI3_BASE = {"Float32": "Real", "Float64": "Real", "Boolean": "Boolean", "String": "String"}
+_FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
 
 
 def base_type(fmi_type: str) -> str:
-    """Return the FMI 2.0 base type of a variable type (an Enumeration is an Integer).
+    """Return the FMI 2.0 base type of an FMI 2.0 or 3.0 variable type.
 
-    The same names are the SSP connector and parameter types (``ssc:Real``, ...).
+    ``Real``, ``Integer``, ``Boolean``, ``String``: an Enumeration and every FMI 3.0
+    integer type is an Integer, ``Float32`` and ``Float64`` are Real. The same names are
+    the SSP 1.0 connector and parameter types (``ssc:Real``, ...), and two variables of
+    one base type can be connected across FMI versions.
     """
-    return "Integer" if fmi_type == "Enumeration" else fmi_type
+    if fmi_type == "Enumeration" or fmi_type in _FMI3_INTEGERS:
+        return "Integer"
+    return _FMI3_BASE.get(fmi_type, fmi_type)
+
+
+def _accessor(fmi_version: str, fmi_type: str) -> str:
+    """Return the fmpy accessor suffix (``getReal``, ``getFloat64``, ...) of a type."""
+    if fmi_type == "Enumeration":
+        return "Integer" if fmi_version == "2.0" else "Int64"
+    return fmi_type
 
 
 @dataclass(frozen=True)
@@ -50,14 +74,18 @@ class Variable:
     vr : int
         Value reference, read from the modelDescription (never hard-coded).
     type : {"Real", "Integer", "Boolean", "String"}
+        The base type (:func:`base_type`).
     causality : str
         FMI causality (``input``, ``output``, ``parameter``, ...).
+    accessor : str
+        Suffix of the fmpy get/set methods of its FMI type (``Real``, ``Float64``, ...).
     """
 
     name: str
     vr: int
     type: str
     causality: str
+    accessor: str
 
     def value_problem(self, value: object) -> str | None:
         """Return why ``value`` cannot be set to this variable, or None."""
@@ -75,7 +103,7 @@ class Variable:
 
 
 class FmuInstance:
-    """One FMU of the system: its variables by name, typed get/set, calls, its log.
+    """One FMU of the system (FMI 2.0 or 3.0): its variables by name, typed get/set, calls.
 
     Parameters
     ----------
@@ -91,16 +119,28 @@ class FmuInstance:
         self.md = md
         self.fmu_path = fmu_path
         self.vars = {
-            v.name: Variable(v.name, v.valueReference, base_type(v.type), v.causality)
+            v.name: Variable(
+                v.name,
+                v.valueReference,
+                base_type(v.type),
+                v.causality,
+                _accessor(md.fmiVersion, v.type),
+            )
             for v in md.modelVariables
+            if v.causality != "independent"  # FMI 3.0's time: neither set nor read
         }
         self.log: deque[str] = deque(maxlen=_LOG_LINES)
-        self.slave: FMU2Slave | None = None
-        self.fatal = False  # after fmi2Fatal no further FMI call is allowed
+        self.slave: FMU2Slave | FMU3Slave | None = None
+        self.fatal = False  # after a fatal status no further FMI call is allowed
+
+    @property
+    def fmi_version(self) -> str:
+        """Return the FMU's ``fmiVersion`` (``"2.0"`` or ``"3.0"``)."""
+        return self.md.fmiVersion
 
     @classmethod
     def open(cls, name: str, path: Path) -> FmuInstance:
-        """Read the modelDescription of an FMI 2.0 co-simulation FMU.
+        """Read the modelDescription of an FMI 2.0 or 3.0 co-simulation FMU.
 
         Raises
         ------
@@ -111,13 +151,14 @@ class FmuInstance:
             md = read_model_description(str(path))
         except Exception as err:  # fmpy raises ValidationError, zipfile.BadZipFile, KeyError...
             raise ConfigurationError(
-                [f"component {name!r}: {path} is not a valid FMI 2.0 FMU: {err}"]
+                [f"component {name!r}: {path} is not a valid FMI 2.0 or 3.0 FMU: {err}"]
             ) from err
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
+        if md.fmiVersion not in FMI_VERSIONS or md.coSimulation is None:
+            kind = "with" if md.coSimulation is not None else "without"
             raise ConfigurationError(
                 [
-                    f"component {name!r}: {path} must be an FMI 2.0 co-simulation FMU, "
-                    f"got FMI {md.fmiVersion} without CoSimulation"
+                    f"component {name!r}: {path} must be an FMI 2.0 or 3.0 co-simulation "
+                    f"FMU, got FMI {md.fmiVersion} {kind} CoSimulation"
                 ]
             )
         return cls(name, md, path)
@@ -128,35 +169,65 @@ class FmuInstance:
         Raises
         ------
         CosimStepError
-            If ``fmi2Instantiate`` fails, with the FMU's log.
+            If the instantiation fails, with the FMU's log.
         """
         unzip = safe_extract(self.fmu_path, folder)
 
-        def logger(_env, _inst, status, _category, message) -> None:
+        def record(status: int, message: bytes | None) -> None:
             label = _LABELS[status] if 0 <= status < len(_LABELS) else str(status)
             text = message.decode("utf-8", "replace") if message else ""
             self.log.append(f"[{label}] {text}")
 
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = callbacks  # keep the ctypes callbacks alive
-        slave = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=str(unzip),
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=self.name,
-        )
+        common = {
+            "unzipDirectory": str(unzip),
+            "modelIdentifier": self.md.coSimulation.modelIdentifier,
+            "instanceName": self.name,
+        }
+        if self.fmi_version == "2.0":
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(
+                lambda _env, _inst, status, _cat, message: record(status, message)
+            )
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self._callbacks = callbacks  # keep the ctypes callbacks alive
+            slave = FMU2Slave(guid=self.md.guid, **common)
+            instantiate, function = (
+                lambda: slave.instantiate(callbacks=callbacks, loggingOn=True),
+                "fmi2",
+            )
+        else:
+            slave = FMU3Slave(guid=self.md.instantiationToken, **common)
+
+            def instantiate() -> None:  # fmpy keeps its ctypes callback alive
+                slave.instantiate(
+                    loggingOn=True,
+                    logMessage=lambda _env, status, _cat, message: record(status, message),
+                )
+
+            function = "fmi3"
         try:
-            slave.instantiate(callbacks=callbacks, loggingOn=True)
+            instantiate()
         except FMICallException as err:
             raise CosimStepError(self.name, time_s, err.status, list(self.log)) from err
-        except Exception as err:  # fmpy raises a bare Exception on fmi2Instantiate
+        except Exception as err:  # fmpy raises a bare Exception when instantiation fails
             raise CosimStepError(
-                self.name, time_s, _FMI2_ERROR, [*self.log, str(err)], "fmi2Instantiate"
+                self.name, time_s, _ERROR, [*self.log, str(err)], f"{function}Instantiate"
             ) from err
         self.slave = slave
+
+    def enter_initialization(self, start_s: float) -> None:
+        """Give the FMU the start time and enter initialization mode.
+
+        FMI 2.0: ``fmi2SetupExperiment`` then ``fmi2EnterInitializationMode``; FMI 3.0:
+        ``fmi3EnterInitializationMode`` with the start time. Parameters and start values
+        set before are kept.
+        """
+        if self.fmi_version == "2.0":
+            self.slave.setupExperiment(None, start_s)
+            self.slave.enterInitializationMode()
+        else:
+            self.slave.enterInitializationMode(startTime=start_s)
 
     def call(self, time_ticks: int, fn: Callable, *args: object) -> object:
         """Call an FMI function of this instance; a failing status raises CosimStepError.
@@ -171,7 +242,7 @@ class FmuInstance:
         try:
             return fn(*args)
         except FMICallException as err:
-            self.fatal = err.status == _FMI2_FATAL
+            self.fatal = err.status == _FATAL
             raise CosimStepError(
                 self.name, time_ticks / TICKS_PER_SECOND, err.status, list(self.log), err.function
             ) from err
@@ -188,10 +259,13 @@ class FmuInstance:
         """
         by_type: dict[str, list[str]] = {}
         for name in names:
-            by_type.setdefault(self.vars[name].type, []).append(name)
+            by_type.setdefault(self.vars[name].accessor, []).append(name)
         calls = [
-            (getattr(self.slave, f"get{typ}"), [self.vars[n].vr for n in group])
-            for typ, group in by_type.items()
+            (
+                getattr(self.slave, f"get{self.vars[group[0]].accessor}"),
+                [self.vars[n].vr for n in group],
+            )
+            for group in by_type.values()
         ]
         layout = [n for group in by_type.values() for n in group]
         if len(calls) == 1:
@@ -202,15 +276,15 @@ class FmuInstance:
     def setter(self, name: str) -> Callable[[float | int | bool | str], None]:
         """Return a function setting ``name`` (converted to its FMI type)."""
         var = self.vars[name]
-        fn, cast, vrs = getattr(self.slave, f"set{var.type}"), _CAST[var.type], [var.vr]
+        fn, cast, vrs = getattr(self.slave, f"set{var.accessor}"), _CAST[var.type], [var.vr]
         return lambda value: fn(vrs, [cast(value)])
 
     def release(self) -> None:
-        """Free the instance, unless it reported fmi2Fatal (then no call is allowed).
+        """Free the instance, unless it reported a fatal error (then no call is allowed).
 
         pythonfmu 0.7.0 has already released the instance's Python objects when it
         reported the fatal error; fmi2FreeInstance would release them again and a later
-        collection crashes (docs/cosim.md).
+        collection crashes (docs/cosim.md). pythonfmu3 behaves alike.
         """
         if self.slave is not None and not self.fatal:
             self.slave.freeInstance()

@@ -1,4 +1,4 @@
-"""Fixed-step multi-rate co-simulation master over fmpy's FMU2Slave: checks and run loop."""
+"""Fixed-step multi-rate co-simulation master over fmpy (FMI 2.0 and 3.0): checks, run loop."""
 
 from __future__ import annotations
 
@@ -288,11 +288,10 @@ class Master:
         for i, inst in enumerate(insts):
             inst.load(tmp / f"{i}_{inst.name}", start / TICKS_PER_SECOND)
         for inst in insts:
-            inst.call(start, inst.slave.setupExperiment, None, start / TICKS_PER_SECOND)
             for name, value in self.system.component(inst.name).parameters.items():
                 inst.call(start, inst.setter(name), value)
         for inst in insts:
-            inst.call(start, inst.slave.enterInitializationMode)
+            inst.call(start, inst.enter_initialization, start / TICKS_PER_SECOND)
         outputs = _Outputs(self._instances, {n: self._watched(n) for n in self.order})
         links = {con: self._link(con, outputs) for con in self.system.connections}
         incoming: dict[str, list[Link]] = {n: [] for n in self.order}

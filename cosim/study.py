@@ -27,6 +27,7 @@ from cosim.system import (
     System,
     hmcvt_system,
 )
+from fmus.build import FMI_VERSIONS
 
 __all__ = [
     "CONTROLLER_PERIOD_PARAMETER",
@@ -84,11 +85,15 @@ class StudySettings:
         the controller's sample period (read from the controller FMU).
     algorithm : {"gauss-seidel", "jacobi"}
         Master algorithm (see :class:`cosim.master.Master`).
+    fmi_version : {2, 3} or None
+        FMI version of the FMUs that :func:`find_fmus` looks for; None: those of the
+        given FMU folder, whichever version, or FMI 2.0 from ``fmus/`` or the user cache.
     """
 
     stop_time_s: float = 30.0
     step_size_s: float = 0.005
     algorithm: str = "gauss-seidel"
+    fmi_version: int | None = None
 
     def __post_init__(self) -> None:
         problems = []
@@ -100,6 +105,11 @@ class StudySettings:
             problems.append(
                 f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
             )
+        if self.fmi_version is not None and (
+            isinstance(self.fmi_version, bool) or self.fmi_version not in FMI_VERSIONS
+        ):
+            versions = ", ".join(str(v) for v in FMI_VERSIONS)
+            problems.append(f"FMI version must be one of {versions}, got {self.fmi_version!r}")
         if problems:
             raise ConfigurationError(problems)
 
@@ -204,38 +214,62 @@ def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | 
     return checked
 
 
-def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:
+def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict[str, Path]:
     """Return the study's FMU files by model identifier.
 
     Parameters
     ----------
     fmu_dir : path or None
         Folder holding ``HmcvtPlant.fmu``, ``FuzzyStartController.fmu`` and
-        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds any of
-        them (then all three), else the user cache (:func:`fmus.cache.cached_fmus`),
-        built once on first use.
+        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds them
+        for FMI version `fmi` (all three), else the user cache
+        (:func:`fmus.cache.cached_fmus`), built once on first use.
+    fmi : {2, 3} or None
+        FMI version. None: FMI 2.0 when searching; any version (even mixed) in `fmu_dir`.
 
     Raises
     ------
     ConfigurationError
-        Naming every missing file and how to build it.
+        Naming every missing file and how to build it, or an FMU of another FMI version.
     """
     if fmu_dir is None:
+        wanted = 2 if fmi is None else fmi
         local = {m: Path("fmus") / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
-        if not any(p.is_file() for p in local.values()):
+        present = [p for p in local.values() if p.is_file()]
+        if not present or {_fmi_version(p) for p in present} != {wanted}:
             from fmus.cache import cached_fmus
 
-            return cached_fmus()
+            return cached_fmus(fmi=wanted)
         fmu_dir = Path("fmus")
+        fmi = wanted
     fmu_dir = Path(fmu_dir)
     found = {m: fmu_dir / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
     missing = [str(p) for p in found.values() if not p.is_file()]
+    option = "" if fmi in (None, 2) else f" --fmi {fmi}"
     if missing:
         raise ConfigurationError(
             [f"FMU not found: {p}" for p in missing]
-            + [f"build them with `hmcvt build-fmus --out {fmu_dir}`"]
+            + [f"build them with `hmcvt build-fmus{option} --out {fmu_dir}`"]
         )
+    if fmi is not None:
+        other = [
+            f"{p} is an FMI {v}.0 FMU" for p in found.values() if (v := _fmi_version(p)) != fmi
+        ]
+        if other:
+            raise ConfigurationError(
+                [*other, f"FMI {fmi}.0 FMUs: `hmcvt build-fmus{option} --out DIR`"]
+            )
     return found
+
+
+def _fmi_version(fmu: Path) -> int | None:
+    """Return the FMI major version of an FMU file (None if it is not readable as one)."""
+    from fmpy import read_model_description
+
+    try:
+        return int(read_model_description(str(fmu)).fmiVersion.split(".")[0])
+    except Exception:  # not an FMU: reported by the master with the reason
+        return None
 
 
 def _check_pedal(pedal: object) -> float:
@@ -590,7 +624,7 @@ def simulate_study(
     """
     checked, changes = check_pedals(pedals), check_overrides(overrides)
     settings = settings or StudySettings()
-    results = _run_study(find_fmus(fmu_dir), checked, settings, 1, changes)
+    results = _run_study(find_fmus(fmu_dir, settings.fmi_version), checked, settings, 1, changes)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for res in results:
@@ -679,5 +713,7 @@ def export_study_ssp(
     from cosim.ssp import write_ssp
 
     pedal, changes = _check_pedal(pedal), check_overrides(overrides)
-    system = _scenario_system(find_fmus(fmu_dir), pedal, settings or StudySettings(), changes)
+    settings = settings or StudySettings()
+    fmus = find_fmus(fmu_dir, settings.fmi_version)
+    system = _scenario_system(fmus, pedal, settings, changes)
     return write_ssp(system, out_path)

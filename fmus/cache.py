@@ -1,4 +1,4 @@
-"""The FMUs on demand: built once per version and sources into the user cache, then reused."""
+"""The FMUs on demand: built once per version, FMI version and sources into the user cache."""
 
 import importlib.metadata
 import shutil
@@ -7,7 +7,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from fmus.build import MODELS, build_all, build_digest
+from fmus.build import MODELS, build_all, build_digest, check_fmi
 
 __all__ = ["cache_dir", "cached_fmus", "source_key"]
 
@@ -21,15 +21,24 @@ def _version() -> str:
         return "0+source"
 
 
-def source_key() -> str:
-    """Return the cache key: project, Python and pythonfmu versions and the sources' hash.
+#: The package that builds the FMUs of each FMI version.
+_BUILDER = {2: "pythonfmu", 3: "pythonfmu3"}
 
-    The hash (:func:`fmus.build.build_digest`) covers everything the build puts into
-    the FMUs.
+
+def _prefix(fmi: int) -> str:
+    return f"{_PREFIX}fmi{fmi}-"
+
+
+def source_key(fmi: int = 2) -> str:
+    """Return the cache key: project, Python and builder versions and the sources' hash.
+
+    The hash (:func:`fmus.build.build_digest`) covers everything the build of FMI
+    version `fmi` puts into the FMUs.
     """
+    fmi = check_fmi(fmi)
     python = f"py{sys.version_info.major}{sys.version_info.minor}"
-    pythonfmu = importlib.metadata.version("pythonfmu")
-    return f"{_version()}-{python}-pythonfmu{pythonfmu}-{build_digest()[:12]}"
+    builder = f"{_BUILDER[fmi]}{importlib.metadata.version(_BUILDER[fmi])}"
+    return f"{_version()}-{python}-{builder}-{build_digest(fmi)[:12]}"
 
 
 def cache_dir() -> Path:
@@ -39,13 +48,15 @@ def cache_dir() -> Path:
     return platformdirs.user_cache_path("hmcvt-cosim")
 
 
-def cached_fmus(notify: Callable[[str], None] | None = None) -> dict[str, Path]:
+def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) -> dict[str, Path]:
     """Return the three FMUs from the user cache, building them first if needed.
 
-    The FMUs live in ``<cache_dir>/fmus-<source_key>/``: a build for another version or
-    other sources has another folder, so a stale cache is never used; folders of other
-    keys are removed after a build. The build goes into a temporary folder that is renamed
-    into place, so concurrent processes never see a half-built cache.
+    The FMUs of FMI version `fmi` live in ``<cache_dir>/fmus-fmi<fmi>-<source_key>/``: a
+    build for another version or other sources has another folder, so a stale cache is
+    never used; folders of other keys of the same FMI version are removed after a build
+    (and folders of the layout before FMI 3.0 variants existed, ``fmus-<key>``). The
+    build goes into a temporary folder that is renamed into place, so concurrent
+    processes never see a half-built cache.
 
     Parameters
     ----------
@@ -57,17 +68,18 @@ def cached_fmus(notify: Callable[[str], None] | None = None) -> dict[str, Path]:
     dict
         modelIdentifier -> path of the FMU.
     """
+    fmi = check_fmi(fmi)
     root = cache_dir()
-    folder = root / f"{_PREFIX}{source_key()}"
+    folder = root / f"{_prefix(fmi)}{source_key(fmi)}"
     fmus = {name: folder / f"{name}.fmu" for name in MODELS}
     if all(p.is_file() for p in fmus.values()):
         return fmus
     say = notify or (lambda line: print(line, file=sys.stderr, flush=True))
-    say(f"building the FMUs once into {folder} (reused by later runs)")
+    say(f"building the FMI {fmi}.0 FMUs once into {folder} (reused by later runs)")
     root.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
     try:
-        build_all(staging)
+        build_all(staging, fmi=fmi)
         try:
             staging.rename(folder)
         except OSError:  # another process finished the same build first
@@ -75,7 +87,8 @@ def cached_fmus(notify: Callable[[str], None] | None = None) -> dict[str, Path]:
                 raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    others = {_prefix(v) for v in _BUILDER if v != fmi}
     for old in root.glob(f"{_PREFIX}*"):
-        if old != folder:
+        if old != folder and not old.name.startswith(tuple(others)):
             shutil.rmtree(old, ignore_errors=True)
     return fmus

@@ -1,11 +1,9 @@
-"""FMI 2.0 co-simulation adapter for fuzzy_ctrl.StartController."""
+"""FMU adapter (FMI 2.0 and 3.0) for fuzzy_ctrl.StartController."""
 
 from collections.abc import Mapping
 from typing import Any
 
-from pythonfmu.default_experiment import DefaultExperiment
-
-from fmus._base import HmcvtSlave
+from fmus._core import DefaultExperiment, HmcvtModel
 from fuzzy_ctrl import (
     ControllerParams,
     StartController,
@@ -17,11 +15,11 @@ from fuzzy_ctrl import (
 __all__ = ["FuzzyStartController"]
 
 
-class FuzzyStartController(HmcvtSlave):
+class FuzzyStartController(HmcvtModel):
     """Fuzzy HM0 start controller: chooses the rate of sigma_cmd."""
 
     description = "Fuzzy start controller of the HMCVT (driving intention, engine-speed deviation)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.011)
+    experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.011)
     ports = StartController.ports
 
     def default_params(self) -> ControllerParams:

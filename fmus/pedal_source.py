@@ -1,11 +1,9 @@
-"""FMI 2.0 co-simulation adapter for hmcvt_plant.driver.PedalProfile."""
+"""FMU adapter (FMI 2.0 and 3.0) for hmcvt_plant.driver.PedalProfile."""
 
 from collections.abc import Mapping
 from typing import Any
 
-from pythonfmu.default_experiment import DefaultExperiment
-
-from fmus._base import HmcvtSlave
+from fmus._core import DefaultExperiment, HmcvtModel
 from hmcvt_plant.driver import (
     PedalParams,
     PedalProfile,
@@ -17,11 +15,11 @@ from hmcvt_plant.driver import (
 __all__ = ["PedalSource"]
 
 
-class PedalSource(HmcvtSlave):
+class PedalSource(HmcvtModel):
     """The driver: accelerator pedal opening as a step, ramp or table."""
 
     description = "Driver accelerator pedal profile (step, ramp, piecewise linear)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+    experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
     ports = PedalProfile.ports
 
     def default_params(self) -> PedalParams:

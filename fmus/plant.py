@@ -1,22 +1,20 @@
-"""FMI 2.0 co-simulation adapter for hmcvt_plant.Plant."""
+"""FMU adapter (FMI 2.0 and 3.0) for hmcvt_plant.Plant."""
 
 from collections.abc import Mapping
 from typing import Any
 
-from pythonfmu.default_experiment import DefaultExperiment
-
-from fmus._base import HmcvtSlave
+from fmus._core import DefaultExperiment, HmcvtModel
 from hmcvt_plant import MODELS, Plant, PlantParams, default_params, params_from_flat, params_to_flat
 from hmcvt_plant.model import MODEL_PARAMETER
 
 __all__ = ["HmcvtPlant"]
 
 
-class HmcvtPlant(HmcvtSlave):
+class HmcvtPlant(HmcvtModel):
     """The HM0 (pure-hydraulic start) plant, physical or identified."""
 
     description = "HMCVT HM0 start-up plant (physical model or identified paper eq. 9)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.02)
+    experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.02)
     ports = Plant.ports
     extra_parameters = (MODEL_PARAMETER,)
 

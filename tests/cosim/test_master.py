@@ -191,7 +191,7 @@ def test_master_rejects_file_that_is_not_an_fmu(tmp_path):
     bad = tmp_path / "bad.fmu"
     bad.write_text("not a zip")
     system = System("s", (Component("x", bad),), (), _exp())
-    with pytest.raises(ConfigurationError, match=r"'x'.*not a valid FMI 2\.0 FMU"):
+    with pytest.raises(ConfigurationError, match=r"'x'.*not a valid FMI 2\.0 or 3\.0 FMU"):
         Master(system)
 
 

@@ -30,8 +30,8 @@ def test_simulate_in_an_empty_folder_builds_the_fmus_once(tmp_path):
     argv = ("simulate", "--no-plots", "--json", "--stop-time", "1", "--pedal", "0.5")
     first = _hmcvt(work, cache, *argv)
     assert first.returncode == 0, first.stderr
-    assert "building the FMUs once into" in first.stderr
-    folder = cache / "hmcvt-cosim" / f"fmus-{source_key()}"
+    assert "building the FMI 2.0 FMUs once into" in first.stderr
+    folder = cache / "hmcvt-cosim" / f"fmus-fmi2-{source_key()}"
     fmus = sorted(folder.glob("*.fmu"))
     assert [p.stem for p in fmus] == sorted(MODELS)
     stamps = [p.stat().st_mtime_ns for p in fmus]
@@ -45,15 +45,19 @@ def test_simulate_in_an_empty_folder_builds_the_fmus_once(tmp_path):
 
 def test_a_stale_cache_is_rebuilt_and_removed(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    stale = cache_dir() / "fmus-0.0.1-py311-pythonfmu0.7.0-000000000000"
-    stale.mkdir(parents=True)
-    for name in MODELS:
-        (stale / f"{name}.fmu").write_bytes(b"old")
+    stale = cache_dir() / "fmus-0.0.1-py311-pythonfmu0.7.0-000000000000"  # before FMI 3
+    stale_fmi2 = cache_dir() / "fmus-fmi2-0.0.1-py311-pythonfmu0.7.0-000000000000"
+    fmi3 = cache_dir() / f"fmus-fmi3-{source_key(3)}"  # another FMI version: kept
+    for folder in (stale, stale_fmi2, fmi3):
+        folder.mkdir(parents=True)
+        for name in MODELS:
+            (folder / f"{name}.fmu").write_bytes(b"old")
     from fmus.cache import cached_fmus
 
     lines = []
     fmus = cached_fmus(notify=lines.append)
-    assert len(lines) == 1 and not stale.exists()
+    assert len(lines) == 1 and not stale.exists() and not stale_fmi2.exists()
+    assert fmi3.is_dir() and source_key(3) != source_key(2)
     assert all(
         p.stat().st_size > 10_000 and p.parent.name.endswith(source_key()) for p in fmus.values()
     )

@@ -1,4 +1,12 @@
-"""Abstract pythonfmu slave shared by the three HMCVT FMUs."""
+"""FMI-version-neutral core of the FMU adapters: variables, checks, life cycle, FMU state.
+
+An adapter (``fmus/plant.py``, ...) subclasses :class:`HmcvtModel` and names its library's
+ports, parameter dataclass and hooks; it imports no FMI library. A shell (``fmus/_fmi2.py``
+for pythonfmu, ``fmus/_fmi3.py`` for pythonfmu3) maps its FMI library's calls onto this
+core; the build composes ``class HmcvtPlant(Fmi2Shell, HmcvtPlant)`` (or the FMI 3 shell)
+in the FMU's entry module. Both variants therefore have the same variables, value
+references, checks, log messages and state.
+"""
 
 import copy
 import dataclasses
@@ -6,25 +14,25 @@ import json
 import math
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 from xml.etree.ElementTree import Element, SubElement
-
-from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
-from pythonfmu.fmi2slave import Fmi2Slave
-from pythonfmu.variables import Boolean, Integer, Real, ScalarVariable, String
 
 from hmcvt_ports import UNITS, Port, Ports
 
-__all__ = ["STATE_FORMAT", "HmcvtSlave"]
+__all__ = ["STATE_FORMAT", "DefaultExperiment", "HmcvtModel", "unit_definitions"]
 
 #: Tag of the serialized FMU state; a state with another tag is refused.
 STATE_FORMAT = "hmcvt-fmu-state/1"
 
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
-_KINDS: dict[type, type[ScalarVariable]] = {float: Real, int: Integer, bool: Boolean}
-_CAUSALITY = {c.name: c for c in Fmi2Causality}
-_VARIABILITY = {v.name: v for v in Fmi2Variability}
+
+class DefaultExperiment(NamedTuple):
+    """The default experiment of an FMU (``fmpy simulate`` without options) [s]."""
+
+    start_time: float
+    stop_time: float
+    step_size: float
 
 
 def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[str, Port]:
@@ -58,31 +66,59 @@ def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[
     return ports
 
 
-class HmcvtSlave(Fmi2Slave):
-    """Register ports and parameters; guard every FMI entry point.
+def unit_definitions(units: set[str]) -> Element:
+    """Return the ``UnitDefinitions`` element (FMI 2.0 and 3.0 share its form).
+
+    Parameters
+    ----------
+    units : set of str
+        Unit names, keys of :data:`hmcvt_ports.UNITS`.
+    """
+    node = Element("UnitDefinitions")
+    for name in sorted(units):
+        exponents, displays = UNITS[name]
+        unit = SubElement(node, "Unit", name=name)
+        SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in _BASE_UNITS if k in exponents})
+        for display, factor in displays:
+            SubElement(unit, "DisplayUnit", name=display, factor=repr(factor))
+    return node
+
+
+class HmcvtModel:
+    """Register ports and parameters; guard every FMI entry point; FMU state.
 
     A subclass names the library's port declaration (`ports`, an
-    :class:`hmcvt_ports.Ports`) and provides four hooks over one library
-    simulation object (reset/step/outputs/get_state/set_state, see
-    docs/conventions.md); the variables are registered from `ports`, the
-    parameter dataclass and `extra_parameters`, in that order. Exceptions never
-    reach the pythonfmu C++ wrapper (it would return fmi2Fatal and free the
-    Python object): an invalid value
-    is rejected and logged as fmi2Error, and `do_step` returns fmi2Discard
+    :class:`hmcvt_ports.Ports`), its `description` and `experiment`, and provides four
+    hooks over one library simulation object (reset/step/outputs/get_state/set_state,
+    see docs/conventions.md); the variables are registered from `ports`, the parameter
+    dataclass and `extra_parameters`, in that order, so their value references are
+    0, 1, 2, ... in both FMI versions. Exceptions never reach a pythonfmu C++ wrapper
+    (it would report a fatal error and free the Python object): an invalid value is
+    rejected and logged as an error, and `do_step` returns False (a discarded step)
     until every rejected variable has been set to an allowed value.
+
+    A shell calls :meth:`_init_core` after its FMI base class's ``__init__`` and
+    provides :meth:`_declare` and :meth:`_log_error`.
     """
 
     #: The inputs and outputs, declared by the library object's class.
     ports: ClassVar[Ports] = Ports()
     #: Parameters of the adapter that are not fields of the parameter dataclass.
     extra_parameters: ClassVar[tuple[Port, ...]] = ()
+    #: modelDescription description.
+    description: ClassVar[str] = ""
+    #: The default experiment.
+    experiment: ClassVar[DefaultExperiment]
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
+    def _init_core(self) -> None:
+        """Register every variable (through the shell's `_declare`) and set the start values."""
         self.start_time = 0.0
+        self.time = 0.0  # the last communication point [s]
+        self._start_known = False  # set by setup_experiment; else the first step fixes it
         self._phase = "instantiated"
         self._values: dict[str, Any] = {}
         self._ports: dict[str, Port] = {}
+        self._by_vr: dict[int, Port] = {}
         self._faults: dict[str, str] = {}
         self._sim: Any = None
         self._dirty = True
@@ -92,11 +128,22 @@ class HmcvtSlave(Fmi2Slave):
         if set(flat_ports) != set(flat):
             raise TypeError(f"flat parameter names differ from the dataclass: {sorted(flat)}")
         for port in (*self.ports, *flat_ports.values(), *self.extra_parameters):
-            self._register(port)
+            self._ports[port.name] = port
+            self._values[port.name] = port.start if port.start is not None else port.kind()
+            self._by_vr[self._declare(port)] = port
         self._flat_names = list(flat_ports)
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
 
-    # -- hooks -------------------------------------------------------------------------------
+    # -- shell hooks -------------------------------------------------------------------------
+    @abstractmethod
+    def _declare(self, port: Port) -> int:
+        """Register `port` with the FMI library; return its value reference."""
+
+    @abstractmethod
+    def _log_error(self, message: str) -> None:
+        """Queue `message` for the host's logger with error status."""
+
+    # -- model hooks -------------------------------------------------------------------------
     @abstractmethod
     def default_params(self) -> Any:
         """Return the library's default parameter dataclass."""
@@ -125,9 +172,9 @@ class HmcvtSlave(Fmi2Slave):
     def parameter_problems(self, values: Mapping[str, Any]) -> list[str]:
         """Return what the FMU would refuse of these parameter start values, in its words.
 
-        The checks are those of setting them before initialization and of
-        ``fmi2ExitInitializationMode``: each value against its declared range, then the
-        library's validation of the whole parameter set. Nothing is changed.
+        The checks are those of setting them before initialization and of leaving
+        initialization mode: each value against its declared range, then the library's
+        validation of the whole parameter set. Nothing is changed.
 
         Parameters
         ----------
@@ -156,25 +203,9 @@ class HmcvtSlave(Fmi2Slave):
                 problems.append(f"invalid parameters: {err}")
         return problems
 
-    # -- registration ------------------------------------------------------------------------
-    def _register(self, port: Port) -> None:
-        self._ports[port.name] = port
-        self._values[port.name] = port.start if port.start is not None else port.kind()
-        self.register_variable(
-            _KINDS[port.kind](
-                port.name,
-                causality=_CAUSALITY[port.causality],
-                variability=_VARIABILITY[port.variability],
-                description=f"{port.description} [{port.unit}]",
-                getter=lambda n=port.name: self._value(n),
-                setter=lambda v, n=port.name: self._set(n, v),
-            )
-        )
-
     # -- values ------------------------------------------------------------------------------
-    def _report(self, message: str, status: Fmi2Status = Fmi2Status.error) -> None:
-        # the C++ wrapper passes the message to the FMI logger as a printf format
-        self.log(f"{self.instance_name}: {message}".replace("%", "%%"), status)
+    def _report(self, message: str) -> None:
+        self._log_error(f"{self.instance_name}: {message}")
 
     def _value(self, name: str) -> Any:
         if self._dirty and self._ports[name].causality == "output":
@@ -212,68 +243,40 @@ class HmcvtSlave(Fmi2Slave):
         for port in self.ports.outputs:
             self._values[port.name] = port.kind(outputs[port.name])
 
-    def _access(self, kind: type, vrs: list[int], action: Callable[[ScalarVariable], Any]) -> list:
+    def _access(self, kind: type, label: str, vrs: list[int], action: Callable) -> list:
         result = []
         for vr in vrs:
-            var = self.vars.get(vr)
-            if not isinstance(var, kind):
-                self._report(f"valueReference {vr} is not a {kind.__name__} variable")
+            port = self._by_vr.get(vr)
+            if port is None or port.kind is not kind:
+                self._report(f"valueReference {vr} is not a {label} variable")
                 result.append(None)
                 continue
             try:
-                result.append(action(var))
-            except Exception as err:  # an escaping exception is fmi2Fatal
-                self._report(f"{var.name}: {err!r}")
+                result.append(action(port.name, vr))
+            except Exception as err:  # an escaping exception is fatal for the wrapper
+                self._report(f"{port.name}: {err!r}")
                 result.append(None)
         return result
 
-    def _get(self, kind: type, vrs: list[int], default: Any) -> list:
-        values = self._access(kind, vrs, lambda var: var.getter())
-        return [default if v is None else v for v in values]
+    def _get_values(self, kind: type, label: str, vrs: list[int], default: Any) -> list:
+        """Return the values of `vrs` (all of Python type `kind`); `default` where refused."""
+        values = self._access(kind, label, list(vrs), lambda name, _vr: self._value(name))
+        return [default if v is None else kind(v) for v in values]
 
-    def get_real(self, vrs: list[int]) -> list[float]:
-        """Return real values; an unknown reference logs an error."""
-        return [float(v) for v in self._get(Real, vrs, math.nan)]
-
-    def get_integer(self, vrs: list[int]) -> list[int]:
-        """Return integer values; an unknown reference logs an error."""
-        return [int(v) for v in self._get(Integer, vrs, 0)]
-
-    def get_boolean(self, vrs: list[int]) -> list[bool]:
-        """Return boolean values; an unknown reference logs an error."""
-        return [bool(v) for v in self._get(Boolean, vrs, False)]
-
-    def get_string(self, vrs: list[int]) -> list[str]:
-        """Return string values; an unknown reference logs an error."""
-        return [str(v) for v in self._get(String, vrs, "")]
-
-    def _put(self, kind: type, vrs: list[int], values: list) -> None:
+    def _set_values(self, kind: type, label: str, vrs: list[int], values: list) -> None:
+        """Set `vrs` to `values`; a refused value is logged and not applied."""
         pairs = dict(zip(vrs, values, strict=False))
-        self._access(kind, list(pairs), lambda var: var.setter(pairs[var.value_reference]))
-
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
-        """Set real values; a rejected value logs an error."""
-        self._put(Real, vrs, values)
-
-    def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        """Set integer values; a rejected value logs an error."""
-        self._put(Integer, vrs, values)
-
-    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        """Set boolean values; a rejected value logs an error."""
-        self._put(Boolean, vrs, values)
-
-    def set_string(self, vrs: list[int], values: list[str]) -> None:
-        """Set string values; a rejected value logs an error."""
-        self._put(String, vrs, values)
+        self._access(kind, label, list(pairs), lambda name, vr: self._set(name, pairs[vr]))
 
     # -- life cycle --------------------------------------------------------------------------
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
         """Remember the start time (the library objects start there)."""
+        self._start_known = True
         if math.isfinite(start_time):
-            self.start_time, self._dirty = float(start_time), True
+            self.start_time = self.time = float(start_time)
+            self._dirty = True
         else:
             self._faults["start_time"] = f"start time must be finite, got {start_time!r}"
             self._report(self._faults["start_time"])
@@ -287,26 +290,33 @@ class HmcvtSlave(Fmi2Slave):
         try:
             if self._dirty:
                 self._rebuild()
-        except Exception as err:  # an escaping exception is fmi2Fatal
+        except Exception as err:  # an escaping exception is fatal for the wrapper
             self._faults["parameters"] = f"cannot apply the parameters: {err!r}"
             self._report(self._faults["parameters"])
         self._phase = "step"
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """Advance the library object; False (fmi2Discard) on any problem."""
+        """Advance the library object; False (a discarded step) on any problem."""
         try:
             return self._step(current_time, step_size)
-        except Exception as err:  # an escaping exception is fmi2Fatal
+        except Exception as err:  # an escaping exception is fatal for the wrapper
             self._report(f"step from t = {current_time!r} s failed: {err!r}")
             return False
 
     def _step(self, current_time: float, step_size: float) -> bool:
         if self._phase != "step":
-            self._report("fmi2DoStep called before fmi2ExitInitializationMode")
+            self._report("doStep called before the end of initialization")
             return False
         if not (math.isfinite(current_time) and math.isfinite(step_size) and step_size > 0):
             self._report(f"step size must be finite and > 0 [s], got {step_size!r}")
             return False
+        if not self._start_known:
+            # the host gave no start time (pythonfmu3 does not forward fmi3's startTime):
+            # the first communication point is the start time
+            self._start_known = True
+            if current_time != self.start_time and not self._faults:
+                self.start_time = float(current_time)
+                self._rebuild()
         if self._faults:
             for fault in self._faults.values():
                 self._report(f"step from t = {current_time!r} s discarded: {fault}")
@@ -320,6 +330,7 @@ class HmcvtSlave(Fmi2Slave):
             self._report(f"step from t = {current_time!r} s discarded: {err}")
             return False
         self._copy_outputs()
+        self.time = current_time + step_size
         return True
 
     # -- FMU state ---------------------------------------------------------------------------
@@ -332,6 +343,8 @@ class HmcvtSlave(Fmi2Slave):
             "model": type(self).__name__,
             "phase": self._phase,
             "start_time": self.start_time,
+            "start_known": self._start_known,
+            "time": self.time,
             "values": dict(self._values),
             "faults": dict(self._faults),
             "sim": None if self._sim is None else copy.deepcopy(self._sim.get_state()),
@@ -346,13 +359,15 @@ class HmcvtSlave(Fmi2Slave):
             sim = self._make(values)
             if state["sim"] is not None:
                 sim.set_state(copy.deepcopy(state["sim"]))
-        except Exception as err:  # an escaping exception is fmi2Fatal
+            known, time = bool(state["start_known"]), float(state["time"])
+        except Exception as err:  # an escaping exception is fatal for the wrapper
             self._report(f"FMU state refused, instance unchanged: {err}")
             return
         self._sim, self._dirty = sim, False
         self._values = {n: port.kind(values[n]) for n, port in self._ports.items()}
         self._faults = dict(state["faults"])
         self._phase, self.start_time = state["phase"], state["start_time"]
+        self._start_known, self.time = known, time
 
     @classmethod
     def _fmu_state_to_bytes(cls, state: dict[str, Any]) -> bytes:
@@ -366,63 +381,27 @@ class HmcvtSlave(Fmi2Slave):
     def _fmu_state_from_bytes(cls, data: bytes) -> dict[str, Any]:
         """Deserialize a state; a corrupt one is refused by `_set_fmu_state`."""
         try:
-            state = json.loads(data.decode("utf-8"))
+            state = json.loads(bytes(data).decode("utf-8"))
         except (UnicodeDecodeError, ValueError) as err:
             return {"invalid": f"serialized state is corrupt: {err}"}
         return state if isinstance(state, dict) else {"invalid": "serialized state is corrupt"}
 
     # -- model description -------------------------------------------------------------------
-    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
-        """Return pythonfmu's modelDescription completed for `fmpy validate`."""
-        root = super().to_xml(model_options or {})
-        cs = root.find("CoSimulation")
-        cs.attrib.update(
-            needsExecutionTool="false",
-            canHandleVariableCommunicationStepSize="true",
-            canBeInstantiatedOnlyOncePerProcess="false",
-            canGetAndSetFMUstate="true",
-            canSerializeFMUstate="true",
-        )
-        root.insert(list(root).index(cs) + 1, self._unit_definitions())
-        index = {}
-        for i, sv in enumerate(root.find("ModelVariables"), 1):
-            port = self._ports[sv.get("name")]
-            index[port.name] = str(i)
-            typed = sv[0]
-            if port.kind is float:
-                typed.set("unit", port.unit)
-                if port.display_unit:
-                    typed.set("displayUnit", port.display_unit)
-                if "start" in typed.attrib:
-                    typed.set("start", repr(float(self._values[port.name])))
-            for bound in ("min", "max"):
-                value = getattr(port, bound)
-                if value is not None and port.kind in (int, float):
-                    typed.set(bound, repr(port.kind(value)))
-        structure = root.find("ModelStructure")
-        structure.clear()
-        outputs = [index[p.name] for p in self.ports.outputs]
-        known = " ".join(index[n] for n in self.parameter_names)
-        node = SubElement(structure, "Outputs")
-        for i in outputs:
-            SubElement(node, "Unknown", index=i, dependencies="")
-        node = SubElement(structure, "InitialUnknowns")
-        for i in outputs:
-            SubElement(node, "Unknown", index=i, dependencies=known)
-        return root
+    def _typed_attributes(self, port: Port) -> dict[str, str]:
+        """Return the unit, display unit, range and start attributes of a variable."""
+        attributes = {}
+        if port.kind is float:
+            attributes["unit"] = port.unit
+            if port.display_unit:
+                attributes["displayUnit"] = port.display_unit
+        for bound in ("min", "max"):
+            value = getattr(port, bound)
+            if value is not None and port.kind in (int, float):
+                attributes[bound] = repr(port.kind(value))
+        return attributes
 
-    def _unit_definitions(self) -> Element:
-        node = Element("UnitDefinitions")
-        used = sorted({p.unit for p in self._ports.values() if p.kind is float})
-        for name in used:
-            exponents, displays = UNITS[name]
-            unit = SubElement(node, "Unit", name=name)
-            SubElement(
-                unit, "BaseUnit", {k: str(exponents[k]) for k in _BASE_UNITS if k in exponents}
-            )
-            for display, factor in displays:
-                SubElement(unit, "DisplayUnit", name=display, factor=repr(factor))
-        return node
+    def _float_units(self) -> set[str]:
+        return {p.unit for p in self._ports.values() if p.kind is float}
 
 
 def _plain(value: Any) -> Any:
