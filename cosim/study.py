@@ -253,11 +253,13 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
         )
     if fmi is not None:
         other = [
-            f"{p} is an FMI {v}.0 FMU" for p in found.values() if (v := _fmi_version(p)) != fmi
+            f"{p} is not an FMI {fmi}.0 FMU ({f'FMI {v}.0' if v else 'unreadable'})"
+            for p in found.values()
+            if (v := _fmi_version(p)) != fmi
         ]
         if other:
             raise ConfigurationError(
-                [*other, f"FMI {fmi}.0 FMUs: `hmcvt build-fmus{option} --out DIR`"]
+                [*other, f"build FMI {fmi}.0 FMUs with `hmcvt build-fmus{option} --out DIR`"]
             )
     return found
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-__all__ = ["built_fmus"]
+__all__ = ["built_fmus", "built_fmus3"]
 
 _EXIT_STATUS = pytest.StashKey[int]()
 
@@ -21,6 +21,15 @@ def built_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     from fmus.build import build_all
 
     return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def built_fmus3(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Build the three FMI 3.0 FMUs once per test session; name -> path of the .fmu."""
+    pytest.importorskip("fmpy")
+    from fmus.build import build_all
+
+    return build_all(tmp_path_factory.mktemp("fmus3"), fmi=3)
 
 
 def _pythonfmu_wrapper_loaded() -> bool:

@@ -1,4 +1,4 @@
-"""Fixtures that open the built FMUs through fmpy only."""
+"""Fixtures that open the built FMUs (FMI 2.0 and 3.0) through fmpy only."""
 
 from collections.abc import Callable, Iterator, Mapping
 from ctypes import byref
@@ -9,13 +9,21 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 __all__ = ["Instance"]
 
 
+#: fmpy accessor suffix of each FMI 2.0 / 3.0 type.
+_ACCESSOR = {"Real": "Real", "Integer": "Integer", "Float64": "Float64", "Int32": "Int32"}
+
+
 class Instance:
-    """One FMU instance with a capturing FMI logger and name-based access.
+    """One FMU instance (FMI 2.0 or 3.0) with a capturing FMI logger and name-based access.
+
+    The calls that exist in both versions have the same fmpy names (``doStep``,
+    ``getFMUState`` ...); :attr:`fmi3` tells which one this is.
 
     Parameters
     ----------
@@ -31,52 +39,66 @@ class Instance:
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         self.messages: list[tuple[int, str]] = []
+        self.fmi3 = self.md.fmiVersion == "3.0"
+        common = {
+            "unzipDirectory": str(unzipped),
+            "modelIdentifier": self.md.coSimulation.modelIdentifier,
+            "instanceName": name,
+        }
+        if self.fmi3:
+            self.fmu = FMU3Slave(guid=self.md.instantiationToken, **common)
+            self.fmu.instantiate(loggingOn=True, logMessage=self._log3)
+            return
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = self._logger
         self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self.callbacks.freeMemory = defaultCallbacks.freeMemory
         addLoggerProxy(byref(self.callbacks))
-        self.fmu = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=str(unzipped),
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
+        self.fmu = FMU2Slave(guid=self.md.guid, **common)
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
 
     def _log(self, env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
         self.messages.append((status, message.decode("utf-8")))
 
-    def initialize(self, start_time: float = 0.0, **values: Any) -> "Instance":
-        """Set up, set `values`, enter and exit initialization mode."""
-        self.fmu.setupExperiment(startTime=start_time)
-        self.fmu.enterInitializationMode()
+    def _log3(self, env: Any, status: int, category: bytes, message: bytes) -> None:
+        self.messages.append((status, message.decode("utf-8")))
+
+    def initialize(self, start_time: float | None = 0.0, **values: Any) -> "Instance":
+        """Set up, set `values`, enter and exit initialization mode.
+
+        FMI 3.0: the start time goes to ``fmi3EnterInitializationMode`` (None: 0.0).
+        """
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=start_time or 0.0)
+        else:
+            self.fmu.setupExperiment(startTime=start_time)
+            self.fmu.enterInitializationMode()
         self.set(**values)
         self.fmu.exitInitializationMode()
         return self
 
+    def _accessor(self, name: str, action: str):
+        kind = self.vars[name].type
+        return getattr(self.fmu, f"{action}{_ACCESSOR.get(kind, 'Boolean')}")
+
     def set(self, **values: Any) -> None:
         """Set variables by name with the setter of their type."""
         for name, value in values.items():
-            v = self.vars[name]
-            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger}.get(v.type)
-            (setter or self.fmu.setBoolean)([v.valueReference], [value])
+            self._accessor(name, "set")([self.vars[name].valueReference], [value])
 
     def get(self, name: str) -> float:
         """Return a variable by name as a float."""
-        v = self.vars[name]
-        getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger}.get(v.type)
-        return float((getter or self.fmu.getBoolean)([v.valueReference])[0])
+        return float(self._accessor(name, "get")([self.vars[name].valueReference])[0])
 
     def record(self) -> np.ndarray:
         """Return all outputs, in modelDescription order, as floats."""
         values = {}
-        for kind, getter in (("Real", self.fmu.getReal), ("Boolean", self.fmu.getBoolean)):
+        for kind in ("Real", "Float64", "Boolean"):
             names = [n for n in self.outputs if self.vars[n].type == kind]
             if names:
                 vrs = [self.vars[n].valueReference for n in names]
-                values.update(zip(names, getter(vrs), strict=True))
+                values.update(zip(names, self._accessor(names[0], "get")(vrs), strict=True))
         return np.array([float(values[n]) for n in self.outputs])
 
     def run(
@@ -107,15 +129,31 @@ def unzipped(built_fmus: dict[str, Path]) -> dict[str, Path]:
     return {name: Path(extract(str(path))) for name, path in built_fmus.items()}
 
 
-@pytest.fixture
-def instantiate(unzipped: dict[str, Path]) -> Iterator[Callable[..., Instance]]:
-    """Return a factory of FMU instances; frees them after the test."""
+@pytest.fixture(scope="session")
+def unzipped3(built_fmus3: dict[str, Path]) -> dict[str, Path]:
+    """Extract each built FMI 3.0 FMU once per session."""
+    return {name: Path(extract(str(path))) for name, path in built_fmus3.items()}
+
+
+def _factory(folders: dict[str, Path]) -> Iterator[Callable[..., Instance]]:
     created: list[Instance] = []
 
     def make(model: str, name: str = "inst") -> Instance:
-        created.append(Instance(unzipped[model], name))
+        created.append(Instance(folders[model], name))
         return created[-1]
 
     yield make
     for inst in created:
         inst.fmu.freeInstance()
+
+
+@pytest.fixture
+def instantiate(unzipped: dict[str, Path]) -> Iterator[Callable[..., Instance]]:
+    """Return a factory of FMI 2.0 FMU instances; frees them after the test."""
+    yield from _factory(unzipped)
+
+
+@pytest.fixture
+def instantiate3(unzipped3: dict[str, Path]) -> Iterator[Callable[..., Instance]]:
+    """Return a factory of FMI 3.0 FMU instances; frees them after the test."""
+    yield from _factory(unzipped3)

@@ -1,0 +1,95 @@
+"""The study on the FMI 3.0 variants, and on a system that mixes FMI 2.0 and 3.0 FMUs.
+
+The FMI 3.0 FMUs run the same adapters over the same libraries, so the master's recording
+must be bit-identical to the FMI 2.0 study (``tests/cosim/data/study_checksums.json``).
+"""
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from study_reference import REFERENCE, checksums
+
+from cosim.cli import main
+from cosim.errors import ConfigurationError
+from cosim.master import simulate
+from cosim.ssp import read_ssp, simulate_ssp
+from cosim.study import (
+    StudySettings,
+    export_study_ssp,
+    find_fmus,
+    run_start,
+    run_study,
+    scenario_system,
+)
+from cosim.system import PLANT
+
+pytestmark = pytest.mark.integration
+
+
+def _folder(built: dict[str, Path]) -> Path:
+    folders = {Path(p).parent for p in built.values()}
+    assert len(folders) == 1
+    return folders.pop()
+
+
+def _mismatches(got: dict, pedal: str) -> list[str]:
+    reference = json.loads(REFERENCE.read_text())[pedal]
+    return [name for name, digest in reference.items() if got[pedal][name] != digest]
+
+
+def test_study_on_fmi3_fmus_is_bit_identical_to_fmi2(built_fmus3):
+    got = checksums(run_study(find_fmus(_folder(built_fmus3), fmi=3)))
+    assert {pedal: _mismatches(got, pedal) for pedal in got} == {pedal: [] for pedal in got}
+
+
+def test_mixed_fmi2_and_fmi3_system_is_bit_identical(built_fmus, built_fmus3):
+    mixed = {**built_fmus, "HmcvtPlant": built_fmus3["HmcvtPlant"]}  # only the plant FMI 3
+    assert _mismatches(checksums([run_start(mixed, 0.5)]), "0.5") == []
+
+
+def test_fmi3_jacobi_equals_fmi2_jacobi(built_fmus, built_fmus3):
+    settings = StudySettings(stop_time_s=5.0, algorithm="jacobi")
+    two = run_start(built_fmus, 0.75, settings).recording
+    three = run_start(built_fmus3, 0.75, settings).recording
+    assert two.dtype == three.dtype
+    assert all(np.array_equal(two[n], three[n]) for n in two.dtype.names)
+
+
+def test_cli_simulate_fmi3_prints_what_fmi2_prints(built_fmus, built_fmus3, tmp_path, capsys):
+    common = ["simulate", "--json", "--no-plots", "--pedal", "0.75", "--stop-time", "10"]
+    rows = []
+    for built, fmi in ((built_fmus, "2"), (built_fmus3, "3")):
+        argv = [*common, "--fmi", fmi, "--fmu-dir", str(_folder(built)), "--out", str(tmp_path)]
+        assert main(argv) == 0
+        rows.append(json.loads(capsys.readouterr().out))
+    assert rows[0] == rows[1]
+
+
+def test_fmi_version_mismatch_is_a_clear_error(built_fmus, tmp_path, capsys):
+    argv = ["simulate", "--fmi", "3", "--fmu-dir", str(_folder(built_fmus)), "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hmcvt simulate: error:") and "not an FMI 3.0 FMU (FMI 2.0)" in err
+    with pytest.raises(ConfigurationError, match="FMI version must be one of 2, 3, got 4"):
+        StudySettings(fmi_version=4)
+
+
+def test_ssp_of_fmi3_fmus_round_trips_through_our_master(built_fmus3, tmp_path):
+    settings = StudySettings(stop_time_s=3.0, fmi_version=3)
+    path = export_study_ssp(
+        tmp_path / "study3.ssp", fmu_dir=_folder(built_fmus3), settings=settings
+    )
+    with zipfile.ZipFile(path) as archive:
+        ssd = archive.read("SystemStructure.ssd").decode()
+    assert "ssc:Float64" not in ssd and "<ssc:Real" in ssd  # SSP 1.0 types
+    system = read_ssp(path, tmp_path / "unpacked")
+    assert system.experiment.stop_time_s == 3.0
+    with zipfile.ZipFile(system.component(PLANT).fmu) as fmu:
+        assert b'fmiVersion="3.0"' in fmu.read("modelDescription.xml")
+    expected = simulate(scenario_system(built_fmus3, 0.5, settings))
+    got = simulate_ssp(path)
+    assert got.dtype == expected.dtype
+    assert all(np.array_equal(got[n], expected[n]) for n in got.dtype.names)
