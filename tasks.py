@@ -5,8 +5,9 @@ Creates ``.venv`` beside this file if needed, installs the project with its test
 extras
 (skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
 the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
-``test`` installs Debian's ``fuzzylite`` CLI and ``libtbb12`` (for ecos) where it can (root on
-Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build their own FMUs).
+``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for ecos) and ``valgrind`` where it
+can (root on Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build
+their own FMUs).
 """
 
 import hashlib
@@ -60,12 +61,13 @@ def _debian_package_installed(name: str) -> bool:
 def ensure_debian_packages() -> None:
     """Install Debian packages the tests use, where possible (root on Debian).
 
-    ``fuzzylite`` (the C++ CLI, a cross-check of the fuzzy engine) and ``libtbb12``
-    (needed by ecospy, the ecos-then-FMPy exit test).
+    ``fuzzylite`` (the C++ CLI, a cross-check of the fuzzy engine), ``libtbb12`` (needed
+    by ecospy, the ecos-then-FMPy exit test) and ``valgrind`` (the exit tests).
     """
     if not shutil.which("apt-get") or os.geteuid() != 0:
         return
-    wanted = [p for p in ("fuzzylite", "libtbb12") if not _debian_package_installed(p)]
+    packages = ("fuzzylite", "libtbb12", "valgrind")
+    wanted = [p for p in packages if not _debian_package_installed(p)]
     if not wanted:
         return
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}

@@ -316,6 +316,58 @@ def _export_ssp(args: argparse.Namespace) -> int:
 _SUBCOMMANDS.append(_add_export_ssp)
 
 
+def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt export-fmu --out FILE.fmu [--pedal P] ...``."""
+    from cosim.study import EXPORT_PEDAL
+
+    parser = sub.add_parser(
+        "export-fmu",
+        help="write the study's closed loop as one FMI 2.0 FMU (FMU Container)",
+        description=(
+            "Write PedalSource -> FuzzyStartController -> HmcvtPlant as one FMI 2.0 "
+            "co-simulation FMU (fmu-manipulation-toolbox's FMU Container, sequential at the "
+            "macro step) for third-party simulators; needs hmcvt-cosim[export] "
+            "(docs/fmus.md)."
+        ),
+    )
+    parser.add_argument("--out", type=Path, required=True, help="the .fmu file to write")
+    parser.add_argument(
+        "--pedal",
+        type=float,
+        default=None,
+        help=f"start value of pedal_opening within [0, 1] (default: {EXPORT_PEDAL:g})",
+    )
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=None,
+        help="folder with the three FMI 2.0 FMUs (default: fmus/ if it holds them, else built "
+        "once into the user cache)",
+    )
+    _add_experiment(parser)
+    _add_set(parser)
+    parser.set_defaults(handler=_export_fmu)
+
+
+def _export_fmu(args: argparse.Namespace) -> int:
+    from cosim.container import export_study_fmu
+    from cosim.study import StudySettings
+
+    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    path = export_study_fmu(
+        args.out,
+        pedal=args.pedal,
+        fmu_dir=args.fmu_dir,
+        settings=settings,
+        overrides=_overrides(args.set),
+    )
+    print(path)
+    return 0
+
+
+_SUBCOMMANDS.append(_add_export_fmu)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``hmcvt`` command line; return the exit status."""
     parser = _build_parser()

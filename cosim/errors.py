@@ -7,6 +7,7 @@ __all__ = [
     "CosimError",
     "CosimStepError",
     "IdentificationError",
+    "MissingExtraError",
     "SspError",
     "StepDataError",
     "UnsafeArchiveError",
@@ -15,6 +16,10 @@ __all__ = [
 
 class CosimError(ValueError):
     """Base class of every error raised by :mod:`cosim`."""
+
+
+class MissingExtraError(CosimError):
+    """A feature needs an optional extra of hmcvt-cosim that is not installed."""
 
 
 class ConfigurationError(CosimError):

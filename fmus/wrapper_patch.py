@@ -100,9 +100,11 @@ def patched_binary(data: bytes) -> bytes | None:
 def patch_fmu(fmu: str | Path) -> list[str]:
     """Patch the Linux wrapper binaries inside `fmu` in place; return one note per binary.
 
-    A binary that is not one of the pinned originals (another pythonfmu version, or one
-    patched already) is left unchanged with a :class:`WrapperPatchWarning`.
+    A binary patched already is kept; any other binary that is not one of the pinned
+    originals (another pythonfmu version) is left unchanged with a
+    :class:`WrapperPatchWarning`.
     """
+    done = {p.patched_sha256 for p in PATCHES.values()}
     fmu, notes = Path(fmu), []
     with tempfile.TemporaryDirectory(prefix="hmcvt_patch_", dir=fmu.parent) as tmp:
         target = Path(tmp) / fmu.name
@@ -111,7 +113,9 @@ def patch_fmu(fmu: str | Path) -> list[str]:
                 data = zin.read(item)
                 if item.filename.startswith(LINUX_BINARIES) and item.filename.endswith(".so"):
                     new = patched_binary(data)
-                    if new is None:
+                    if new is None and _sha(data) in done:
+                        note = f"{fmu.name}: {item.filename} patched already"
+                    elif new is None:
                         digest = hashlib.sha256(data).hexdigest()
                         note = (
                             f"{fmu.name}: {item.filename} (sha256 {digest}) is not a pinned "

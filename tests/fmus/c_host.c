@@ -5,9 +5,9 @@
  *   inputs (stdin):  STEPS rows of one value per IN_VRS entry, set before each step
  *   NAN_VR:          Real input set to NaN after the run, or "-" for none
  * prints "call <function> <status>" for every FMI call, "log <status> <category> <message>"
- * for every logger callback and "out <vr> <value>" for the outputs after STEPS steps.
- * Ends with _exit(0) after fmi2FreeInstance: pythonfmu 0.7.0's wrapper aborts at normal
- * process exit (docs/fmus.md, "Known problem: a C host aborts at process exit").
+ * for every logger callback, "out <vr> <value>" for the outputs after STEPS steps and "freed"
+ * after fmi2FreeInstance, then returns normally from main (the C exit handlers run; the
+ * wrapper binary is patched against pythonfmu 0.7.0's double release at exit, docs/fmus.md).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -16,7 +16,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 typedef void *Comp;
 typedef unsigned int VR;
@@ -113,6 +112,5 @@ int main(int argc, char **argv) {
     printf("call fmi2Terminate %d\n", terminate(c));
     free_instance(c);
     printf("freed\n");
-    fflush(stdout);
-    _exit(0);
+    return 0;
 }

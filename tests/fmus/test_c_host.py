@@ -1,8 +1,9 @@
-"""The three built FMUs in a plain C host (tests/fmus/c_host.c), as a non-Python tool runs them.
+"""The built FMUs in plain C hosts (tests/fmus/c_host.c, c_host3.c), as a non-Python tool runs them.
 
-pythonfmu's wrapper embeds CPython without linking libpython, so the host runs with
-``LD_PRELOAD=<libpython3.11.so>`` and numpy on ``PYTHONPATH`` (docs/fmus.md, "Using the FMUs
-in a non-Python host"). The recipe is Linux-only.
+pythonfmu's and pythonfmu3's wrappers embed CPython without linking libpython, so the host
+runs with ``LD_PRELOAD=<libpython3.11.so>`` and numpy on ``PYTHONPATH`` (docs/fmus.md, "Using
+the FMUs in a non-Python host"). The recipe is Linux-only. Both hosts return normally from
+``main`` (tests/fmus/test_exit.py counts their clean exits).
 """
 
 import os
@@ -28,22 +29,24 @@ from fmus.build import MODELS  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
-SOURCE = Path(__file__).with_name("c_host.c")
+#: The C host of each FMI version.
+SOURCES = {2: Path(__file__).with_name("c_host.c"), 3: Path(__file__).with_name("c_host3.c")}
+#: The folder of the Linux binary and the FMI function prefix of each FMI version.
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 H = 0.01  # communication step [s]
 STEPS = 300
 OK, DISCARD, ERROR = 0, 2, 3
 
 
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Compile tests/fmus/c_host.c with the system C compiler; path of the executable."""
+def compile_host(fmi: int, folder: Path) -> Path:
+    """Compile the C host of FMI version `fmi` with the system C compiler; its path."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         pytest.fail("no C compiler (cc or gcc) on PATH; the C-host test needs one")
-    exe = tmp_path_factory.mktemp("c_host") / "c_host"
+    exe = folder / SOURCES[fmi].stem
     flags = ["-std=c11", "-O1", "-Wall", "-Wextra", "-Werror"]
     done = subprocess.run(
-        [compiler, *flags, "-o", str(exe), str(SOURCE), "-ldl", "-lm"],
+        [compiler, *flags, "-o", str(exe), str(SOURCES[fmi]), "-ldl", "-lm"],
         capture_output=True,
         text=True,
         timeout=60,
@@ -51,6 +54,13 @@ def c_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     assert done.returncode == 0 and not done.stderr, done.stderr
     return exe
+
+
+@pytest.fixture(scope="module")
+def c_hosts(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    """FMI version -> the compiled C host."""
+    folder = tmp_path_factory.mktemp("c_host")
+    return {fmi: compile_host(fmi, folder) for fmi in SOURCES}
 
 
 def host_environment() -> dict[str, str]:
@@ -64,13 +74,25 @@ def host_environment() -> dict[str, str]:
     return env
 
 
+def host_arguments(unzipdir: Path) -> list[str]:
+    """Return the C host's first arguments for an extracted FMU: library, resources, token."""
+    md = read_model_description(str(unzipdir))
+    model = md.coSimulation.modelIdentifier
+    if md.fmiVersion == "2.0":
+        library = unzipdir / "binaries" / PLATFORM[2] / f"{model}.so"
+        return [str(library), (unzipdir / "resources").as_uri(), md.guid]
+    library = unzipdir / "binaries" / PLATFORM[3] / f"{model}.so"
+    return [str(library), f"{unzipdir / 'resources'}/", md.instantiationToken]
+
+
 def run_host(exe: Path, unzipdir: Path, steps: int, nan_input: str | None) -> dict:
     """Run `exe` on an extracted FMU with its reference inputs; parsed report."""
     md = read_model_description(str(unzipdir))
     variables = {v.name: v for v in md.modelVariables}
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    assert all(variables[n].type == "Real" for n in inputs)
+    reals = ("Real", "Float64")
+    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type in reals]
+    assert all(variables[n].type in reals for n in inputs)
     signals = input_signals(md.modelName)
     rows = [signals(k * H) for k in range(steps)] if inputs else []
     stdin = "".join(" ".join(repr(float(row[n])) for n in inputs) + "\n" for row in rows)
@@ -78,12 +100,9 @@ def run_host(exe: Path, unzipdir: Path, steps: int, nan_input: str | None) -> di
     def vrs(names: list[str]) -> str:
         return ",".join(str(variables[n].valueReference) for n in names) or "-"
 
-    model = md.coSimulation.modelIdentifier
     args = [
         str(exe),
-        str(unzipdir / "binaries" / "linux64" / f"{model}.so"),
-        (unzipdir / "resources").as_uri(),
-        md.guid,
+        *host_arguments(unzipdir),
         repr(H),
         str(steps),
         vrs(inputs),
@@ -121,35 +140,44 @@ def run_host(exe: Path, unzipdir: Path, steps: int, nan_input: str | None) -> di
 
 
 @pytest.fixture(scope="module")
-def host_report(c_host, built_fmus, tmp_path_factory):
-    """Return model -> report of one C-host run (STEPS steps, then NaN on its first input)."""
-    reports: dict[str, dict] = {}
+def host_report(c_hosts, built_fmus, built_fmus3, tmp_path_factory):
+    """Return (model, FMI version) -> report of one C-host run (STEPS steps, then NaN input)."""
+    reports: dict[tuple[str, int], dict] = {}
+    built = {2: built_fmus, 3: built_fmus3}
 
-    def report(name: str) -> dict:
-        if name not in reports:
-            unzipdir = Path(extract(str(built_fmus[name]), str(tmp_path_factory.mktemp(name))))
+    def report(name: str, fmi: int) -> dict:
+        if (name, fmi) not in reports:
+            folder = tmp_path_factory.mktemp(f"{name}{fmi}")
+            unzipdir = Path(extract(str(built[fmi][name]), str(folder)))
             md = read_model_description(str(unzipdir))
             port = next((v.name for v in md.modelVariables if v.causality == "input"), None)
-            reports[name] = run_host(c_host, unzipdir, STEPS, port) | {"nan_input": port}
-        return reports[name]
+            run = run_host(c_hosts[fmi], unzipdir, STEPS, port)
+            reports[name, fmi] = run | {"nan_input": port}
+        return reports[name, fmi]
 
     return report
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("name", list(MODELS))
-def test_c_host_runs_fmu_like_plain_library(host_report, name):
-    report = host_report(name)
+def test_c_host_runs_fmu_like_plain_library(host_report, name, fmi):
+    report = host_report(name, fmi)
     calls = [c for c, _ in report["calls"]]
-    assert calls[:3] == [
-        "fmi2SetupExperiment",
-        "fmi2EnterInitializationMode",
-        "fmi2ExitInitializationMode",
+    f = f"fmi{fmi}"
+    setup = [f"{f}SetupExperiment"] if fmi == 2 else []
+    assert calls[: len(setup) + 2] == [
+        *setup,
+        f"{f}EnterInitializationMode",
+        f"{f}ExitInitializationMode",
     ]
-    assert calls.count("fmi2DoStep") == STEPS
-    assert calls.count("fmi2SetReal") == (0 if report["nan_input"] is None else STEPS)
-    assert calls[-1] == "fmi2Terminate" and "fmi2GetReal" in calls
-    assert all(s == OK for c, s in report["calls"] if c != "fmi2DoStep(after-nan)")
-    run_end = calls.index("fmi2GetReal") + 1
+    setter, getter = (
+        (f"{f}SetReal", f"{f}GetReal") if fmi == 2 else (f"{f}SetFloat64", f"{f}GetFloat64")
+    )
+    assert calls.count(f"{f}DoStep") == STEPS
+    assert calls.count(setter) == (0 if report["nan_input"] is None else STEPS)
+    assert calls[-1] == f"{f}Terminate" and getter in calls
+    assert all(s == OK for c, s in report["calls"] if c != f"{f}DoStep(after-nan)")
+    run_end = calls.index(getter) + 1
     assert [m for at, _, m in report["logs"] if at < run_end] == []  # nothing logged
 
     outputs = report["outputs"]
@@ -159,11 +187,13 @@ def test_c_host_runs_fmu_like_plain_library(host_report, name):
     np.testing.assert_allclose(fmu, plain, rtol=1e-12, atol=0.0)
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("name", [n for n in MODELS if input_signals(n) is not None])
-def test_c_host_nan_input_is_logged_and_step_discarded(host_report, name):
-    report = host_report(name)
+def test_c_host_nan_input_is_logged_and_step_discarded(host_report, name, fmi):
+    report = host_report(name, fmi)
     port, calls = report["nan_input"], report["calls"]
-    nan_at = calls.index(("fmi2SetReal(nan)", OK))
-    assert calls[nan_at + 1] == ("fmi2DoStep(after-nan)", DISCARD)
+    setter = "fmi2SetReal" if fmi == 2 else "fmi3SetFloat64"
+    nan_at = calls.index((f"{setter}(nan)", OK))
+    assert calls[nan_at + 1] == (f"fmi{fmi}DoStep(after-nan)", DISCARD)
     errors = [m for at, s, m in report["logs"] if s == ERROR and at == nan_at]
     assert any(port in m and "nan" in m for m in errors), report["logs"]

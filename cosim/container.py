@@ -1,0 +1,283 @@
+"""The study's closed loop as one FMI 2.0 co-simulation FMU (an FMU Container).
+
+fmu-manipulation-toolbox's FMU Container embeds the three FMUs and a C master in one FMU
+that any FMI 2.0 host (Simulink, OpenModelica, Dymola, a plain C program) runs as one
+block. The container's description is generated from the study's :class:`System`
+(:func:`container_description`): the embedded FMUs in the master's step order, stepped
+sequentially at the macro step (our Gauss-Seidel), the system's connections as links,
+its parameter values as start values, and a few parameters and the study's signals
+exposed. Needs the optional extra ``hmcvt-cosim[export]`` (docs/fmus.md).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from cosim.errors import ConfigurationError, MissingExtraError
+from cosim.instance import FmuInstance
+from cosim.master import Master
+from cosim.system import CONTROLLER, PEDAL, PLANT, System
+
+__all__ = [
+    "CONTAINER_OUTPUTS",
+    "CONTAINER_PARAMETERS",
+    "EXPORT_EXTRA",
+    "container_description",
+    "export_study_fmu",
+    "write_container",
+]
+
+EXPORT_EXTRA = "hmcvt-cosim[export]"
+"""The optional extra that installs fmu-manipulation-toolbox."""
+
+
+def _study_outputs() -> tuple[tuple[str, str], ...]:
+    from fuzzy_ctrl import StartController
+    from hmcvt_plant import Plant
+
+    plant, controller = Plant.ports, StartController.ports
+    return (
+        (PLANT, plant.engine_speed.name),
+        (PLANT, plant.output_speed.name),
+        (PLANT, plant.speed_ratio.name),
+        (CONTROLLER, controller.sigma_cmd.name),
+        (PLANT, plant.sigma.name),
+        (PLANT, plant.pressure_difference.name),
+        (PLANT, plant.vehicle_speed.name),
+        (PLANT, plant.vehicle_jerk.name),
+        (CONTROLLER, controller.start_complete.name),
+    )
+
+
+CONTAINER_OUTPUTS = _study_outputs()
+"""The container's outputs: (instance, output) of the study's signals; the container output
+has the embedded output's name."""
+
+CONTAINER_PARAMETERS: dict[str, tuple[tuple[str, str], ...]] = {
+    "pedal_opening": ((PEDAL, "step_opening"), (PEDAL, "ramp_opening"), (PLANT, "initial_pedal")),
+    "pedal_profile": ((PEDAL, "profile"),),
+    "pedal_time": ((PEDAL, "step_time"), (PEDAL, "ramp_start_time")),
+    "pedal_rise_time": ((PEDAL, "ramp_rise_time"),),
+    "drawbar_force": ((PLANT, "vehicle_drawbar_force"),),
+    "vehicle_mass": ((PLANT, "vehicle_mass"),),
+}
+"""The container's parameters: name -> the embedded (instance, parameter) values it sets.
+
+``pedal_opening`` [1] is the opening after the step or at the end of the ramp, and the
+pedal the plant starts from (as in the study); ``pedal_profile`` 0 step, 1 ramp (2, the
+table, keeps PedalSource's table); ``pedal_time`` [s] the instant of the step or start of
+the ramp; ``pedal_rise_time`` [s] the ramp's rise time; ``drawbar_force`` [N];
+``vehicle_mass`` [kg]. Each starts at the system's value of its first target."""
+
+
+def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
+    """Return the FMU Container description (fmu-manipulation-toolbox's JSON) of `system`.
+
+    Parameters
+    ----------
+    system : System
+        The study's system (:func:`cosim.study.scenario_system`) of FMI 2.0 FMUs.
+    name : str
+        File name of the container.
+
+    Returns
+    -------
+    dict
+        The JSON description: the embedded FMUs named by instance in the master's step
+        order, ``sequential`` at the macro step, links, exposed parameters and outputs,
+        and every parameter value of the system as a start value.
+
+    Raises
+    ------
+    ConfigurationError
+        If the system is inconsistent, has no component that an exposed parameter or
+        output names, or holds an FMU that is not FMI 2.0.
+    """
+    order = Master(system, record=[f"{i}.{v}" for i, v in CONTAINER_OUTPUTS]).order
+    instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
+    problems = [
+        f"component {name!r}: the FMU Container embeds FMI 2.0 FMUs, got FMI "
+        f"{inst.fmi_version} ({inst.fmu_path}); build them with `hmcvt build-fmus`"
+        for name, inst in instances.items()
+        if inst.fmi_version != "2.0"
+    ]
+    values = {c.name: dict(c.parameters) for c in system.components}
+    start = {}
+    for exposed, targets in CONTAINER_PARAMETERS.items():
+        known = [i in instances and p in instances[i].vars for i, p in targets]
+        if not all(known):
+            problems.append(f"container parameter {exposed}: {targets} are not all in the system")
+            continue
+        instance, parameter = targets[0]
+        value = values[instance].get(parameter, _start_value(instances[instance], parameter))
+        for target in targets:
+            start[target] = value
+    if problems:
+        raise ConfigurationError(problems)
+    for comp in system.components:
+        for parameter, value in comp.parameters.items():
+            start.setdefault((comp.name, parameter), value)
+    return {
+        "name": name,
+        "step_size": system.experiment.step_size_s,
+        "mt": False,
+        "profiling": False,
+        "sequential": True,
+        "auto_link": False,
+        "auto_input": False,
+        "auto_output": False,
+        "auto_parameter": False,
+        "auto_local": False,
+        "fmu": list(order),
+        "path": {c.name: Path(c.fmu).name for c in system.components},
+        "link": [
+            [c.start_component, c.start_variable, c.end_component, c.end_variable]
+            for c in system.connections
+        ],
+        "input": [
+            [exposed, instance, parameter]
+            for exposed, targets in CONTAINER_PARAMETERS.items()
+            for instance, parameter in targets
+        ],
+        "output": [[instance, output, output] for instance, output in CONTAINER_OUTPUTS],
+        "start": [[instance, parameter, value] for (instance, parameter), value in start.items()],
+    }
+
+
+def _start_value(instance: FmuInstance, name: str) -> float | int | bool:
+    """Return the start value of a variable from the modelDescription, typed."""
+    var = instance.vars[name]
+    text = next(v.start for v in instance.md.modelVariables if v.name == name)
+    if var.type == "Boolean":
+        return text in ("true", "1", True)
+    return {"Real": float, "Integer": int}[var.type](text)
+
+
+def _toolbox():
+    try:
+        from fmu_manipulation_toolbox.assembly import Assembly, AssemblyError
+        from fmu_manipulation_toolbox.container import FMUContainerError
+    except ImportError as err:
+        raise MissingExtraError(
+            f"exporting an FMU Container needs the optional extra {EXPORT_EXTRA} "
+            f"(fmu-manipulation-toolbox): pip install '{EXPORT_EXTRA}' ({err})"
+        ) from err
+    return Assembly, (AssemblyError, FMUContainerError)
+
+
+def write_container(system: System, out_path: str | Path) -> Path:
+    """Build the FMU Container of `system` into `out_path` (``.fmu``) and return it.
+
+    The embedded FMUs are copies of the system's, their wrapper binaries patched
+    (:func:`fmus.wrapper_patch.patch_fmu`); the container's DefaultExperiment is the
+    system's experiment.
+
+    Raises
+    ------
+    MissingExtraError
+        If fmu-manipulation-toolbox (``hmcvt-cosim[export]``) is not installed.
+    ConfigurationError
+        For a bad output path or system, or when the toolbox refuses the description.
+    """
+    from fmus.wrapper_patch import patch_fmu
+
+    out_path = Path(out_path)
+    if out_path.suffix != ".fmu":
+        raise ConfigurationError([f"an FMU must end in '.fmu', got {out_path.name!r}"])
+    if not out_path.parent.is_dir():
+        raise ConfigurationError([f"output folder does not exist: {out_path.parent}"])
+    assembly, toolbox_errors = _toolbox()
+    description = container_description(system, out_path.name)
+    with tempfile.TemporaryDirectory(prefix="hmcvt_container_") as tmp:
+        folder = Path(tmp)
+        for comp in system.components:
+            copy = folder / Path(comp.fmu).name
+            shutil.copyfile(comp.fmu, copy)
+            patch_fmu(copy)
+        spec = folder / "container.json"
+        spec.write_text(json.dumps(description, indent=1) + "\n")
+        log = logging.getLogger("fmu_manipulation_toolbox")
+        level = log.level
+        log.setLevel(logging.ERROR)  # its notes on unexposed outputs are expected here
+        try:
+            assembly(spec.name, fmu_directory=folder).make_fmu()
+        except toolbox_errors as err:
+            raise ConfigurationError(
+                [f"fmu-manipulation-toolbox refused the container: {err}"]
+            ) from err
+        finally:
+            log.setLevel(level)
+        built = folder / out_path.name
+        _set_default_experiment(built, system)
+        shutil.move(built, out_path)
+    return out_path
+
+
+def _set_default_experiment(fmu: Path, system: System) -> None:
+    """Replace the container's DefaultExperiment (the toolbox copies the first FMU's)."""
+    exp = system.experiment
+    with zipfile.ZipFile(fmu) as archive:
+        items = {item.filename: archive.read(item) for item in archive.infolist()}
+    root = ET.fromstring(items["modelDescription.xml"])
+    default = root.find("DefaultExperiment")
+    if default is None:
+        default = ET.SubElement(root, "DefaultExperiment")
+    default.attrib = {
+        "startTime": repr(float(exp.start_time_s)),
+        "stopTime": repr(float(exp.stop_time_s)),
+        "stepSize": repr(float(exp.step_size_s)),
+    }
+    items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in items.items():
+            archive.writestr(name, data)
+
+
+def export_study_fmu(
+    out_path: str | Path,
+    *,
+    pedal: float | None = None,
+    fmu_dir: str | Path | None = None,
+    settings=None,
+    overrides: Mapping[str, float | int | bool | str] | None = None,
+) -> Path:
+    """Write the study's closed loop for one pedal opening as one FMU Container.
+
+    Parameters
+    ----------
+    out_path : path
+        The ``.fmu`` file (e.g. ``HmcvtStart.fmu``).
+    pedal : float within [0, 1] or None
+        Start value of the container parameter ``pedal_opening``; None:
+        :data:`cosim.study.EXPORT_PEDAL`.
+    fmu_dir : path or None
+        Folder holding the three FMI 2.0 FMUs; None: see :func:`cosim.study.find_fmus`.
+    settings : cosim.study.StudySettings or None
+        Stop time and macro step (the container's step and DefaultExperiment).
+    overrides : mapping or None
+        FMU parameter values by ``"component.variable"`` (:func:`cosim.study.check_overrides`).
+
+    Returns
+    -------
+    Path
+    """
+    from cosim.study import EXPORT_PEDAL, StudySettings, find_fmus, scenario_system
+
+    _toolbox()  # fail early, before any FMU is built
+    settings = settings or StudySettings()
+    if settings.fmi_version not in (None, 2):
+        raise ConfigurationError(
+            ["the FMU Container embeds FMI 2.0 FMUs (its boolean outputs are FMI 2.0 ones)"]
+        )
+    fmus = find_fmus(fmu_dir, 2)
+    system = scenario_system(
+        fmus, EXPORT_PEDAL if pedal is None else pedal, settings, overrides=overrides
+    )
+    return write_container(system, out_path)
