@@ -1,10 +1,9 @@
 #!/usr/bin/env python3
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
-Creates ``.venv`` beside this file if needed, installs the project with its test, plot and export
-extras
-(skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
-the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
+Creates ``.venv`` beside this file if needed, installs the project with its test, plot and
+export extras (skipped when ``pyproject.toml`` is unchanged since the last install) and runs
+the job in the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
 ``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for ecos) and ``valgrind`` where it
 can (root on Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build
 their own FMUs).

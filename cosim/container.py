@@ -18,6 +18,7 @@ import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import NamedTuple
 from xml.etree import ElementTree as ET
 
 from cosim.errors import ConfigurationError, MissingExtraError
@@ -29,6 +30,7 @@ __all__ = [
     "CONTAINER_OUTPUTS",
     "CONTAINER_PARAMETERS",
     "EXPORT_EXTRA",
+    "ContainerParameter",
     "container_description",
     "export_study_fmu",
     "write_container",
@@ -60,21 +62,45 @@ CONTAINER_OUTPUTS = _study_outputs()
 """The container's outputs: (instance, output) of the study's signals; the container output
 has the embedded output's name."""
 
-CONTAINER_PARAMETERS: dict[str, tuple[tuple[str, str], ...]] = {
-    "pedal_opening": ((PEDAL, "step_opening"), (PEDAL, "ramp_opening"), (PLANT, "initial_pedal")),
-    "pedal_profile": ((PEDAL, "profile"),),
-    "pedal_time": ((PEDAL, "step_time"), (PEDAL, "ramp_start_time")),
-    "pedal_rise_time": ((PEDAL, "ramp_rise_time"),),
-    "drawbar_force": ((PLANT, "vehicle_drawbar_force"),),
-    "vehicle_mass": ((PLANT, "vehicle_mass"),),
-}
-"""The container's parameters: name -> the embedded (instance, parameter) values it sets.
 
-``pedal_opening`` [1] is the opening after the step or at the end of the ramp, and the
-pedal the plant starts from (as in the study); ``pedal_profile`` 0 step, 1 ramp (2, the
-table, keeps PedalSource's table); ``pedal_time`` [s] the instant of the step or start of
-the ramp; ``pedal_rise_time`` [s] the ramp's rise time; ``drawbar_force`` [N];
-``vehicle_mass`` [kg]. Each starts at the system's value of its first target."""
+class ContainerParameter(NamedTuple):
+    """A parameter of the container: the embedded parameters it sets, and its meaning.
+
+    Parameters
+    ----------
+    targets : tuple of (str, str)
+        The embedded (instance, parameter) values it sets; it starts at the system's value
+        of the first, which all of them then take.
+    description : str
+        Meaning, ending in the SI unit in brackets (the container's modelDescription).
+    """
+
+    targets: tuple[tuple[str, str], ...]
+    description: str
+
+
+CONTAINER_PARAMETERS: dict[str, ContainerParameter] = {
+    "pedal_opening": ContainerParameter(
+        ((PEDAL, "step_opening"), (PEDAL, "ramp_opening"), (PLANT, "initial_pedal")),
+        "Pedal opening after the step or at the end of the ramp; the plant starts at the "
+        "governed engine speed of this opening [1]",
+    ),
+    "pedal_profile": ContainerParameter(
+        ((PEDAL, "profile"),), "Pedal profile: 0 step, 1 ramp from 0, 2 PedalSource's table [1]"
+    ),
+    "pedal_time": ContainerParameter(
+        ((PEDAL, "step_time"), (PEDAL, "ramp_start_time")),
+        "Instant of the pedal step or start of the ramp [s]",
+    ),
+    "pedal_rise_time": ContainerParameter(
+        ((PEDAL, "ramp_rise_time"),), "Rise time of the pedal ramp [s]"
+    ),
+    "drawbar_force": ContainerParameter(
+        ((PLANT, "vehicle_drawbar_force"),), "Drawbar pull resisting motion [N]"
+    ),
+    "vehicle_mass": ContainerParameter(((PLANT, "vehicle_mass"),), "Tractor mass [kg]"),
+}
+"""The container's parameters by name (fixed: set them before initialization)."""
 
 
 def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
@@ -110,7 +136,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
     ]
     values = {c.name: dict(c.parameters) for c in system.components}
     start = {}
-    for exposed, targets in CONTAINER_PARAMETERS.items():
+    for exposed, (targets, _) in CONTAINER_PARAMETERS.items():
         known = [i in instances and p in instances[i].vars for i, p in targets]
         if not all(known):
             problems.append(f"container parameter {exposed}: {targets} are not all in the system")
@@ -143,7 +169,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
         ],
         "input": [
             [exposed, instance, parameter]
-            for exposed, targets in CONTAINER_PARAMETERS.items()
+            for exposed, (targets, _) in CONTAINER_PARAMETERS.items()
             for instance, parameter in targets
         ],
         "output": [[instance, output, output] for instance, output in CONTAINER_OUTPUTS],
@@ -215,17 +241,24 @@ def write_container(system: System, out_path: str | Path) -> Path:
         finally:
             log.setLevel(level)
         built = folder / out_path.name
-        _set_default_experiment(built, system)
+        _complete_model_description(built, system)
         shutil.move(built, out_path)
     return out_path
 
 
-def _set_default_experiment(fmu: Path, system: System) -> None:
-    """Replace the container's DefaultExperiment (the toolbox copies the first FMU's)."""
+def _complete_model_description(fmu: Path, system: System) -> None:
+    """Set the container's DefaultExperiment and its parameters' descriptions.
+
+    The toolbox copies the first FMU's DefaultExperiment and the first target's
+    description; the container's C master reads neither.
+    """
     exp = system.experiment
     with zipfile.ZipFile(fmu) as archive:
         items = {item.filename: archive.read(item) for item in archive.infolist()}
     root = ET.fromstring(items["modelDescription.xml"])
+    for sv in root.iter("ScalarVariable"):
+        if sv.get("name") in CONTAINER_PARAMETERS:
+            sv.set("description", CONTAINER_PARAMETERS[sv.get("name")].description)
     default = root.find("DefaultExperiment")
     if default is None:
         default = ET.SubElement(root, "DefaultExperiment")

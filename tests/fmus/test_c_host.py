@@ -197,3 +197,47 @@ def test_c_host_nan_input_is_logged_and_step_discarded(host_report, name, fmi):
     assert calls[nan_at + 1] == (f"fmi{fmi}DoStep(after-nan)", DISCARD)
     errors = [m for at, s, m in report["logs"] if s == ERROR and at == nan_at]
     assert any(port in m and "nan" in m for m in errors), report["logs"]
+
+
+def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
+    # the closed loop as one FMU (`hmcvt export-fmu`), the FMI 2.0 host returning from main
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from cosim.container import CONTAINER_OUTPUTS, export_study_fmu
+    from cosim.master import simulate
+    from cosim.study import StudySettings, scenario_system
+
+    folder = Path(built_fmus["HmcvtPlant"]).parent
+    container = export_study_fmu(tmp_path / "HmcvtStart.fmu", fmu_dir=folder)
+    record = [f"{instance}.{output}" for instance, output in CONTAINER_OUTPUTS]
+    outputs = [output for _, output in CONTAINER_OUTPUTS]
+    unzipdir = Path(extract(str(container), str(tmp_path / "unzipped")))
+    md = read_model_description(str(unzipdir))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    steps, h = 200, 0.005
+    reals = [o for o in outputs if o != "start_complete"]
+    done = subprocess.run(
+        [
+            str(compile_host(2, tmp_path)),
+            *host_arguments(unzipdir),
+            repr(h),
+            str(steps),
+            "-",
+            ",".join(str(vr[o]) for o in reals),
+            "-",
+        ],
+        capture_output=True,
+        text=True,
+        env=host_environment(),
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    lines = done.stdout.splitlines()
+    assert lines[-1] == "freed"
+    assert all(line.endswith(" 0") for line in lines if line.startswith("call "))
+    got = {int(v): float(x) for _, v, x in (line.split() for line in lines if line[:4] == "out ")}
+    settings = StudySettings(stop_time_s=steps * h)
+    expected = simulate(scenario_system(built_fmus, 0.5, settings), record=record)
+    for name in reals:
+        column = record[outputs.index(name)]
+        assert got[vr[name]] == pytest.approx(float(expected[column][-1]), rel=1e-9, abs=1e-12)

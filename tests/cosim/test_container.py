@@ -1,0 +1,130 @@
+"""`hmcvt export-fmu`: the closed loop as one FMU Container, against our master."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import read_model_description, simulate_fmu  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from cosim.cli import main  # noqa: E402
+from cosim.container import (  # noqa: E402
+    CONTAINER_OUTPUTS,
+    CONTAINER_PARAMETERS,
+    EXPORT_EXTRA,
+    container_description,
+)
+from cosim.errors import ConfigurationError  # noqa: E402
+from cosim.master import simulate  # noqa: E402
+from cosim.study import StudySettings, scenario_system  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+H = 0.005  # the study's macro step = the container's step [s]
+RECORD = [f"{instance}.{output}" for instance, output in CONTAINER_OUTPUTS]
+OUTPUTS = [output for _, output in CONTAINER_OUTPUTS]
+
+
+def _folder(built: dict[str, Path]) -> Path:
+    return Path(built["HmcvtPlant"]).parent
+
+
+@pytest.fixture(scope="module")
+def container(built_fmus, tmp_path_factory) -> Path:
+    """``hmcvt export-fmu`` of the study at pedal 0.5 (30 s), built once per module."""
+    path = tmp_path_factory.mktemp("container") / "HmcvtStart.fmu"
+    assert main(["export-fmu", "--out", str(path), "--fmu-dir", str(_folder(built_fmus))]) == 0
+    return path
+
+
+def _container_run(container: Path, stop_s: float = 30.0, **start_values) -> np.ndarray:
+    return simulate_fmu(
+        str(container),
+        stop_time=stop_s,
+        output_interval=H,
+        output=OUTPUTS,
+        start_values=start_values,
+    )
+
+
+def _max_relative_difference(result: np.ndarray, recording: np.ndarray) -> float:
+    assert len(result) == len(recording)
+    assert np.allclose(result["time"], recording["time"], rtol=0.0, atol=1e-12)
+    worst = 0.0
+    for name, column in zip(OUTPUTS, RECORD, strict=True):
+        a, b = result[name].astype(float), recording[column].astype(float)
+        worst = max(worst, float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)))
+    return worst
+
+
+def test_container_description_is_the_study_system(built_fmus):
+    system = scenario_system(built_fmus, 0.5)
+    description = container_description(system)
+    assert description["fmu"] == ["pedal", "controller", "plant"]  # the master's step order
+    assert description["sequential"] is True and description["step_size"] == H
+    assert description["path"]["plant"] == "HmcvtPlant.fmu"
+    links = [tuple(link) for link in description["link"]]
+    assert links == [
+        (c.start_component, c.start_variable, c.end_component, c.end_variable)
+        for c in system.connections
+    ]
+    start = {(i, p): v for i, p, v in description["start"]}
+    for comp in system.components:  # every value the study sets
+        assert all(start[comp.name, k] == v for k, v in comp.parameters.items())
+    assert start["pedal", "step_opening"] == start["plant", "initial_pedal"] == 0.5
+    exposed = {e for e, _, _ in description["input"]}
+    assert exposed == set(CONTAINER_PARAMETERS)
+    missing = {**built_fmus, "HmcvtPlant": Path("missing.fmu")}
+    with pytest.raises(ConfigurationError, match="FMU file not found"):
+        container_description(scenario_system(missing, 0.5))
+
+
+def test_container_passes_fmpy_validate(container):
+    assert validate_fmu(str(container)) == []
+    md = read_model_description(str(container))
+    assert (md.defaultExperiment.stopTime, md.defaultExperiment.stepSize) == ("30.0", "0.005")
+    names = {v.name: v for v in md.modelVariables}
+    assert {n for n in names if names[n].causality == "parameter"} == set(CONTAINER_PARAMETERS)
+    assert {n for n in names if names[n].causality == "output"} == set(OUTPUTS)
+    assert names["pedal_opening"].start == "0.5"
+
+
+def test_container_equals_our_gauss_seidel_master(built_fmus, container):
+    expected = simulate(scenario_system(built_fmus, 0.5), record=RECORD)
+    assert _max_relative_difference(_container_run(container), expected) <= 1e-9
+
+
+def test_container_parameters_take_effect(built_fmus, container):
+    def first_true(times, flags):
+        flags = flags.astype(bool)
+        assert flags.any()
+        return float(times[np.argmax(flags)])
+
+    starts = {}
+    for pedal in (0.25, 0.75):
+        result = _container_run(container, pedal_opening=pedal)
+        starts[pedal] = first_true(result["time"], result["start_complete"])
+        master = simulate(scenario_system(built_fmus, pedal), record=RECORD)
+        assert starts[pedal] == first_true(master["time"], master["controller.start_complete"])
+    assert starts[0.25] > starts[0.75] + 5.0  # the paper: 21 s vs 7 s
+
+    changes = {"vehicle_mass": 8000.0, "drawbar_force": 15000.0}
+    result = _container_run(container, 10.0, **changes)
+    overrides = {"plant.vehicle_mass": 8000.0, "plant.vehicle_drawbar_force": 15000.0}
+    system = scenario_system(built_fmus, 0.5, StudySettings(stop_time_s=10.0), overrides=overrides)
+    expected = simulate(system, record=RECORD)
+    assert _max_relative_difference(result, expected) <= 1e-9
+    default = simulate(scenario_system(built_fmus, 0.5, StudySettings(stop_time_s=10.0)))
+    assert not np.array_equal(expected["plant.vehicle_speed"], default["plant.vehicle_speed"])
+
+
+def test_export_fmu_without_the_extra_names_it(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox", None)  # import fails
+    monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.assembly", None)
+    assert main(["export-fmu", "--out", str(tmp_path / "HmcvtStart.fmu")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hmcvt export-fmu: error:") and EXPORT_EXTRA in err
+    assert "\n" not in err.strip() and not list(tmp_path.iterdir())
