@@ -1,5 +1,7 @@
 """Allow ``python -m cosim``."""
 
-from cosim.cli import run
+import sys
 
-run()
+from cosim.cli import main
+
+sys.exit(main())

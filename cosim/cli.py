@@ -1,13 +1,11 @@
 """The ``hmcvt`` command line: a thin layer over the documented Python API."""
 
 import argparse
-import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
 
-__all__ = ["main", "run"]
+__all__ = ["main"]
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -377,17 +375,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ValueError, OSError) as err:
         print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
         return 2
-
-
-def run() -> NoReturn:
-    """Console-script entry: run :func:`main`, then end the process with its status.
-
-    The process ends through ``os._exit`` after flushing, skipping C-level exit handlers:
-    the wrapper binary of pythonfmu 0.7.0 releases its interpreter state twice in them,
-    which corrupts the heap and now and then aborts the process after the work is done
-    (docs/fmus.md, "Known problem").
-    """
-    status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)

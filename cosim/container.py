@@ -18,13 +18,16 @@ import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 from xml.etree import ElementTree as ET
 
 from cosim.errors import ConfigurationError, MissingExtraError
 from cosim.instance import FmuInstance
 from cosim.master import Master
 from cosim.system import CONTROLLER, PEDAL, PLANT, System
+
+if TYPE_CHECKING:
+    from cosim.study import StudySettings
 
 __all__ = [
     "CONTAINER_OUTPUTS",
@@ -278,7 +281,7 @@ def export_study_fmu(
     *,
     pedal: float | None = None,
     fmu_dir: str | Path | None = None,
-    settings=None,
+    settings: StudySettings | None = None,
     overrides: Mapping[str, float | int | bool | str] | None = None,
 ) -> Path:
     """Write the study's closed loop for one pedal opening as one FMU Container.

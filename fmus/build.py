@@ -1,6 +1,7 @@
 """Build the three self-contained FMUs and their reference results."""
 
 import ast
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -449,6 +450,7 @@ def _reference_files(name: str) -> dict[str, Path]:
 REFERENCE_TIME_S = np.round(np.arange(0.0, 10.0 + 1e-9, 0.05), 10)
 
 
+@functools.cache
 def adapter_class(name: str, fmi: int = 2) -> type:
     """Return the FMU class of a model for FMI version `fmi`, composed as in its FMU.
 

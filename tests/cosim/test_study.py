@@ -197,15 +197,12 @@ def test_run_study_rejects_bad_worker_count(workers):
 
 
 SCRIPT = """
-import os
 import sys
 from cosim.study import find_fmus, run_study, StudySettings
 
 for r in run_study(find_fmus(sys.argv[1]), [0.4, 0.7], StudySettings(stop_time_s=1.0)):
     print(r.pedal, len(r.recording))
-sys.stdout.flush()
-os._exit(0)  # skip C exit handlers: pythonfmu 0.7.0 exit bug (docs/fmus.md, Known problem)
-"""
+"""  # returns normally: the wrapper binaries are patched (docs/fmus.md, "Exit of a host")
 
 
 def test_run_study_works_from_a_script_without_main_guard(fmu_dir, tmp_path):

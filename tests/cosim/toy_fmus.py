@@ -165,8 +165,14 @@ class CosimToyFail(Fmi2Slave):
 
 
 def build_toys(out_dir: Path) -> dict[str, Path]:
-    """Build every toy FMU into ``out_dir``; return {model identifier: path}."""
+    """Build every toy FMU into ``out_dir``; return {model identifier: path}.
+
+    Their wrapper binaries are patched as the project's FMUs are (fmus/wrapper_patch.py),
+    so the test process exits normally.
+    """
     from pythonfmu import FmuBuilder
+
+    from fmus.wrapper_patch import patch_fmu
 
     src_dir = out_dir / "src"
     src_dir.mkdir(parents=True, exist_ok=True)
@@ -175,5 +181,6 @@ def build_toys(out_dir: Path) -> dict[str, Path]:
         script = src_dir / f"{module}.py"
         script.write_text(text)
         path = Path(FmuBuilder.build_FMU(script, dest=out_dir))
+        patch_fmu(path)
         built[path.stem] = path
     return built

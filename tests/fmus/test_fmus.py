@@ -320,7 +320,11 @@ def test_fmu_unknown_value_reference_is_logged(instantiate):
 def test_fmus_run_their_own_vendored_copy(instantiate):
     for name in NAMES:
         instantiate(name, name).initialize()
-    vendored = [m for m in list(sys.modules) if m.startswith("hmcvt_fmu_")]
+    vendored = [
+        m
+        for m in list(sys.modules)
+        if m.startswith("hmcvt_fmu_") and not m.split(".")[0].endswith("_fmi3")  # FMI 2.0 only
+    ]
     assert len({m.split(".")[0] for m in vendored if "." in m}) == len(NAMES)
     for module in vendored:
         path = Path(sys.modules[module].__file__)
@@ -329,7 +333,7 @@ def test_fmus_run_their_own_vendored_copy(instantiate):
 
 SUBPROCESS = textwrap.dedent(
     """
-    import importlib.abc, json, os, sys
+    import importlib.abc, json, sys
 
     BLOCKED = {"hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim", "scipy", "matplotlib"}
 
@@ -347,8 +351,6 @@ SUBPROCESS = textwrap.dedent(
         last[path] = [float(result[n][-1]) for n in result.dtype.names]
     loaded = sorted({m.split(".")[0] for m in sys.modules})
     print(json.dumps({"last": last, "loaded": loaded}))
-    sys.stdout.flush()
-    os._exit(0)  # skip C exit handlers: pythonfmu 0.7.0 exit bug (docs/fmus.md, Known problem)
     """
 )
 

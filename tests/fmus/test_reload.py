@@ -24,7 +24,7 @@ H = 0.01  # communication step [s]
 
 RELOAD = textwrap.dedent(
     """
-    import gc, json, os, sys
+    import gc, json, sys
     from fmpy import extract, read_model_description, simulate_fmu
     from fmpy.fmi2 import FMU2Slave
 
@@ -81,8 +81,6 @@ RELOAD = textwrap.dedent(
         if name.startswith("hmcvt_fmu_") and name.endswith("_slave")
     }
     print(json.dumps(report))
-    sys.stdout.flush()
-    os._exit(0)  # skip C exit handlers: pythonfmu 0.7.0 exit bug (docs/fmus.md, Known problem)
     """
 )
 
