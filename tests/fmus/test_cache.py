@@ -62,3 +62,17 @@ def test_a_stale_cache_is_rebuilt_and_removed(tmp_path, monkeypatch):
         p.stat().st_size > 10_000 and p.parent.name.endswith(source_key()) for p in fmus.values()
     )
     assert cached_fmus(notify=lines.append) == fmus and len(lines) == 1
+
+
+def test_fmi3_fmus_are_cached_in_their_own_folder(tmp_path, monkeypatch):
+    from fmpy import read_model_description
+
+    from fmus.cache import cached_fmus
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    lines = []
+    fmus = cached_fmus(notify=lines.append, fmi=3)
+    folder = cache_dir() / f"fmus-fmi3-{source_key(3)}"
+    assert lines == [f"building the FMI 3.0 FMUs once into {folder} (reused by later runs)"]
+    assert {read_model_description(str(p)).fmiVersion for p in fmus.values()} == {"3.0"}
+    assert cached_fmus(notify=lines.append, fmi=3) == fmus and len(lines) == 1
