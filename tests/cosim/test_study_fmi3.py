@@ -93,3 +93,16 @@ def test_ssp_of_fmi3_fmus_round_trips_through_our_master(built_fmus3, tmp_path):
     got = simulate_ssp(path)
     assert got.dtype == expected.dtype
     assert all(np.array_equal(got[n], expected[n]) for n in got.dtype.names)
+
+
+def test_libcosim_refuses_an_ssp_of_fmi3_fmus(built_fmus3, tmp_path):
+    # docs/fmus.md, "Which variant in which host": libcosim reads FMI 1.0 / 2.0 FMUs
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+
+    settings = StudySettings(stop_time_s=1.0, fmi_version=3)
+    path = export_study_ssp(
+        tmp_path / "study3.ssp", fmu_dir=_folder(built_fmus3), settings=settings
+    )
+    with pytest.raises(AssertionError, match="Unable to create execution"):
+        CosimExecution.from_ssp_file(ssp_path=str(path))
