@@ -15,9 +15,16 @@ class UsageError(Exception):
 
 
 def _build_parser() -> argparse.ArgumentParser:
+    from importlib.metadata import PackageNotFoundError, version
+
     parser = argparse.ArgumentParser(
         prog="hmcvt", description="HMCVT start-up co-simulation toolkit."
     )
+    try:
+        release = version("hmcvt-cosim")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        release = "unknown (not installed)"
+    parser.add_argument("--version", action="version", version=f"hmcvt {release}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _SUBCOMMANDS:
         add(sub)
@@ -109,7 +116,7 @@ _SUBCOMMANDS.append(_add_table)
 
 
 def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
-    """Add ``--fmu-dir`` and ``--fmi`` (simulate, export-ssp)."""
+    """Add ``--fmu-dir`` (simulate, export-ssp, compare)."""
     parser.add_argument(
         "--fmu-dir",
         type=Path,
@@ -117,6 +124,10 @@ def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
         help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/ if it holds "
         "them, else built once into the user cache)",
     )
+
+
+def _add_fmi(parser: argparse.ArgumentParser) -> None:
+    """Add ``--fmi`` (simulate, export-ssp)."""
     parser.add_argument(
         "--fmi",
         type=int,
@@ -137,10 +148,26 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _overrides(items: Sequence[str]) -> dict[str, str]:
-    """Return ``--set`` items as ``{"component.variable": "value"}``."""
-    found = {}
-    for item in items:
+def _add_strategy(parser: argparse.ArgumentParser) -> None:
+    """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp): the controller's law."""
+    from cosim.study import STRATEGY_PARAMETER, strategies
+
+    parser.add_argument(
+        "--strategy",
+        choices=strategies(),
+        default=None,
+        help=f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, fuzzy)",
+    )
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, str | int]:
+    """Return ``--set`` items and ``--strategy`` as ``{"component.variable": value}``."""
+    from cosim.study import strategy_override
+
+    found: dict[str, str | int] = {}
+    if args.strategy is not None:
+        found |= strategy_override(args.strategy)
+    for item in args.set:
         key, eq, value = item.partition("=")
         if not (eq and key.strip() and value.strip()):
             raise UsageError(f"--set takes COMPONENT.VARIABLE=VALUE, got {item!r}")
@@ -201,9 +228,11 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         "--out", type=Path, default=Path("results"), help="results folder (default: results/)"
     )
     _add_fmu_dir(parser)
+    _add_fmi(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     _add_experiment(parser)
     _add_set(parser)
+    _add_strategy(parser)
     parser.add_argument(
         "--algorithm",
         choices=ALGORITHMS,
@@ -233,36 +262,39 @@ def _simulate(args: argparse.Namespace) -> int:
             settings=settings,
             plots=not args.no_plots,
             as_json=args.json,
-            overrides=_overrides(args.set),
+            overrides=_overrides(args),
+            progress=_progress if args.pedal is None or len(args.pedal) > 1 else None,
         )
     )
     return 0
 
 
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def _simulate_ssp(args: argparse.Namespace) -> int:
-    """``hmcvt simulate --ssp FILE``: any archive with our master, into ``<out>/<name>.csv``."""
-    import json
+    """``hmcvt simulate --ssp FILE``: an archive with our master (cosim.results.report_archive)."""
+    from cosim.results import report_archive
 
-    from cosim.recorder import write_csv
-    from cosim.ssp import simulate_ssp
-    from cosim.study import StudySettings
-
-    excluded = (
-        (args.pedal is not None, "--pedal"),
-        (bool(args.set), "--set"),
-        (args.fmi is not None, "--fmi"),
-        (args.fmu_dir is not None, "--fmu-dir"),
-    )
-    for given, option in excluded:
+    refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
+    refused["--strategy"] = args.strategy is not None
+    refused["--fmu-dir"] = args.fmu_dir is not None
+    refused["--fmi"] = args.fmi is not None
+    for option, given in refused.items():
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
-    algorithm = StudySettings.from_options(algorithm=args.algorithm).algorithm
-    recording = simulate_ssp(args.ssp, algorithm=algorithm)
-    args.out.mkdir(parents=True, exist_ok=True)
-    csv = args.out / f"{args.ssp.stem}.csv"
-    write_csv(csv, recording)
-    info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
-    print(json.dumps(info, indent=2) if args.json else f"{info['rows']} rows written to {csv}")
+    print(
+        report_archive(
+            args.ssp,
+            args.out,
+            stop_time_s=args.stop_time,
+            step_size_s=args.step,
+            algorithm=args.algorithm,
+            plots=not args.no_plots,
+            as_json=args.json,
+        )
+    )
     return 0
 
 
@@ -289,8 +321,10 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
         help=f"pedal opening within [0, 1] (default: {EXPORT_PEDAL:g})",
     )
     _add_fmu_dir(parser)
+    _add_fmi(parser)
     _add_experiment(parser)
     _add_set(parser)
+    _add_strategy(parser)
     parser.set_defaults(handler=_export_ssp)
 
 
@@ -305,7 +339,7 @@ def _export_ssp(args: argparse.Namespace) -> int:
         pedal=args.pedal,
         fmu_dir=args.fmu_dir,
         settings=settings,
-        overrides=_overrides(args.set),
+        overrides=_overrides(args),
     )
     print(path)
     return 0
@@ -344,6 +378,7 @@ def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
     )
     _add_experiment(parser)
     _add_set(parser)
+    _add_strategy(parser)
     parser.set_defaults(handler=_export_fmu)
 
 
@@ -357,7 +392,7 @@ def _export_fmu(args: argparse.Namespace) -> int:
         pedal=args.pedal,
         fmu_dir=args.fmu_dir,
         settings=settings,
-        overrides=_overrides(args.set),
+        overrides=_overrides(args),
     )
     print(path)
     return 0
@@ -366,12 +401,89 @@ def _export_fmu(args: argparse.Namespace) -> int:
 _SUBCOMMANDS.append(_add_export_fmu)
 
 
+def _add_compare(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
+    from cosim.compare import DRAWBAR_FACTORS, MASS_FACTORS
+    from cosim.study import PAPER_PEDALS, strategies
+
+    parser = sub.add_parser(
+        "compare",
+        help="compare the strategies (fuzzy, ramp, PI) over drawbar pull, vehicle mass, pedal",
+        description=(
+            "Run every strategy on every case (drawbar pull and vehicle mass relative to the "
+            "defaults, pedal opening) through the FMUs; write compare.json and compare.png "
+            "into --out and print the summary (docs/controller.md)."
+        ),
+    )
+    parser.add_argument("--out", type=Path, default=Path("results/compare"))
+    _add_fmu_dir(parser)
+    parser.add_argument("--strategy", nargs="+", choices=strategies(), default=None)
+    parser.add_argument(
+        "--drawbar",
+        type=float,
+        nargs="+",
+        default=list(DRAWBAR_FACTORS),
+        help="drawbar pull factors [1] (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--mass",
+        type=float,
+        nargs="+",
+        default=list(MASS_FACTORS),
+        help="vehicle mass factors [1] (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--pedal",
+        type=float,
+        nargs="+",
+        default=list(PAPER_PEDALS),
+        help="pedal openings (default: %(default)s)",
+    )
+    _add_experiment(parser)
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON")
+    parser.add_argument("--no-plots", action="store_true", help="skip compare.png")
+    parser.set_defaults(handler=_compare)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from cosim.compare import comparison_report
+    from cosim.study import StudySettings
+
+    for name, values in (("--drawbar", args.drawbar), ("--mass", args.mass)):
+        bad = [v for v in values if not (v > 0 and v < 100)]
+        if bad:
+            raise UsageError(f"{name} factors must be within (0, 100), got {bad}")
+    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    print(
+        comparison_report(
+            out_dir=args.out,
+            fmu_dir=args.fmu_dir,
+            strategy_names=args.strategy,
+            drawbar_factors=args.drawbar,
+            mass_factors=args.mass,
+            pedals=args.pedal,
+            settings=settings,
+            plots=not args.no_plots,
+            as_json=args.json,
+            progress=_progress,
+        )
+    )
+    return 0
+
+
+_SUBCOMMANDS.append(_add_compare)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``hmcvt`` command line; return the exit status."""
     parser = _build_parser()
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (UsageError, ValueError, OSError) as err:
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"hmcvt {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    except (UsageError, ValueError) as err:
         print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
         return 2

@@ -16,9 +16,9 @@ __all__ = ["PedalSource"]
 
 
 class PedalSource(HmcvtModel):
-    """The driver: accelerator pedal opening as a step, ramp or table."""
+    """The driver: accelerator pedal opening as a step, ramp, table or tip-in."""
 
-    description = "Driver accelerator pedal profile (step, ramp, piecewise linear)"
+    description = "Driver accelerator pedal profile (step, ramp, piecewise linear, tip-in)"
     experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
     ports = PedalProfile.ports
 

@@ -208,7 +208,13 @@ class InitialParams(_Validated):
     """Initial condition: pedal whose no-load governed speed starts the engine."""
 
     _group = "initial"
-    pedal: float = _par(0.0, "1", "pedal fixing the outputs before the first step", 0.0, 1.0)
+    pedal: float = _par(
+        0.6,
+        "1",
+        "pedal fixing the outputs before the first step (= the pedal input's start)",
+        0.0,
+        1.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -217,6 +223,9 @@ class NumericsParams(_Validated):
 
     _group = "numerics"
     max_step: float = _par(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
+    max_communication_step: float = _par(
+        600.0, "s", "largest step accepted (bounds the time one step takes)", 1.0e-3, 1.0e6
+    )
 
 
 _GROUPS = {

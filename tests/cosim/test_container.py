@@ -108,7 +108,8 @@ def test_container_parameters_take_effect(built_fmus, container):
         result = _container_run(container, pedal_opening=pedal)
         starts[pedal] = first_true(result["time"], result["start_complete"])
         master = simulate(scenario_system(built_fmus, pedal), record=RECORD)
-        assert starts[pedal] == first_true(master["time"], master["controller.start_complete"])
+        expected = first_true(master["time"], master["controller.start_complete"])
+        assert starts[pedal] == pytest.approx(expected, abs=1e-9)  # fmpy's time grid
     assert starts[0.25] > starts[0.75] + 5.0  # the paper: 21 s vs 7 s
 
     changes = {"vehicle_mass": 8000.0, "drawbar_force": 15000.0}

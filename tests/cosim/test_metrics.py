@@ -120,6 +120,8 @@ def test_start_metrics_from_recording():
             "plant.engine_speed",
             "plant.vehicle_jerk",
             "plant.pressure_difference",
+            "controller.intention",
+            "controller.speed_deviation",
         )
     ] + [("controller.c0_release", bool)]
     rec = np.zeros(t.size, dtype=dtype)
@@ -130,7 +132,9 @@ def test_start_metrics_from_recording():
     rec["plant.vehicle_jerk"] = np.where(t < 0.5, 4.0, 0.0)
     rec["plant.pressure_difference"] = 2e7 * np.exp(-((t - 1.0) ** 2))
     rec["controller.c0_release"] = t >= 6.0
-    m = start_metrics(rec, 0.5, 0.0)
+    rec["controller.intention"] = 4.0  # row M of Table 1
+    rec["controller.speed_deviation"] = np.where(t > 0.0, np.clip(t - 4.0, -5.0, 5.0), 9.0)
+    m = start_metrics(rec, 0.5, 0.0, "fuzzy")
     assert m.pedal == 0.5
     assert m.start_time_s == pytest.approx(5.0, abs=1e-9)
     assert m.engine_speed_drop_rad_s == pytest.approx(10.0 - 10.0 * math.exp(-9.0), abs=1e-3)
@@ -138,4 +142,21 @@ def test_start_metrics_from_recording():
     assert m.max_pressure_difference_pa == pytest.approx(2e7)
     assert m.sigma_full_time_s == pytest.approx(5.0)
     assert m.hm0_end_time_s == pytest.approx(6.0)
+    assert m.min_engine_speed_time_s == pytest.approx(3.0)
+    recovery = 10.0 - 10.0 * math.exp(-9.0)  # engine at 6 s (150 - 10 e^-9) minus its min 140
+    assert m.engine_speed_recovery_rad_s == pytest.approx(recovery, abs=1e-3)
+    assert (m.deviation_min, m.deviation_max) == (pytest.approx(-3.99), 5.0)  # t = 0 unsampled
+    assert m.rules_fired == (15, 16, 17, 18, 19, 20, 21)  # row M (rules 15..21), all E sets
+    assert m.strategy == "fuzzy" and m.display()["rules_fired"] == list(m.rules_fired)
     assert set(m.as_dict()) >= {"start_time_s", "max_jerk_mps3"}
+
+
+def test_start_metrics_without_c0_release_is_not_complete():
+    t = np.linspace(0.0, 10.0, 101)
+    names = ("time", "controller.sigma_cmd", "plant.speed_ratio", "plant.engine_speed")
+    names += ("plant.vehicle_jerk", "plant.pressure_difference", "controller.intention")
+    rec = np.zeros(t.size, [(n, float) for n in (*names, "controller.speed_deviation")]
+                   + [("controller.c0_release", bool)])  # fmt: skip
+    rec["time"], rec["controller.sigma_cmd"], rec["plant.engine_speed"] = t, 1.0, 150.0
+    m = start_metrics(rec, 0.5, 0.0)
+    assert not m.start_complete and math.isnan(m.start_time_s)  # settled, but never shifted

@@ -22,6 +22,7 @@ from cosim.cli import main
 from cosim.errors import ConfigurationError
 from cosim.recorder import read_csv
 from cosim.study import PAPER_RESULTS, StudySettings, run_study
+from fuzzy_ctrl import default_controller_params
 
 pytestmark = pytest.mark.integration
 
@@ -82,6 +83,29 @@ def test_study_reproduces_paper_within_15_percent(study):
     drops = [r["engine_speed_drop_rpm"] for r in rows]
     assert times == sorted(times, reverse=True)  # start time falls with pedal opening
     assert drops == sorted(drops)  # the drop grows with pedal opening
+
+
+def test_study_equals_the_library_loop(study):
+    """The FMU study and tests/cosim/library_loop.py step the same objects in the same order."""
+    from library_loop import held_pedal, run
+
+    for row in study[1]:
+        r = run(held_pedal(row["pedal"]))
+        assert row["start_time_s"] == pytest.approx(r.start_time_s, abs=1e-9)
+        assert row["engine_speed_drop_rpm"] == pytest.approx(r.drop_rad_s * 30 / np.pi, rel=1e-12)
+
+
+def test_study_deviation_takes_both_signs_and_fires_12_rules(study):
+    """Both halves of Table 1 act in every start; >= 12 distinct rules over the three."""
+    from fuzzy_ctrl import rules_fired
+
+    fired = set()
+    for pedal in (25, 50, 75):
+        rec = read_csv(study[0] / f"start_pedal{pedal}.csv")[1:]  # controller samples on
+        e = rec["controller.speed_deviation"]
+        assert e.min() <= -0.35 and e.max() >= 0.35
+        fired |= set(rules_fired(rec["controller.intention"], e))
+    assert len(fired) >= 12  # measured 35
 
 
 def test_study_start_quality_metrics_are_plausible(study):
@@ -146,9 +170,9 @@ def _fmus(fmu_dir: Path) -> dict[str, Path]:
 def test_libcosim_runs_exported_ssp_like_our_jacobi_master(fmu_dir, tmp_path):
     """libcosim's fixed-step algorithm is Jacobi; same step -> same answer within 1e-9.
 
-    The controller (55 ms) is a multiple of the 5 ms base step: libcosim shows its new
-    output when its step completes, our master as soon as it is computed, so the
-    controller is compared at its completion instants; the plant at every step.
+    The controller (its default period, 60 ms) is a multiple of the 5 ms base step: libcosim
+    shows its new output when its step completes, our master as soon as it is computed, so
+    the controller is compared at its completion instants; the plant at every step.
     """
     pytest.importorskip("libcosimpy")
     ssp = tmp_path / "study.ssp"
@@ -168,8 +192,9 @@ def test_libcosim_runs_exported_ssp_like_our_jacobi_master(fmu_dir, tmp_path):
         x, y = theirs[f"plant.{name}"], ours[f"plant.{name}"]
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.max(np.abs(y)))
     ticks = np.round(theirs["time"] * 1e9).astype(np.int64)
-    done = ticks % 55_000_000 == 0
-    assert done.sum() == 545
+    period_ns = round(default_controller_params().control.sample_period * 1e9)
+    done = ticks % period_ns == 0
+    assert done.sum() == 30_000_000_000 // period_ns
     np.testing.assert_allclose(
         theirs["controller.sigma_cmd"][done], ours["controller.sigma_cmd"][done], rtol=1e-9
     )
