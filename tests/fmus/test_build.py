@@ -42,10 +42,17 @@ def test_rewrite_imports_refuses_non_runtime_imports(line):
 
 
 @pytest.mark.integration
-def test_cli_build_fmus_writes_the_three_fmus(tmp_path, capsys):
-    assert main(["build-fmus", "--out", str(tmp_path)]) == 0
+@pytest.mark.parametrize(("argv", "version"), [([], "2.0"), (["--fmi", "3"], "3.0")])
+def test_cli_build_fmus_writes_the_three_fmus(tmp_path, capsys, argv, version):
+    from fmpy import read_model_description
+
+    assert main(["build-fmus", *argv, "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == sorted(f"{n}.fmu" for n in MODELS)
+    assert {read_model_description(str(p)).fmiVersion for p in tmp_path.glob("*.fmu")} == {version}
     assert "PedalSource" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as info:  # argparse: usage line, exit status 2
+        main(["build-fmus", "--fmi", "4", "--out", str(tmp_path)])
+    assert info.value.code == 2 and "invalid choice: 4" in capsys.readouterr().err
 
 
 @pytest.mark.integration
