@@ -1,13 +1,11 @@
 """The ``hmcvt`` command line: a thin layer over the documented Python API."""
 
 import argparse
-import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
 
-__all__ = ["main", "run"]
+__all__ = ["main"]
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -38,11 +36,17 @@ _SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
-    """Register ``hmcvt build-fmus [--out DIR] [--update-reference]``."""
+    """Register ``hmcvt build-fmus [--fmi {2,3}] [--out DIR] [--update-reference]``."""
     parser = sub.add_parser(
         "build-fmus",
         help="build HmcvtPlant, FuzzyStartController and PedalSource FMUs",
-        description="Build the three FMI 2.0 co-simulation FMUs with pythonfmu.",
+        description=(
+            "Build the three co-simulation FMUs: FMI 2.0 with pythonfmu (default) or "
+            "FMI 3.0 with pythonfmu3, from the same declarations (docs/fmus.md)."
+        ),
+    )
+    parser.add_argument(
+        "--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)"
     )
     parser.add_argument(
         "--out", type=Path, default=Path("fmus"), help="output folder (default: fmus/)"
@@ -58,7 +62,7 @@ def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
 def _build_fmus(args: argparse.Namespace) -> int:
     from fmus.build import build_all
 
-    built = build_all(args.out, update_reference=args.update_reference)
+    built = build_all(args.out, update_reference=args.update_reference, fmi=args.fmi)
     for name, path in built.items():
         print(f"{name}: {path}")
     return 0
@@ -112,13 +116,24 @@ _SUBCOMMANDS.append(_add_table)
 
 
 def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
-    """Add ``--fmu-dir`` (simulate, export-ssp)."""
+    """Add ``--fmu-dir`` (simulate, export-ssp, compare)."""
     parser.add_argument(
         "--fmu-dir",
         type=Path,
         default=None,
         help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/ if it holds "
         "them, else built once into the user cache)",
+    )
+
+
+def _add_fmi(parser: argparse.ArgumentParser) -> None:
+    """Add ``--fmi`` (simulate, export-ssp)."""
+    parser.add_argument(
+        "--fmi",
+        type=int,
+        choices=(2, 3),
+        default=None,
+        help="FMI version of the FMUs (default: those in --fmu-dir, else 2)",
     )
 
 
@@ -226,6 +241,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
         "--out", type=Path, default=Path("results"), help="results folder (default: results/)"
     )
     _add_fmu_dir(parser)
+    _add_fmi(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     _add_experiment(parser)
     _add_set(parser)
@@ -246,7 +262,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from cosim.study import StudySettings, study_report
 
     settings = StudySettings.from_options(
-        stop_time_s=args.stop_time, step_size_s=args.step, algorithm=args.algorithm
+        stop_time_s=args.stop_time,
+        step_size_s=args.step,
+        algorithm=args.algorithm,
+        fmi_version=args.fmi,
     )
     print(
         study_report(
@@ -275,6 +294,7 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     refused["--set-file"] = args.set_file is not None
     refused["--strategy"] = args.strategy is not None
     refused["--fmu-dir"] = args.fmu_dir is not None
+    refused["--fmi"] = args.fmi is not None
     for option, given in refused.items():
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")
@@ -315,6 +335,7 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
         help=f"pedal opening within [0, 1] (default: {EXPORT_PEDAL:g})",
     )
     _add_fmu_dir(parser)
+    _add_fmi(parser)
     _add_experiment(parser)
     _add_set(parser)
     _add_strategy(parser)
@@ -324,7 +345,9 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
 def _export_ssp(args: argparse.Namespace) -> int:
     from cosim.study import StudySettings, export_study_ssp
 
-    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    settings = StudySettings.from_options(
+        stop_time_s=args.stop_time, step_size_s=args.step, fmi_version=args.fmi
+    )
     path = export_study_ssp(
         args.out,
         pedal=args.pedal,
@@ -453,6 +476,59 @@ def _identify(args: argparse.Namespace) -> int:
 _SUBCOMMANDS.append(_add_identify)
 
 
+def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt export-fmu --out FILE.fmu [--pedal P] ...``."""
+    from cosim.study import EXPORT_PEDAL
+
+    parser = sub.add_parser(
+        "export-fmu",
+        help="write the study's closed loop as one FMI 2.0 FMU (FMU Container)",
+        description=(
+            "Write PedalSource -> FuzzyStartController -> HmcvtPlant as one FMI 2.0 "
+            "co-simulation FMU (fmu-manipulation-toolbox's FMU Container, sequential at the "
+            "macro step) for third-party simulators; needs hmcvt-cosim[export] "
+            "(docs/fmus.md)."
+        ),
+    )
+    parser.add_argument("--out", type=Path, required=True, help="the .fmu file to write")
+    parser.add_argument(
+        "--pedal",
+        type=float,
+        default=None,
+        help=f"start value of pedal_opening within [0, 1] (default: {EXPORT_PEDAL:g})",
+    )
+    parser.add_argument(
+        "--fmu-dir",
+        type=Path,
+        default=None,
+        help="folder with the three FMI 2.0 FMUs (default: fmus/ if it holds them, else built "
+        "once into the user cache)",
+    )
+    _add_experiment(parser)
+    _add_set(parser)
+    _add_strategy(parser)
+    parser.set_defaults(handler=_export_fmu)
+
+
+def _export_fmu(args: argparse.Namespace) -> int:
+    from cosim.container import export_study_fmu
+    from cosim.study import StudySettings
+
+    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    path = export_study_fmu(
+        args.out,
+        pedal=args.pedal,
+        fmu_dir=args.fmu_dir,
+        settings=settings,
+        overrides=_overrides(args),
+    )
+    print(path)
+    return 0
+
+
+_SUBCOMMANDS.append(_add_export_fmu)
+
+
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
     from cosim.compare import DRAWBAR_FACTORS, MASS_FACTORS
@@ -539,17 +615,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ValueError) as err:
         print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
         return 2
-
-
-def run() -> NoReturn:
-    """Console-script entry: run :func:`main`, then end the process with its status.
-
-    The process ends through ``os._exit`` after flushing, skipping C-level exit handlers:
-    the wrapper binary of pythonfmu 0.7.0 releases its interpreter state twice in them,
-    which corrupts the heap and now and then aborts the process after the work is done
-    (docs/fmus.md, "Known problem").
-    """
-    status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)

@@ -28,6 +28,7 @@ from cosim.system import (
     System,
     hmcvt_system,
 )
+from fmus.build import FMI_VERSIONS
 
 __all__ = [
     "CONTROLLER_PERIOD_PARAMETER",
@@ -93,11 +94,15 @@ class StudySettings:
         the controller's sample period (read from the controller FMU).
     algorithm : {"gauss-seidel", "jacobi"}
         Master algorithm (see :class:`cosim.master.Master`).
+    fmi_version : {2, 3} or None
+        FMI version of the FMUs that :func:`find_fmus` looks for; None: those of the
+        given FMU folder, whichever version, or FMI 2.0 from ``fmus/`` or the user cache.
     """
 
     stop_time_s: float = 30.0
     step_size_s: float = 0.005
     algorithm: str = "gauss-seidel"
+    fmi_version: int | None = None
 
     def __post_init__(self) -> None:
         problems = []
@@ -109,6 +114,11 @@ class StudySettings:
             problems.append(
                 f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
             )
+        if self.fmi_version is not None and (
+            isinstance(self.fmi_version, bool) or self.fmi_version not in FMI_VERSIONS
+        ):
+            versions = ", ".join(str(v) for v in FMI_VERSIONS)
+            problems.append(f"FMI version must be one of {versions}, got {self.fmi_version!r}")
         if problems:
             raise ConfigurationError(problems)
 
@@ -357,38 +367,64 @@ def archive_pedal(system: System) -> tuple[float, float] | None:
     return float(opening), float(values.get("step_time", default.step_time))
 
 
-def find_fmus(fmu_dir: str | Path | None = None) -> dict[str, Path]:
+def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict[str, Path]:
     """Return the study's FMU files by model identifier.
 
     Parameters
     ----------
     fmu_dir : path or None
         Folder holding ``HmcvtPlant.fmu``, ``FuzzyStartController.fmu`` and
-        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds any of
-        them (then all three), else the user cache (:func:`fmus.cache.cached_fmus`),
-        built once on first use.
+        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds them
+        for FMI version `fmi` (all three), else the user cache
+        (:func:`fmus.cache.cached_fmus`), built once on first use.
+    fmi : {2, 3} or None
+        FMI version. None: FMI 2.0 when searching; any version (even mixed) in `fmu_dir`.
 
     Raises
     ------
     ConfigurationError
-        Naming every missing file and how to build it.
+        Naming every missing file and how to build it, or an FMU of another FMI version.
     """
     if fmu_dir is None:
+        wanted = 2 if fmi is None else fmi
         local = {m: Path("fmus") / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
-        if not any(p.is_file() for p in local.values()):
+        present = [p for p in local.values() if p.is_file()]
+        if not present or {_fmi_version(p) for p in present} != {wanted}:
             from fmus.cache import cached_fmus
 
-            return cached_fmus()
+            return cached_fmus(fmi=wanted)
         fmu_dir = Path("fmus")
+        fmi = wanted
     fmu_dir = Path(fmu_dir)
     found = {m: fmu_dir / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
     missing = [str(p) for p in found.values() if not p.is_file()]
+    option = "" if fmi in (None, 2) else f" --fmi {fmi}"
     if missing:
         raise ConfigurationError(
             [f"FMU not found: {p}" for p in missing]
-            + [f"build them with `hmcvt build-fmus --out {fmu_dir}`"]
+            + [f"build them with `hmcvt build-fmus{option} --out {fmu_dir}`"]
         )
+    if fmi is not None:
+        other = [
+            f"{p} is not an FMI {fmi}.0 FMU ({f'FMI {v}.0' if v else 'unreadable'})"
+            for p in found.values()
+            if (v := _fmi_version(p)) != fmi
+        ]
+        if other:
+            raise ConfigurationError(
+                [*other, f"build FMI {fmi}.0 FMUs with `hmcvt build-fmus{option} --out DIR`"]
+            )
     return found
+
+
+def _fmi_version(fmu: Path) -> int | None:
+    """Return the FMI major version of an FMU file (None if it is not readable as one)."""
+    from fmpy import read_model_description
+
+    try:
+        return int(read_model_description(str(fmu)).fmiVersion.split(".")[0])
+    except Exception:  # not an FMU: reported by the master with the reason
+        return None
 
 
 def _check_pedal(pedal: object) -> float:
@@ -755,7 +791,7 @@ def simulate_study(
     if doubles:
         raise ConfigurationError([f"each pedal opening once: {', '.join(doubles)} twice"])
     settings = settings or StudySettings()
-    fmus = find_fmus(fmu_dir)
+    fmus = find_fmus(fmu_dir, settings.fmi_version)
     folder = ResultsFolder(out_dir)
     results = []
     for k, pedal in enumerate(checked, 1):
@@ -857,5 +893,7 @@ def export_study_ssp(
     from cosim.ssp import write_ssp
 
     pedal, changes = _check_pedal(pedal), check_overrides(overrides)
-    system = _scenario_system(find_fmus(fmu_dir), pedal, settings or StudySettings(), changes)
+    settings = settings or StudySettings()
+    fmus = find_fmus(fmu_dir, settings.fmi_version)
+    system = _scenario_system(fmus, pedal, settings, changes)
     return write_ssp(system, out_path)

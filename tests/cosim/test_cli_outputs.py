@@ -105,13 +105,14 @@ def test_ssp_honours_or_refuses_every_option_and_reports_a_study_archive(capsys,
     )
 
 
-def test_version_and_os_errors_are_one_line(capsys, tmp_path):
+def test_version_and_os_errors_are_one_line(capsys, fmu_dir, tmp_path):
     with pytest.raises(SystemExit) as info:
         main(["--version"])
     assert info.value.code == 0 and capsys.readouterr().out.startswith("hmcvt ")
     folder = tmp_path / "x.ssp"
     folder.mkdir()
-    code = main(["export-ssp", "--out", str(folder)])
+    # --fmu-dir: without it the FMUs may first be built into the user cache (one more line)
+    code = main(["export-ssp", "--out", str(folder), "--fmu-dir", str(fmu_dir)])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Errno" not in err and "Traceback" not in err
 
