@@ -122,7 +122,7 @@ def test_robustness_lookup_modes_barely_move_the_start():
     """Nearest / bilinear / inference of the rate in the closed loop (docs/controller.md)."""
     for pedal in PAPER_PEDALS:
         times = [closed_loop(pedal, 1.0, control_lookup_mode=m).start_time_s for m in (0, 1, 2)]
-        assert max(times) - min(times) < 0.25  # measured 0.18 / 0.06 / 0.07 s
+        assert max(times) - min(times) < 0.25  # measured 0.18 / 0.06 / 0.06 s
         r = closed_loop(pedal, 1.0)  # the shift follows the post-hoc start within 0.5 s
         assert 0.0 < r.c0_release_time_s - r.start_time_s < 0.5
 
@@ -140,7 +140,7 @@ def test_robustness_plus_10_percent_drop_is_the_hm0_end_equilibrium():
         r, nominal = closed_loop(pedal, 1.1), closed_loop(pedal, 1.0)
         assert r.drop_rad_s == pytest.approx(physical, rel=0.03)
         ratio = r.drop_rad_s / nominal.drop_rad_s
-        assert ratio < 1.2 if pedal < 0.75 else ratio > 2.0  # measured 1.09 / 1.09 / 2.30
+        assert ratio < 1.2 if pedal < 0.75 else ratio > 2.0  # measured 1.08 / 1.08 / 2.30
 
 
 @pytest.mark.parametrize("strategy", [0, 1, 2])
@@ -149,8 +149,8 @@ def test_robustness_strategies_at_50_percent_pedal(strategy, drawbar_factor):
     """The CI slice of the comparison: three loads, one pedal, each strategy.
 
     A completed start ends at the sigma = 1 equilibrium whatever the strategy, so the drops
-    differ only by the sag below it while sigma_cmd arrives (fuzzy 167.0, ramp 169.5, PI
-    168.4 r/min at +10 %); an impossible one (+20 %) is bounded by the shared protection.
+    differ only by the sag below it while sigma_cmd arrives (fuzzy 167.0, ramp 169.6, PI
+    168.6 r/min at +10 %); an impossible one (+20 %) is bounded by the shared protection.
     """
     r = closed_loop(0.5, drawbar_factor, strategy=strategy)
     fuzzy = closed_loop(0.5, drawbar_factor)
