@@ -23,6 +23,7 @@ from cosim.system import (
     CONTROLLER,
     PEDAL,
     PLANT,
+    STUDY_CONNECTIONS,
     STUDY_INSTANCES,
     Experiment,
     System,
@@ -31,6 +32,7 @@ from cosim.system import (
 from fmus.build import FMI_VERSIONS
 
 __all__ = [
+    "CLOSED_LOOP_PEDAL",
     "CONTROLLER_PERIOD_PARAMETER",
     "EXPORT_PEDAL",
     "PAPER_PEDALS",
@@ -42,6 +44,7 @@ __all__ = [
     "archive_pedal",
     "check_overrides",
     "check_pedals",
+    "closed_loop_reference_columns",
     "comparison_table",
     "default_label",
     "export_study_ssp",
@@ -57,6 +60,7 @@ __all__ = [
     "strategy_override",
     "study_report",
     "summary_rows",
+    "write_closed_loop_reference",
     "write_overrides",
 ]
 
@@ -740,6 +744,38 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     if not all(r["start_complete"] for r in rows):
         lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
     return "\n".join(lines)
+
+
+CLOSED_LOOP_PEDAL = 0.5
+"""Pedal opening of the closed-loop reference result [1]."""
+
+
+def closed_loop_reference_columns() -> list[str]:
+    """Return the columns of the closed-loop reference: ``time`` and every connected output."""
+    return [
+        "time",
+        *dict.fromkeys(f"{c.start_component}.{c.start_variable}" for c in STUDY_CONNECTIONS),
+    ]
+
+
+def write_closed_loop_reference(fmus: Mapping[str, Path], folder: str | Path) -> Path:
+    """Write the closed-loop reference result: the 50 % start, every connected signal.
+
+    ``<folder>/HmcvtStart_out.csv`` (FMPy CSV, SI units, every macro step of 5 ms over the
+    study's 30 s): what a host that wires the three FMUs as the study does
+    (docs/fmus.md, "Use the FMUs in your tool") must reproduce.
+
+    Returns
+    -------
+    Path
+        The CSV file.
+    """
+    from cosim.recorder import write_csv
+
+    result = _run_start(fmus, CLOSED_LOOP_PEDAL, StudySettings(), {}, None)
+    path = Path(folder) / "HmcvtStart_out.csv"
+    write_csv(path, result.recording[closed_loop_reference_columns()])
+    return path
 
 
 def run_file_name(pedal: float) -> str:

@@ -385,8 +385,9 @@ def build_all(
         Keys of `MODELS` (default: all three).
     update_reference : bool
         Rebuild ``fmus/reference/<name>/`` from a fresh FMI 2.0 build (both versions embed
-        the same reference results) and rewrite the generated tables of docs/fmus.md and
-        docs/conventions.md (source tree only; review the diff).
+        the same reference results), with all three FMUs also the closed-loop reference
+        ``fmus/reference/HmcvtStart/HmcvtStart_out.csv``, and rewrite the generated tables of
+        docs/fmus.md and docs/conventions.md (source tree only; review the diff).
     fmi : {2, 3}
         FMI version of the FMUs.
 
@@ -411,6 +412,10 @@ def build_all(
             with tempfile.TemporaryDirectory(prefix="hmcvt_ref_") as tmp:
                 write_reference(name, build_fmu(name, tmp, embed_reference=False))
         built[name] = build_fmu(name, out_dir, fmi=fmi)
+    if update_reference and set(built) == set(MODELS):
+        from cosim.study import write_closed_loop_reference  # the study wires the three
+
+        write_closed_loop_reference(built, REFERENCE_DIR / "HmcvtStart")
     return built
 
 

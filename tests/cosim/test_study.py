@@ -254,3 +254,18 @@ def test_overrides_take_effect_through_the_fmus(fmu_dir):
     assert loaded.overrides == heavier and nominal.overrides == {}
     assert loaded.metrics.engine_speed_drop_rad_s > nominal.metrics.engine_speed_drop_rad_s
     np.testing.assert_array_equal(loaded.recording["time"], nominal.recording["time"])
+
+
+def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
+    from fmpy.util import validate_result
+
+    from cosim.study import CLOSED_LOOP_PEDAL, closed_loop_reference_columns
+    from fmus.build import REFERENCE_DIR
+
+    reference = read_csv(REFERENCE_DIR / "HmcvtStart" / "HmcvtStart_out.csv")
+    assert list(reference.dtype.names) == closed_loop_reference_columns()
+    assert len(reference) == 6001  # 30 s of 5 ms steps and t = 0
+    (run,) = run_study(_fmus(fmu_dir), [CLOSED_LOOP_PEDAL])
+    ours = run.recording[closed_loop_reference_columns()].astype(reference.dtype)
+    assert validate_result(ours, reference) == 0
+    np.testing.assert_array_equal(ours["plant.engine_speed"], reference["plant.engine_speed"])

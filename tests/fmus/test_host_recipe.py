@@ -1,0 +1,84 @@
+"""docs/fmus.md "Use the FMUs in your tool": the wiring table and the C-host recipe, as written."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+from cosim.system import STUDY_CONNECTIONS, STUDY_INSTANCES
+from hmcvt_plant import Plant, default_params
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[2]
+DOC = (ROOT / "docs" / "fmus.md").read_text()
+SECTION = DOC.split("## Use the FMUs in your tool", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_wiring_table_is_the_study_wiring():
+    rows = re.findall(r"^\| `(\w+)\.(\w+)` \| `(\w+)\.(\w+)` \|", SECTION, flags=re.M)
+    models = {model: instance for instance, model in STUDY_INSTANCES.items()}
+    wired = {(models[a], x, models[b], y) for a, x, b, y in rows}
+    assert wired == {
+        (c.start_component, c.start_variable, c.end_component, c.end_variable)
+        for c in STUDY_CONNECTIONS
+    }
+
+
+@pytest.fixture
+def recipe_dir(built_fmus, tmp_path) -> Path:
+    """A folder laid out like the repository after the quick start, for the recipe."""
+    (tmp_path / "fmus").mkdir()
+    shutil.copy(built_fmus["HmcvtPlant"], tmp_path / "fmus" / "HmcvtPlant.fmu")
+    (tmp_path / "tests" / "fmus").mkdir(parents=True)
+    shutil.copy(ROOT / "tests" / "fmus" / "c_host.c", tmp_path / "tests" / "fmus")
+    return tmp_path
+
+
+def _run_recipe(folder: Path, before_host: str = "") -> subprocess.CompletedProcess:
+    """Run the documented ``sh`` block in ``folder``; ``before_host`` runs just before the host."""
+    (script,) = re.findall(r"```sh\n(.*?)```", SECTION, flags=re.S)
+    env = {**os.environ, "PY": sys.executable}
+    for name in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH"):
+        env.pop(name, None)
+    return subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", script.replace("./c_host ", f"{before_host}./c_host ")],
+        cwd=folder,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+
+
+def test_the_c_host_recipe_runs_the_plant_as_the_library_does(recipe_dir):
+    done = _run_recipe(recipe_dir)
+    assert done.returncode == 0, done.stdout + done.stderr
+    got = dict(re.findall(r"^out (\d+) (\S+)$", done.stdout, flags=re.M))
+    plant = Plant(default_params())
+    for k in range(300):  # the FMU alone: its inputs' start values, pedal 0.6, sigma_cmd 0.5
+        plant.step(k * 0.01, 0.01, {"pedal": 0.6, "sigma_cmd": 0.5})
+    out = plant.outputs()
+    assert float(got["2"]) == pytest.approx(out["engine_speed"], rel=1e-12)
+    assert float(got["14"]) == pytest.approx(out["vehicle_speed"], rel=1e-12)
+    assert "freed" in done.stdout
+
+
+def test_a_missing_numpy_is_named_in_the_log(recipe_dir, tmp_path):
+    """A PYTHONHOME whose installation has no site-packages, and no PYTHONPATH."""
+    lib = Path(sysconfig.get_paths(vars={"base": sys.base_prefix})["stdlib"])
+    home = tmp_path / "home" / "lib" / lib.name
+    home.mkdir(parents=True)
+    for entry in lib.iterdir():
+        if entry.name != "site-packages":
+            (home / entry.name).symlink_to(entry)
+    before = f"export PYTHONHOME={home.parents[1]}; unset PYTHONPATH; "
+    done = _run_recipe(recipe_dir, before)
+    assert "fmi2Instantiate failed" in done.stdout, done.stdout + done.stderr
+    assert "Fatal py exception encountered: [ctor] findClass" in done.stdout  # as docs say
+    assert """ModuleNotFoundError("No module named 'numpy'")""" in done.stdout
