@@ -270,12 +270,10 @@ class Plant:
     Notes
     -----
     Initial state: sigma = 0, dp = 0, vehicle at rest, engine at the no-load governed
-    speed of ``p.initial.pedal``. At the first step after ``reset()`` the engine is
-    re-initialised to the no-load speed of the pedal then applied, so the plant starts
-    in equilibrium at the start time whatever the pedal. With
-    ``p.engine.bench_mode == 1`` the engine speed then stays at that value (a bench
-    holds it; ``PhysicalPlant.diagnostics()["bench_engine_torque"]`` is the torque it
-    applies).
+    speed of ``p.initial.pedal``: an equilibrium while that pedal is applied; another
+    pedal moves the engine through its governor from the first step on. With
+    ``p.engine.bench_mode == 1`` the engine speed stays at that value (a bench holds it;
+    ``PhysicalPlant.diagnostics()["bench_engine_torque"]`` is the torque it applies).
     """
 
     #: Name of the model in :data:`MODELS`.
@@ -316,7 +314,6 @@ class Plant:
         self._x = self._initial_state(pedal)
         self._mode = 0
         self._u = (pedal, 0.0)
-        self._started = False
 
     def get_state(self) -> dict[str, Any]:
         """Return the complete state as plain, picklable values.
@@ -324,8 +321,8 @@ class Plant:
         Returns
         -------
         dict
-            ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list [1]),
-            ``started``: floats, ints, bools and lists only.
+            ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list [1]):
+            floats, ints, strings and lists only.
         """
         return {
             "model": self.model,
@@ -333,7 +330,6 @@ class Plant:
             "x": list(self._x),
             "mode": self._mode,
             "u": list(self._u),
-            "started": self._started,
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -358,7 +354,6 @@ class Plant:
             u = tuple(float(v) for v in state["u"])
             mode = int(state["mode"])
             time = float(state["time"])
-            started = bool(state["started"])
         except (KeyError, TypeError, ValueError) as err:
             raise PlantError(f"malformed plant state: {err}") from err
         if model != self.model or len(x) != n or len(u) != 2 or mode not in (-1, 0, 1):
@@ -366,7 +361,7 @@ class Plant:
                 f"plant state does not fit a {self.model!r} plant: model {model!r}, "
                 f"{len(x)} states (need {n}), mode {mode} (allowed -1, 0, 1)"
             )
-        self._time, self._x, self._mode, self._started = time, x, mode, started
+        self._time, self._x, self._mode = time, x, mode
         self._u = (u[0], u[1])
 
     # ------------------------------------------------------------------ stepping
@@ -401,12 +396,8 @@ class Plant:
         if not math.isfinite(t_s):
             raise PlantError(f"step start time t_s must be finite [s], got {t_s!r}")
         u = PORTS.read_inputs(inputs, "plant", PlantError)
-        x = self._x
-        if not self._started:
-            x = self._initial_state(u[0])
-        x, mode = self._advance(t_s, h_s, x, u)
+        x, mode = self._advance(t_s, h_s, self._x, u)
         self._x, self._mode, self._u = list(x), mode, u
-        self._started = True
         self._time = t_s + h_s
 
     def _advance(

@@ -213,7 +213,7 @@ class InitialParams(_Validated):
     pedal: float = _par(
         0.6,
         "1",
-        "pedal fixing the outputs before the first step (= the pedal input's start)",
+        "pedal whose no-load governed engine speed starts the run (= the pedal input's start)",
         0.0,
         1.0,
     )

@@ -25,8 +25,13 @@ def _plant_alone(plant_fmu, stop_s: float, **inputs: float) -> System:
     )
 
 
+def _stalling_plant(plant_fmu) -> System:
+    """The plant at idle, the pump at full displacement: the engine stalls within 5 s."""
+    return _plant_alone(plant_fmu, 5.0, pedal=0.0, sigma_cmd=1.0, initial_pedal=0.0)
+
+
 def test_master_plant_stall_is_discard_naming_plant_time_and_log(built_fmus):
-    system = _plant_alone(built_fmus["HmcvtPlant"], 5.0, pedal=0.0, sigma_cmd=1.0)
+    system = _stalling_plant(built_fmus["HmcvtPlant"])
     with pytest.raises(CosimStepError) as info:
         simulate(system)
     err = info.value
@@ -68,7 +73,7 @@ def test_master_runs_again_after_fatal_and_discarded_runs(toys, built_fmus):
     for _ in range(3):
         fatal()
         with pytest.raises(CosimStepError, match="stalled"):
-            simulate(_plant_alone(built_fmus["HmcvtPlant"], 5.0, pedal=0.0, sigma_cmd=1.0))
+            simulate(_stalling_plant(built_fmus["HmcvtPlant"]))
         gc.collect()
         again = simulate(plant)
         for name in first.dtype.names:

@@ -1,4 +1,4 @@
-"""Integration tests of the study with the real FMUs: paper numbers, CLI, examples, libcosim.
+"""Integration tests of the study with the real FMUs: paper numbers, CLI, examples, peers.
 
 The runs share the pytest process, which has built the FMUs and loads each of them many
 times (``tests/fmus/test_reload.py`` covers the loading itself); only the test of a plain
@@ -21,7 +21,7 @@ from study_reference import REFERENCE, checksums
 from cosim.cli import main
 from cosim.errors import ConfigurationError
 from cosim.recorder import read_csv
-from cosim.study import PAPER_RESULTS, StudySettings, run_study
+from cosim.study import PAPER_RESULTS, StudySettings, run_file_name, run_study
 from fuzzy_ctrl import default_controller_params
 
 pytestmark = pytest.mark.integration
@@ -269,3 +269,56 @@ def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
     ours = run.recording[closed_loop_reference_columns()].astype(reference.dtype)
     assert validate_result(ours, reference) == 0
     np.testing.assert_array_equal(ours["plant.engine_speed"], reference["plant.engine_speed"])
+
+
+def _doc_table_rows(path: Path, heading: str) -> list[list[str]]:
+    """Return the body rows of the first Markdown table after ``heading`` in ``path``."""
+    text = path.read_text(encoding="utf-8")
+    lines = text[text.index(heading) :].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip("|").split("|")])
+    return rows
+
+
+@pytest.mark.slow
+def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp_path):
+    """FMPy's own SSP runner (Jacobi, one step size, connectors from 0.0) on our archives.
+
+    It loses the controller's t = 0 sample, so the start ends one period later; the engine
+    speed drop agrees within 0.05 r/min; docs/cosim.md's table is what this measures.
+    """
+    from cosim.metrics import start_metrics
+
+    run_ssp = _example("fmpy_ssp").run_ssp
+    out, rows, _ = study
+    period_s = default_controller_params().control.sample_period
+    documented = _doc_table_rows(ROOT / "docs" / "cosim.md", "## Cross-check with FMPy's SSP")
+    assert len(documented) == len(rows) == 3
+    for row, doc in zip(rows, documented, strict=True):
+        pedal = row["pedal"]
+        ssp = tmp_path / f"pedal{pedal}.ssp"
+        argv = ["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir), "--pedal", str(pedal)]
+        assert main(argv) == 0
+        theirs = run_ssp(ssp)
+        assert len(theirs) == 6000 and theirs["time"][-1] == pytest.approx(30.0)
+        step_s = float(theirs["time"][0])
+        metrics = start_metrics(theirs, pedal, step_s)  # their first row ends the first step
+        start = metrics.start_time_s
+        drop = metrics.engine_speed_drop_rad_s * 30.0 / np.pi
+        assert 0.0 < start - row["start_time_s"] <= period_s + step_s
+        assert abs(drop - row["engine_speed_drop_rpm"]) < 0.05
+        ours = read_csv(out / run_file_name(pedal))[1:]
+        np.testing.assert_allclose(theirs["time"], ours["time"], rtol=1e-12)
+        y = ours["plant.output_speed"]
+        gap = 100.0 * np.max(np.abs(theirs["plant.output_speed"] - y)) / np.max(np.abs(y))
+        assert gap < 3.0
+        assert doc == [
+            f"{round(100 * pedal)} %",
+            f"{start:.3f} / {row['start_time_s']:.3f}",
+            f"{drop:.3f} / {row['engine_speed_drop_rpm']:.3f}",
+            f"{gap:.1f}",
+        ]

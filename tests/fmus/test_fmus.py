@@ -378,7 +378,7 @@ def test_fmus_run_in_a_host_without_the_project(built_fmus, tmp_path):
 
 
 def test_plant_fmu_stall_is_discarded_and_state_kept(instantiate):
-    inst = instantiate("HmcvtPlant").initialize()
+    inst = instantiate("HmcvtPlant").initialize(initial_pedal=0.0)  # the engine at idle
     stall = {"pedal": 0.0, "sigma_cmd": 1.0}
     with pytest.raises(FMICallException) as info:
         for k in range(100):

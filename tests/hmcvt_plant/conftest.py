@@ -53,16 +53,17 @@ def simulate():
     return _simulate
 
 
-def _energy_terms(p: PlantParams, r: dict[str, np.ndarray], pedal0: float) -> tuple[float, dict]:
+def _energy_terms(p: PlantParams, r: dict[str, np.ndarray]) -> tuple[float, dict]:
     """Return the work supplied to the plant and where it went, from a ``simulate`` run [J].
 
     Supplied: the engine's delivered torque plus a bench's holding torque, times engine
     speed. Terms: the engine's kinetic energy, accessories, pump and motor losses,
     leakage, relief, compression, driveline losses, the load's work and the kinetic energy
-    of the vehicle and the transmission; ``pedal0`` is the pedal before the first step.
+    of the vehicle and the transmission. The run starts at rest, the engine at the no-load
+    speed of ``p.initial.pedal``.
     """
     e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
-    w0 = engine.no_load_speed(pedal0, e, p.governor)
+    w0 = engine.no_load_speed(p.initial.pedal, e, p.governor)
 
     def series(key, initial=0.0):
         return np.r_[initial, r[key]]
@@ -94,5 +95,5 @@ def _energy_terms(p: PlantParams, r: dict[str, np.ndarray], pedal0: float) -> tu
 
 @pytest.fixture
 def energy_terms():
-    """The energy bookkeeping ``energy_terms(p, r, pedal0) -> (supplied, terms)`` [J]."""
+    """The energy bookkeeping ``energy_terms(p, r) -> (supplied, terms)`` [J]."""
     return _energy_terms

@@ -69,8 +69,13 @@ def reference_solve_ivp(p, pedal, t_end_s, h_s):
 
 
 def run_staircase(p, pedal, t_end_s, h_s, simulate):
-    rec = simulate(p, lambda t: pedal, staircase, t_end_s, h_s)
+    rec = simulate(at_pedal(p, pedal), lambda t: pedal, staircase, t_end_s, h_s)
     return np.c_[rec["engine_speed"], rec["output_speed"]], rec
+
+
+def at_pedal(p, pedal):
+    """Return ``p`` starting at the no-load speed of ``pedal`` (its ``initial_pedal``)."""
+    return dataclasses.replace(p, initial=dataclasses.replace(p.initial, pedal=pedal))
 
 
 def with_max_step(p, max_step_s):
@@ -131,7 +136,9 @@ def test_package_imports_without_scipy():
 # ---------------------------------------------------------------- initial state
 @pytest.mark.parametrize("pedal", [0.0, 0.25, 0.5, 0.75, 1.0])
 def test_plant_starts_in_equilibrium(params, pedal):
-    plant = Plant(params)
+    plant = Plant(
+        dataclasses.replace(params, initial=dataclasses.replace(params.initial, pedal=pedal))
+    )
     plant.step(0.0, 1.0, {"pedal": pedal, "sigma_cmd": 0.0})
     x = plant.get_state()["x"]
     assert x[0] == pytest.approx(
@@ -196,8 +203,9 @@ def test_plant_rk4_convergence_order(params, simulate):
 
 # ---------------------------------------------------------------- physics
 def test_plant_energy_balance_over_a_start(params, simulate, energy_terms):
-    r = simulate(params, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
-    supplied, terms = energy_terms(params, r, 0.5)
+    p = at_pedal(params, 0.5)
+    r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
+    supplied, terms = energy_terms(p, r)
     assert terms["load"] > 0.5 * supplied
     assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
 
@@ -295,8 +303,8 @@ def test_plant_bench_mode_holds_the_engine_speed(params, simulate):
     def pedal(t):
         return 0.5 if t < 6.0 else 0.9  # a later pedal change moves the target, not the speed
 
-    r = simulate(held(params), pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
-    free = simulate(params, pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
+    r = simulate(held(at_pedal(params, 0.5)), pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
+    free = simulate(at_pedal(params, 0.5), pedal, lambda t: min(1.0, t / 5.0), 8.0, 0.01)
     assert np.all(r["engine_speed"] == w0)
     assert r["engine_speed_target"][-1] > r["engine_speed_target"][0]
     assert free["engine_speed"].min() < w0 - 10.0  # free on its governor, it droops
@@ -314,10 +322,10 @@ def test_plant_bench_mode_holds_the_engine_speed(params, simulate):
 
 def test_plant_bench_mode_energy_and_flow_balance(params, simulate, energy_terms):
     """Engine plus bench work is what the transmission dissipates and stores (1 %)."""
-    p = held(params)
+    p = held(at_pedal(params, 0.5))
     h = p.hydraulic
     r = simulate(p, lambda t: 0.5, lambda t: min(1.0, t / 10.6), 13.0, 0.01)
-    supplied, terms = energy_terms(p, r, 0.5)
+    supplied, terms = energy_terms(p, r)
     assert terms["engine kinetic"] == 0.0  # the bench holds the speed
     assert terms["load"] > 0.5 * supplied
     assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
@@ -364,6 +372,7 @@ def test_one_hour_with_the_pedal_cycling_stays_finite_physical_and_balanced(
     from fuzzy_ctrl import StartController, default_controller_params
 
     controller = StartController(default_controller_params())
+    params = at_pedal(params, _cycling_pedal(0.0))
     r = simulate(params, _cycling_pedal, controller, 3600.0, 0.01)
     assert all(np.isfinite(values).all() for values in r.values())
     e, h = params.engine, params.hydraulic
@@ -371,6 +380,6 @@ def test_one_hour_with_the_pedal_cycling_stays_finite_physical_and_balanced(
     assert np.abs(r["pressure_difference"]).max() <= h.relief_pressure
     assert r["vehicle_speed"].min() >= 0.0  # never rolls back
     assert 0.0 <= r["sigma"].min() and r["sigma"].max() <= 1.0
-    supplied, terms = energy_terms(params, r, _cycling_pedal(0.0))
+    supplied, terms = energy_terms(params, r)
     assert terms["load"] > 0.3 * supplied
     assert abs(sum(terms.values()) - supplied) < 0.01 * supplied
