@@ -12,10 +12,7 @@ import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
-
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any
 
 from cosim.errors import CosimStepError
 from cosim.study import (
@@ -27,6 +24,9 @@ from cosim.study import (
     strategies,
     strategy_override,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "DRAWBAR_FACTORS",
@@ -185,6 +185,9 @@ def comparison_figure(rows: Sequence[dict]) -> Figure:
     One panel per pedal opening; a cross marks a stall, an open marker a start that did
     not complete.
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # the CLI imports us: lazily
+    from matplotlib.figure import Figure
+
     pedals = sorted({r["pedal"] for r in rows})
     fig = Figure(figsize=(4.0 * len(pedals), 3.8))
     FigureCanvasAgg(fig)

@@ -8,29 +8,40 @@ both and a system may mix them.
 
 from __future__ import annotations
 
+import atexit
+import functools
+import hashlib
 import math
+import shutil
+import tempfile
+import threading
 from collections import deque
 from collections.abc import Callable, Sequence
+from ctypes import Array, byref
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmpy import calloc, free, read_model_description
+from fmpy import calloc, fmi3, free, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
+    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Integer,
+    fmi2Real,
+    fmi2ValueReference,
 )
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 from fmpy.model_description import ModelDescription
 
 from cosim.archive import safe_extract
 from cosim.errors import ConfigurationError, CosimStepError
 from cosim.system import TICKS_PER_SECOND
 
-__all__ = ["FMI_VERSIONS", "FmuInstance", "Variable", "base_type"]
+__all__ = ["FMI_VERSIONS", "FmuInstance", "Variable", "base_type", "extracted"]
 
 FMI_VERSIONS = ("2.0", "3.0")
 """The FMI versions (``fmiVersion``) of the co-simulation FMUs the master runs."""
@@ -39,9 +50,55 @@ _LOG_LINES = 50
 _ERROR = 3
 _FATAL = 4
 _LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
-_CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_WARNING = 1
+_FMI2_TYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
 _FMI3_BASE = {"Float32": "Real", "Float64": "Real", "Boolean": "Boolean", "String": "String"}
 _FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+
+
+_EXTRACTED: dict[str, Path] = {}
+_EXTRACTING = threading.Lock()
+
+
+def extracted(fmu_path: Path) -> Path:
+    """Return a folder holding the extracted FMU, extracted once per content and process.
+
+    Runs one after the other (a study, a sweep) reuse the extraction of an FMU whose bytes
+    are the same; extraction is :func:`cosim.archive.safe_extract` (the FMU is untrusted)
+    into a temporary folder of this process, removed when the process exits.
+
+    Raises
+    ------
+    ConfigurationError
+        If the file cannot be read; what ``safe_extract`` raises for a bad archive.
+    """
+    try:
+        digest = hashlib.sha256(Path(fmu_path).read_bytes()).hexdigest()
+    except OSError as err:
+        raise ConfigurationError([f"cannot read the FMU {fmu_path}: {err.strerror}"]) from err
+    with _EXTRACTING:
+        folder = _EXTRACTED.get(digest)
+        if folder is None or not folder.is_dir():
+            dest = _extraction_root() / digest[:20]
+            try:
+                folder = safe_extract(fmu_path, dest)
+            except BaseException:
+                shutil.rmtree(dest, ignore_errors=True)
+                raise
+            _EXTRACTED[digest] = folder
+    return folder
+
+
+@functools.cache
+def _extraction_root() -> Path:
+    """The process's folder of FMU extractions, removed at exit."""
+    root = Path(tempfile.mkdtemp(prefix="hmcvt_fmus_"))
+    atexit.register(shutil.rmtree, root, ignore_errors=True)
+    return root
+
+
+def _booleans(values: Array) -> list[bool]:
+    return [v != 0 for v in values]
 
 
 def base_type(fmi_type: str) -> str:
@@ -163,15 +220,15 @@ class FmuInstance:
             )
         return cls(name, md, path)
 
-    def load(self, folder: Path, time_s: float) -> None:
-        """Extract the FMU into ``folder`` (safely) and instantiate it, logging on.
+    def load(self, time_s: float) -> None:
+        """Instantiate the FMU from its extraction (:func:`extracted`), logging on.
 
         Raises
         ------
         CosimStepError
             If the instantiation fails, with the FMU's log.
         """
-        unzip = safe_extract(self.fmu_path, folder)
+        unzip = extracted(self.fmu_path)
 
         def record(status: int, message: bytes | None) -> None:
             label = _LABELS[status] if 0 <= status < len(_LABELS) else str(status)
@@ -250,6 +307,9 @@ class FmuInstance:
     def getter(self, names: Sequence[str]) -> tuple[list[str], Callable[[], list]]:
         """Return a function reading ``names`` in bulk, one FMI call per type.
 
+        Value references and value buffers are built here once; a read is one call of the
+        FMU's ``fmi2Get<Type>`` / ``fmi3Get<Type>`` per type.
+
         Returns
         -------
         layout : list of str
@@ -257,27 +317,119 @@ class FmuInstance:
         read : callable
             Returns the current values in the order of ``layout``.
         """
-        by_type: dict[str, list[str]] = {}
-        for name in names:
-            by_type.setdefault(self.vars[name].accessor, []).append(name)
-        calls = [
-            (
-                getattr(self.slave, f"get{self.vars[group[0]].accessor}"),
-                [self.vars[n].vr for n in group],
-            )
-            for group in by_type.values()
-        ]
-        layout = [n for group in by_type.values() for n in group]
-        if len(calls) == 1:
-            fn, vrs = calls[0]
-            return layout, lambda: fn(vrs)
-        return layout, lambda: [v for fn, vrs in calls for v in fn(vrs)]
+        groups = self._groups(names)
+        reads = [self._reader(accessor, group) for accessor, group in groups.items()]
+        layout = [n for group in groups.values() for n in group]
+        if len(reads) == 1:
+            return layout, reads[0]
+        return layout, lambda: [v for read in reads for v in read()]
 
-    def setter(self, name: str) -> Callable[[float | int | bool | str], None]:
-        """Return a function setting ``name`` (converted to its FMI type)."""
-        var = self.vars[name]
-        fn, cast, vrs = getattr(self.slave, f"set{var.accessor}"), _CAST[var.type], [var.vr]
-        return lambda value: fn(vrs, [cast(value)])
+    def setter(self, names: Sequence[str]) -> Callable[[Sequence[float | int | bool | str]], None]:
+        """Return a function setting ``names`` to a sequence of values in that order.
+
+        One call of ``fmi2Set<Type>`` / ``fmi3Set<Type>`` per type; a Real takes ints too.
+        """
+        groups = self._groups(names)
+        if len(groups) == 1:
+            ((accessor, group),) = groups.items()
+            return self._writer(accessor, group)
+        position = {n: i for i, n in enumerate(names)}
+        writes = [
+            (self._writer(accessor, group), [position[n] for n in group])
+            for accessor, group in groups.items()
+        ]
+
+        def write(values: Sequence[float | int | bool | str]) -> None:
+            for put, at in writes:
+                put([values[i] for i in at])
+
+        return write
+
+    def stepper(self) -> Callable[[float, float], None]:
+        """Return ``step(t_s, h_s)``: one ``fmi2DoStep`` / ``fmi3DoStep`` from ``t_s`` by ``h_s``.
+
+        FMI 3.0's event, termination and early-return flags are ignored (co-simulation
+        without events), as by fmpy's ``doStep``.
+        """
+        fn, check = self._function("DoStep")
+        handle = self.slave.component
+        if self.fmi_version == "2.0":
+            return lambda t_s, h_s: check(fn(handle, t_s, h_s, True))
+        flags = [byref(flag) for flag in (fmi3Boolean(), fmi3Boolean(), fmi3Boolean())]
+        last = byref(fmi3Float64())
+        return lambda t_s, h_s: check(fn(handle, t_s, h_s, True, *flags, last))
+
+    def _groups(self, names: Sequence[str]) -> dict[str, list[str]]:
+        """Return ``names`` by accessor (``Real``, ``Float64``, ...), first-seen first."""
+        groups: dict[str, list[str]] = {}
+        for name in names:
+            groups.setdefault(self.vars[name].accessor, []).append(name)
+        return groups
+
+    def _function(self, name: str) -> tuple[Callable[..., int], Callable[[int], None]]:
+        """Return the FMU's C function ``fmi2<name>`` / ``fmi3<name>`` and a status check.
+
+        The check raises fmpy's ``FMICallException`` for a status above warning, as fmpy's
+        wrappers do; :meth:`call` turns it into a :class:`CosimStepError`.
+        """
+        function = f"fmi{self.fmi_version[0]}{name}"
+        fn = getattr(self.slave.dll, function)  # typed by fmpy when it loaded the binary
+
+        def check(status: int) -> None:
+            if status > _WARNING:
+                raise FMICallException(function=function, status=status)
+
+        return fn, check
+
+    def _bound(
+        self, direction: str, accessor: str, names: list[str]
+    ) -> tuple[Callable[[], None], Array]:
+        """Return ``fmi*<direction><accessor>`` bound to ``names`` and its value buffer.
+
+        The bound call checks the status; ``direction`` is ``"Get"`` or ``"Set"``.
+        """
+        fn, check = self._function(f"{direction}{accessor}")
+        n, handle = len(names), self.slave.component
+        if self.fmi_version == "2.0":
+            refs = (fmi2ValueReference * n)(*(self.vars[m].vr for m in names))
+            values = (_FMI2_TYPES[accessor] * n)()
+            args = (handle, refs, n, values)
+        else:
+            refs = (fmi3ValueReference * n)(*(self.vars[m].vr for m in names))
+            values = (getattr(fmi3, f"fmi3{accessor}") * n)()
+            args = (handle, refs, n, values, n)
+
+        def call() -> None:
+            check(fn(*args))
+
+        return call, values
+
+    def _reader(self, accessor: str, names: list[str]) -> Callable[[], list]:
+        """Return a function reading ``names`` (all of ``accessor``) in one call."""
+        if accessor == "String":  # strings need decoding: fmpy's method
+            method, refs = self.slave.getString, [self.vars[m].vr for m in names]
+            return lambda: [b.decode("utf-8") for b in method(refs)]
+        call, values = self._bound("Get", accessor, names)
+        convert = _booleans if accessor == "Boolean" else list
+
+        def read() -> list:
+            call()
+            return convert(values)
+
+        return read
+
+    def _writer(self, accessor: str, names: list[str]) -> Callable[[Sequence], None]:
+        """Return a function setting ``names`` (all of ``accessor``) in one call."""
+        if accessor == "String":  # strings need encoding and must stay alive: fmpy's method
+            method, refs = self.slave.setString, [self.vars[m].vr for m in names]
+            return lambda items: method(refs, [str(v) for v in items])
+        call, values = self._bound("Set", accessor, names)
+
+        def write(items: Sequence) -> None:
+            values[:] = items
+            call()
+
+        return write
 
     def release(self) -> None:
         """Free the instance, unless it reported a fatal error (then no call is allowed).

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +16,7 @@ from cosim.recorder import Recorder
 from cosim.schedule import find_algebraic_loop, output_dependencies, step_order
 from cosim.system import TICKS_PER_SECOND, Connection, System, to_ticks
 
-__all__ = ["ALGORITHMS", "Link", "Master", "Observer", "StepPlan", "simulate"]
+__all__ = ["ALGORITHMS", "Master", "Observer", "StepPlan", "Transfer", "simulate"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 """Gauss-Seidel: each component sees the outputs of the components stepped before it in
@@ -34,27 +33,25 @@ class Observer(Protocol):
 
 
 @dataclass(frozen=True)
-class Link:
-    """A connection, resolved once: where the run loop reads its value and writes it.
+class Transfer:
+    """Connections into one instance, resolved once: where their values come from, one set.
 
     Parameters
     ----------
-    source : str
-        Source instance name.
-    slot : int
-        Position of the source variable in the source's watched outputs.
+    sources : tuple of (str, int)
+        Per connection, the source instance and the position of the source variable in
+        that instance's watched outputs.
     target : FmuInstance
     put : callable
-        Sets the destination input.
+        Sets the destination inputs, in the order of ``sources``, in one call per type.
     stale : str or None
         The destination, if an output of it feeds through from an input: its outputs must
         be read again after a transfer.
     """
 
-    source: str
-    slot: int
+    sources: tuple[tuple[str, int], ...]
     target: FmuInstance
-    put: Callable[[float | int | bool | str], None]
+    put: Callable[[Sequence[float | int | bool | str]], None]
     stale: str | None
 
 
@@ -73,8 +70,11 @@ class StepPlan:
         Steps of its own size per macro step in which it steps.
     step_ticks : int
         Its own step [ns].
-    inputs : tuple of Link
-        Inputs set right before its step (Gauss-Seidel; empty for Jacobi).
+    inputs : Transfer or None
+        Its inputs, set right before its step (Gauss-Seidel; None for Jacobi and for a
+        component without inputs).
+    step : callable
+        ``step(t_s, h_s)``: its ``fmi2DoStep`` / ``fmi3DoStep``.
     """
 
     name: str
@@ -82,7 +82,8 @@ class StepPlan:
     every: int
     substeps: int
     step_ticks: int
-    inputs: tuple[Link, ...]
+    inputs: Transfer | None
+    step: Callable[[float, float], None]
 
 
 class _Outputs:
@@ -109,11 +110,12 @@ class _Outputs:
             self.refresh(name, t)
         return self._values[name]
 
-    def transfer(self, link: Link, t: int) -> None:
-        """Set a connection's destination input from its source's current output."""
-        link.target.call(t, link.put, self.current(link.source, t)[link.slot])
-        if link.stale is not None:
-            self._stale.add(link.stale)
+    def transfer(self, transfer: Transfer, t: int) -> None:
+        """Set the destination inputs of ``transfer`` from its sources' current outputs."""
+        values = [self.current(source, t)[slot] for source, slot in transfer.sources]
+        transfer.target.call(t, transfer.put, values)
+        if transfer.stale is not None:
+            self._stale.add(transfer.stale)
 
 
 class Master:
@@ -274,85 +276,94 @@ class Master:
         CosimStepError
             If an FMU call fails; it names the component, the time and the FMU's log.
         """
-        with tempfile.TemporaryDirectory(prefix="hmcvt_cosim_") as tmp:
-            try:
-                return self._run(Path(tmp), observers)
-            finally:
-                for inst in self._instances.values():
-                    inst.release()
+        try:
+            return self._run(observers)
+        finally:
+            for inst in self._instances.values():
+                inst.release()
 
-    def _run(self, tmp: Path, observers: Sequence[Observer]) -> np.ndarray:
+    def _run(self, observers: Sequence[Observer]) -> np.ndarray:
         exp = self.system.experiment
         start, stop, macro = to_ticks(exp.start_time_s), to_ticks(exp.stop_time_s), self._macro
         insts = [self._instances[n] for n in self.order]
-        for i, inst in enumerate(insts):
-            inst.load(tmp / f"{i}_{inst.name}", start / TICKS_PER_SECOND)
+        for inst in insts:
+            inst.load(start / TICKS_PER_SECOND)
         for inst in insts:
             for name, value in self.system.component(inst.name).parameters.items():
-                inst.call(start, inst.setter(name), value)
+                inst.call(start, inst.setter([name]), [value])  # one call each: clear errors
         for inst in insts:
             inst.call(start, inst.enter_initialization, start / TICKS_PER_SECOND)
         outputs = _Outputs(self._instances, {n: self._watched(n) for n in self.order})
-        links = {con: self._link(con, outputs) for con in self.system.connections}
-        incoming: dict[str, list[Link]] = {n: [] for n in self.order}
-        for con, link in links.items():
-            incoming[con.end_component].append(link)
+        incoming = {n: self._transfer(n, self._into(n), outputs) for n in self.order}
+        transfers = [t for t in incoming.values() if t is not None]
         for _ in insts:  # propagate the initial values along the connections
-            for inst in insts:
-                for link in incoming[inst.name]:
-                    outputs.refresh(link.source, start)
-                    outputs.transfer(link, start)
+            for transfer in transfers:
+                for source, _slot in transfer.sources:
+                    outputs.refresh(source, start)
+                outputs.transfer(transfer, start)
         for inst in insts:
             inst.call(start, inst.slave.exitInitializationMode)
         for name in self.order:
             outputs.refresh(name, start)
-        for link in links.values():
-            outputs.transfer(link, start)
+        for transfer in transfers:
+            outputs.transfer(transfer, start)
 
         recorder = Recorder(self.record, self._record_types(), (stop - start) // macro + 1)
         watchers = (recorder, *observers)
         recorded = [(n, outputs.slots[n][v]) for n, _, v in (r.partition(".") for r in self.record)]
+        sources = list(dict.fromkeys(name for name, _ in recorded))
 
         def observe(t: int) -> None:
-            row = [outputs.current(name, t)[slot] for name, slot in recorded]
+            now = {name: outputs.current(name, t) for name in sources}
+            row = [now[name][slot] for name, slot in recorded]
             for watcher in watchers:
                 watcher.observe(t / TICKS_PER_SECOND, row)
 
         plan = self._plan(incoming)
-        delayed = self._delayed(links, plan)
+        delayed = self._delayed(plan, outputs)
         observe(start)
         for k in range((stop - start) // macro):
             t = start + k * macro
             for step in plan:
                 if k % step.every:
                     continue
-                for link in step.inputs:
-                    outputs.transfer(link, t)
+                if step.inputs is not None:
+                    outputs.transfer(step.inputs, t)
                 inst, h = step.instance, step.step_ticks
                 for j in range(step.substeps):
                     tj = t + j * h
-                    inst.call(tj, inst.slave.doStep, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND)
+                    inst.call(tj, step.step, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND)
                 outputs.refresh(step.name, t + h * step.substeps)
-            for link, both in delayed:
+            for transfer, both in delayed:
                 if (k + 1) % both == 0:
-                    outputs.transfer(link, t + macro)
+                    outputs.transfer(transfer, t + macro)
             observe(t + macro)
         for inst in insts:
             inst.call(stop, inst.slave.terminate)
         return recorder.result()
 
-    def _link(self, con: Connection, outputs: _Outputs) -> Link:
-        target = self._instances[con.end_component]
-        feeds = any(self._feedthrough[con.end_component].values())
-        return Link(
-            source=con.start_component,
-            slot=outputs.slots[con.start_component][con.start_variable],
+    def _into(self, name: str) -> list[Connection]:
+        """Return the connections ending at instance ``name``."""
+        return [con for con in self.system.connections if con.end_component == name]
+
+    def _transfer(
+        self, name: str, connections: Sequence[Connection], outputs: _Outputs
+    ) -> Transfer | None:
+        """Return the transfer of ``connections`` (all into ``name``), None if there are none."""
+        if not connections:
+            return None
+        target = self._instances[name]
+        return Transfer(
+            sources=tuple(
+                (con.start_component, outputs.slots[con.start_component][con.start_variable])
+                for con in connections
+            ),
             target=target,
-            put=target.setter(con.end_variable),
-            stale=con.end_component if feeds else None,
+            put=target.setter([con.end_variable for con in connections]),
+            stale=name if any(self._feedthrough[name].values()) else None,
         )
 
-    def _plan(self, incoming: Mapping[str, list[Link]]) -> list[StepPlan]:
+    def _plan(self, incoming: Mapping[str, Transfer | None]) -> list[StepPlan]:
         macro, jacobi = self._macro, self.algorithm == "jacobi"
         return [
             StepPlan(
@@ -361,21 +372,25 @@ class Master:
                 every=max(1, self._own[name] // macro),
                 substeps=max(1, macro // self._own[name]),
                 step_ticks=self._own[name],
-                inputs=() if jacobi else tuple(incoming[name]),  # Jacobi transfers after
+                inputs=None if jacobi else incoming[name],  # Jacobi transfers after
+                step=self._instances[name].stepper(),
             )
             for name in self.order
         ]
 
-    def _delayed(
-        self, links: Mapping[Connection, Link], plan: Sequence[StepPlan]
-    ) -> list[tuple[Link, int]]:
-        """Jacobi: each link with the macro-step period at which both its ends completed."""
+    def _delayed(self, plan: Sequence[StepPlan], outputs: _Outputs) -> list[tuple[Transfer, int]]:
+        """Jacobi: the transfers, by destination and by the macro-step period at which both
+        ends of their connections have completed a step."""
         if self.algorithm != "jacobi":
             return []
         every = {step.name: step.every for step in plan}
+        groups: dict[tuple[str, int], list[Connection]] = {}
+        for con in self.system.connections:
+            both = math.lcm(every[con.start_component], every[con.end_component])
+            groups.setdefault((con.end_component, both), []).append(con)
         return [
-            (link, math.lcm(every[con.start_component], every[con.end_component]))
-            for con, link in links.items()
+            (self._transfer(name, connections, outputs), both)
+            for (name, both), connections in groups.items()
         ]
 
     def _watched(self, name: str) -> list[str]:

@@ -13,7 +13,7 @@ import dataclasses
 import json
 import math
 from abc import abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any, ClassVar, NamedTuple
 from xml.etree.ElementTree import Element, SubElement
 
@@ -129,9 +129,13 @@ class HmcvtModel:
             raise TypeError(f"flat parameter names differ from the dataclass: {sorted(flat)}")
         for port in (*self.ports, *flat_ports.values(), *self.extra_parameters):
             self._ports[port.name] = port
-            self._values[port.name] = port.start if port.start is not None else port.kind()
+            self._values[port.name] = port.kind() if port.start is None else port.kind(port.start)
             self._by_vr[self._declare(port)] = port
         self._flat_names = list(flat_ports)
+        self._input_names = tuple(p.name for p in self.ports.inputs)
+        self._output_kinds = tuple((p.name, p.kind) for p in self.ports.outputs)
+        self._reads: dict[tuple, tuple[tuple[str, ...], bool]] = {}  # (label, *vrs) -> names
+        self._writes: dict[tuple, tuple[str, ...]] = {}
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
 
     # -- shell hooks -------------------------------------------------------------------------
@@ -239,34 +243,68 @@ class HmcvtModel:
         self._copy_outputs()
 
     def _copy_outputs(self) -> None:
-        outputs = self._sim.outputs()
-        for port in self.ports.outputs:
-            self._values[port.name] = port.kind(outputs[port.name])
+        outputs, values = self._sim.outputs(), self._values
+        for name, kind in self._output_kinds:
+            values[name] = kind(outputs[name])
 
-    def _access(self, kind: type, label: str, vrs: list[int], action: Callable) -> list:
-        result = []
-        for vr in vrs:
-            port = self._by_vr.get(vr)
-            if port is None or port.kind is not kind:
-                self._report(f"valueReference {vr} is not a {label} variable")
-                result.append(None)
-                continue
-            try:
-                result.append(action(port.name, vr))
-            except Exception as err:  # an escaping exception is fatal for the wrapper
-                self._report(f"{port.name}: {err!r}")
-                result.append(None)
-        return result
+    def _names(self, kind: type, vrs: list[int]) -> tuple[str, ...] | None:
+        """Return the names of `vrs` if every one is a `kind` variable, else None."""
+        ports = [self._by_vr.get(vr) for vr in vrs]
+        if any(port is None or port.kind is not kind for port in ports):
+            return None
+        return tuple(port.name for port in ports)
+
+    def _refused(self, label: str, vr: int) -> None:
+        self._report(f"valueReference {vr} is not a {label} variable")
+
+    def _get_value(self, kind: type, label: str, vr: int, default: Any) -> Any:
+        if self._names(kind, [vr]) is None:
+            self._refused(label, vr)
+            return default
+        return self._get_values(kind, label, [vr], default)[0]
 
     def _get_values(self, kind: type, label: str, vrs: list[int], default: Any) -> list:
-        """Return the values of `vrs` (all of Python type `kind`); `default` where refused."""
-        values = self._access(kind, label, list(vrs), lambda name, _vr: self._value(name))
-        return [default if v is None else kind(v) for v in values]
+        """Return the values of `vrs` (all of Python type `kind`); `default` where refused.
+
+        The names of a list of value references are looked up once: a host reads the
+        same list at every step.
+        """
+        key = (label, *vrs)
+        known = self._reads.get(key)
+        if known is None:
+            names = self._names(kind, vrs)
+            if names is None:  # one by one: each refusal logged, the others read
+                return [self._get_value(kind, label, vr, default) for vr in vrs]
+            outputs = any(self._ports[n].causality == "output" for n in names)
+            known = self._reads[key] = (names, outputs)
+        names, outputs = known
+        if outputs and self._dirty:
+            try:
+                self._rebuild()
+            except Exception as err:  # an escaping exception is fatal for the wrapper
+                self._report(f"cannot apply the parameters: {err!r}")
+        values = self._values
+        return [values[n] for n in names]
 
     def _set_values(self, kind: type, label: str, vrs: list[int], values: list) -> None:
         """Set `vrs` to `values`; a refused value is logged and not applied."""
-        pairs = dict(zip(vrs, values, strict=False))
-        self._access(kind, label, list(pairs), lambda name, vr: self._set(name, pairs[vr]))
+        key = (label, *vrs)
+        names = self._writes.get(key)
+        if names is None:
+            names = self._names(kind, vrs)
+            if names is None:  # one by one: each refusal logged, the others set
+                for vr, value in zip(vrs, values, strict=False):
+                    if self._names(kind, [vr]) is None:
+                        self._refused(label, vr)
+                    else:
+                        self._set_values(kind, label, [vr], [value])
+                return
+            self._writes[key] = names
+        for name, value in zip(names, values, strict=False):
+            try:
+                self._set(name, value)
+            except Exception as err:  # an escaping exception is fatal for the wrapper
+                self._report(f"{name}: {err!r}")
 
     # -- life cycle --------------------------------------------------------------------------
     def setup_experiment(
@@ -322,7 +360,8 @@ class HmcvtModel:
                 self._report(f"step from t = {current_time!r} s discarded: {fault}")
             return False
         before = self._sim.get_state()
-        inputs = {p.name: self._values[p.name] for p in self.ports.inputs}
+        values = self._values
+        inputs = {name: values[name] for name in self._input_names}
         try:
             self._sim.step(current_time, step_size, inputs)
         except ValueError as err:

@@ -68,6 +68,8 @@ class Fmi3Shell(HmcvtModel, Fmi3Slave):
     def get_float64(self, vrs: list[int]) -> list[float]:
         """Return Float64 values (``time`` too); an unknown reference logs an error."""
         vrs = list(vrs)
+        if self._time_vr not in vrs:
+            return self._get_values(float, "Float64", vrs, math.nan)
         others = [vr for vr in vrs if vr != self._time_vr]
         values = iter(self._get_values(float, "Float64", others, math.nan))
         return [self.time if vr == self._time_vr else next(values) for vr in vrs]

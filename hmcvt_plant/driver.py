@@ -6,7 +6,6 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from hmcvt_plant.errors import ParameterError
 from hmcvt_plant.params import _par
@@ -129,16 +128,18 @@ def _check(name: str, value: Any, meta: Mapping[str, Any], kind: type) -> None:
         )
 
 
-def _fraction(t: np.ndarray, start_s: float, duration_s: float) -> np.ndarray:
+def _fraction(t_s: float, start_s: float, duration_s: float) -> float:
     """Return 0 before ``start_s``, 1 after ``start_s + duration_s``, linear between."""
     if duration_s == 0.0:
-        return np.where(t >= start_s, 1.0, 0.0)
-    return np.clip((t - start_s) / duration_s, 0.0, 1.0)
+        return 1.0 if t_s >= start_s else 0.0
+    return min(1.0, max(0.0, (t_s - start_s) / duration_s))
 
 
-def _blend(y0: float, y1: float, frac: np.ndarray) -> np.ndarray:
+def _blend(y0: float, y1: float, frac: float) -> float:
     """Return y0 + (y1 - y0) frac, exactly y0 at 0 and y1 at 1."""
-    return np.where(frac >= 1.0, y1, np.where(frac <= 0.0, y0, y0 + (y1 - y0) * frac))
+    if frac >= 1.0:
+        return float(y1)
+    return float(y0) if frac <= 0.0 else y0 + (y1 - y0) * frac
 
 
 def default_pedal_params() -> PedalParams:
@@ -227,38 +228,21 @@ class PedalProfile:
         self.start_time_s = float(start_time_s)
         self._time_s = self.start_time_s
 
-    def value(self, t_s: ArrayLike) -> float | np.ndarray:
-        """Return the pedal opening at one or more times.
-
-        Parameters
-        ----------
-        t_s : float or array_like
-            Time(s) [s].
-
-        Returns
-        -------
-        float or ndarray
-            Opening within [0, 1], the shape of ``t_s``.
-        """
-        p, t = self.params, np.asarray(t_s, dtype=float)
-        y0 = p.initial_opening
+    def value(self, t_s: float) -> float:
+        """Return the pedal opening at time ``t_s`` [s] (within [0, 1])."""
+        p, y0 = self.params, self.params.initial_opening
         if p.profile == STEP:
-            y = _blend(y0, p.step_opening, _fraction(t, p.step_time, 0.0))
-        elif p.profile == RAMP:
-            y = _blend(y0, p.ramp_opening, _fraction(t, p.ramp_start_time, p.ramp_rise_time))
-        elif p.profile == PIECEWISE_LINEAR:
+            return _blend(y0, p.step_opening, _fraction(t_s, p.step_time, 0.0))
+        if p.profile == RAMP:
+            return _blend(y0, p.ramp_opening, _fraction(t_s, p.ramp_start_time, p.ramp_rise_time))
+        if p.profile == PIECEWISE_LINEAR:
             n = p.pwl_points
-            y = np.interp(t, p.pwl_time[:n], p.pwl_opening[:n])
-        else:
-            press = _fraction(t, p.tipin_start_time, p.tipin_rise_time)
-            release_start = p.tipin_start_time + p.tipin_rise_time + p.tipin_hold_time
-            release = _fraction(t, release_start, p.tipin_release_time)
-            y = np.where(
-                release > 0.0,
-                _blend(p.tipin_opening, p.tipin_release_opening, release),
-                _blend(y0, p.tipin_opening, press),
-            )
-        return float(y) if y.ndim == 0 else y
+            return float(np.interp(t_s, p.pwl_time[:n], p.pwl_opening[:n]))
+        release_start = p.tipin_start_time + p.tipin_rise_time + p.tipin_hold_time
+        release = _fraction(t_s, release_start, p.tipin_release_time)
+        if release > 0.0:
+            return _blend(p.tipin_opening, p.tipin_release_opening, release)
+        return _blend(y0, p.tipin_opening, _fraction(t_s, p.tipin_start_time, p.tipin_rise_time))
 
     def reset(self) -> None:
         """Return to the start time."""

@@ -179,7 +179,8 @@ class Port:
         str or None
             E.g. ``"pedal must be within [0, 1] [1], got 1.3"``.
         """
-        if self.kind in (int, float) and isinstance(value, numbers.Real):
+        number = type(value) is float or type(value) is int or isinstance(value, numbers.Real)
+        if self.kind is not bool and number:
             if not math.isfinite(value):
                 return f"{self.name} must be a finite number [{self.unit}], got {value!r}"
             low = -math.inf if self.min is None else self.min

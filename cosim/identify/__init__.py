@@ -12,37 +12,59 @@ simulated test bench through the master, and :mod:`~cosim.identify.workflow` cha
 identify``). docs/identify.md describes them.
 """
 
-from cosim.identify.bench import (
-    BenchConditions,
-    BenchRun,
-    BenchStep,
-    bench_params,
-    bench_plant_parameters,
-    bench_system,
-    run_bench,
-)
-from cosim.identify.check import (
-    RESID_CONFIDENCE,
-    ResidualCheck,
-    fit_percent,
-    pole_error,
-    residual_check,
-)
-from cosim.identify.data import MIN_SAMPLES, StepTest, load_csv
-from cosim.identify.estimate import FitReport, arx_initial_model, fit_structure
-from cosim.identify.models import ContinuousModel, StepMetrics, step_metrics
-from cosim.identify.plots import plot_identification
-from cosim.identify.pretreat import lowpass, remove_offsets, resample, trim
-from cosim.identify.select import BIC_FORMULA, CandidateFit, IdentificationResult, identify
-from cosim.identify.structures import PAPER_STRUCTURE, Structure, candidate_structures
-from cosim.identify.workflow import (
-    EQ9_MODEL,
-    DataSource,
-    Identification,
-    identify_bench,
-    identify_files,
-    identify_report,
-)
+import importlib
+from typing import Any
+
+_HOME = {
+    "BIC_FORMULA": "select",
+    "BenchConditions": "bench",
+    "BenchRun": "bench",
+    "BenchStep": "bench",
+    "CandidateFit": "select",
+    "ContinuousModel": "models",
+    "DataSource": "workflow",
+    "EQ9_MODEL": "workflow",
+    "FitReport": "estimate",
+    "Identification": "workflow",
+    "IdentificationResult": "select",
+    "MIN_SAMPLES": "data",
+    "PAPER_STRUCTURE": "structures",
+    "RESID_CONFIDENCE": "check",
+    "ResidualCheck": "check",
+    "StepMetrics": "models",
+    "StepTest": "data",
+    "Structure": "structures",
+    "arx_initial_model": "estimate",
+    "bench_params": "bench",
+    "bench_plant_parameters": "bench",
+    "bench_system": "bench",
+    "candidate_structures": "structures",
+    "fit_percent": "check",
+    "fit_structure": "estimate",
+    "identify": "select",
+    "identify_bench": "workflow",
+    "identify_files": "workflow",
+    "identify_report": "workflow",
+    "load_csv": "data",
+    "lowpass": "pretreat",
+    "plot_identification": "plots",
+    "pole_error": "check",
+    "remove_offsets": "pretreat",
+    "resample": "pretreat",
+    "residual_check": "check",
+    "run_bench": "bench",
+    "step_metrics": "models",
+    "trim": "pretreat",
+}
+"""Public name -> its module: imported on first use, so that ``import cosim.identify.bench``
+(the CLI's help) does not load scipy.signal and matplotlib."""
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOME:
+        raise AttributeError(f"module 'cosim.identify' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"cosim.identify.{_HOME[name]}"), name)
+
 
 __all__ = [
     "BIC_FORMULA",

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from fmpy.util import read_csv as fmpy_read_csv
+from fmpy.util import write_csv as fmpy_write_csv
 
 from cosim.recorder import Recorder, read_csv, write_csv
 
@@ -37,6 +38,22 @@ def test_write_csv_fmpy_header_and_round_trip(tmp_path):
     back = read_csv(path)
     assert back["p.y"][0] == 1.0 / 3.0  # full precision
     assert fmpy_read_csv(path)["c.flag"].tolist() == [0.0, 1.0]
+
+
+def test_write_csv_writes_the_bytes_of_fmpy_write_csv(tmp_path):
+    rec = Recorder(["p.y", "p.n", "c.flag"], ["Real", "Integer", "Boolean"], 1)
+    reals = [1.0 / 3.0, -0.0, 1e-300, 5e-324, 1.7976931348623157e308, 1e16, 123456.789, 0.1]
+    reals += [float("nan"), float("inf"), -float("inf"), -2.5e-17, 1e22, 100.0]
+    for i, y in enumerate(reals):
+        rec.observe(0.005 * i, [y, (-1) ** i * (2**31 - 1) // (i + 1), i % 3 == 0])
+    result = rec.result()
+    ours, theirs = tmp_path / "ours.csv", tmp_path / "fmpy.csv"
+    write_csv(ours, result)
+    fields = [
+        (n, np.int8 if result.dtype[n] == np.bool_ else result.dtype[n]) for n in result.dtype.names
+    ]
+    fmpy_write_csv(theirs, result.astype(np.dtype(fields)))
+    assert ours.read_bytes() == theirs.read_bytes()
 
 
 def test_write_csv_requires_time_first(tmp_path):

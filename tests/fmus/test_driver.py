@@ -1,6 +1,5 @@
 """hmcvt_plant.driver: pedal profiles of the PedalSource FMU."""
 
-import numpy as np
 import pytest
 
 from hmcvt_plant.driver import (
@@ -15,25 +14,30 @@ from hmcvt_plant.driver import (
 from hmcvt_plant.errors import ParameterError
 
 
+def values(profile, times):
+    """The profile's opening at each of ``times`` [s]."""
+    return [profile.value(t) for t in times]
+
+
 def test_pedal_profile_step_switches_at_step_time():
     profile = PedalProfile(PedalParams(profile=0, initial_opening=0.1, step_time=2.0))
-    assert profile.value([1.999, 2.0, 5.0]).tolist() == [0.1, 0.6, 0.6]
+    assert values(profile, [1.999, 2.0, 5.0]) == [0.1, 0.6, 0.6]
 
 
 def test_pedal_profile_ramp_is_linear_between_start_and_end():
     profile = PedalProfile(PedalParams(profile=1, ramp_start_time=1.0, ramp_rise_time=2.0))
-    assert profile.value([0.0, 1.0, 2.0, 3.0, 9.0]) == pytest.approx([0, 0, 0.3, 0.6, 0.6])
+    assert values(profile, [0.0, 1.0, 2.0, 3.0, 9.0]) == pytest.approx([0, 0, 0.3, 0.6, 0.6])
 
 
 def test_pedal_profile_ramp_without_rise_time_is_a_step():
     profile = PedalProfile(PedalParams(profile=1, ramp_rise_time=0.0, ramp_opening=0.4))
-    assert profile.value([0.99, 1.0]).tolist() == [0.0, 0.4]
+    assert values(profile, [0.99, 1.0]) == [0.0, 0.4]
 
 
 def test_pedal_profile_table_interpolates_and_holds_the_ends():
     p = PedalParams(profile=2, pwl_points=3)
     profile = PedalProfile(p)
-    assert profile.value([-1.0, 2.0, 3.0, 50.0]) == pytest.approx([0.0, 0.25, 0.5, 0.5])
+    assert values(profile, [-1.0, 2.0, 3.0, 50.0]) == pytest.approx([0.0, 0.25, 0.5, 0.5])
 
 
 def test_pedal_profile_tip_in_presses_holds_and_partly_releases():
@@ -50,13 +54,13 @@ def test_pedal_profile_tip_in_presses_holds_and_partly_releases():
     t = [0.0, 1.0, 1.1, 1.4, 3.0, 3.4, 3.9, 4.4, 20.0]
     # press 0.1 -> 0.9 over 1.0..1.4 s, hold to 3.4 s, release to 0.3 over 3.4..4.4 s
     expected = [0.1, 0.1, 0.3, 0.9, 0.9, 0.9, 0.6, 0.3, 0.3]
-    assert PedalProfile(p).value(t) == pytest.approx(expected)
+    assert values(PedalProfile(p), t) == pytest.approx(expected)
 
 
 def test_pedal_profile_tip_in_with_zero_durations_steps():
     p = PedalParams(profile=TIP_IN, tipin_rise_time=0.0, tipin_release_time=0.0)
     # defaults: press to 0.8 at 1 s, held 2 s, released to 0.5 at 3 s
-    assert PedalProfile(p).value([0.999, 1.0, 2.999, 3.0]).tolist() == [0.0, 0.8, 0.8, 0.5]
+    assert values(PedalProfile(p), [0.999, 1.0, 2.999, 3.0]) == [0.0, 0.8, 0.8, 0.5]
 
 
 def test_pedal_profile_steps_to_the_end_of_the_step():
@@ -115,4 +119,4 @@ def test_pedal_profile_rejects_inputs_and_bad_times():
         profile.step(0.0, -0.1)
     with pytest.raises(ParameterError, match="params must be PedalParams"):
         PedalProfile({"profile": 1})
-    assert np.isscalar(profile.value(0.5))
+    assert type(profile.value(0.5)) is float
