@@ -98,6 +98,7 @@ class _Outputs:
             self.slots[name] = {v: i for i, v in enumerate(layout)}
         self._values: dict[str, list] = {}
         self._stale: set[str] = set()  # feedthrough components whose inputs changed
+        self._sent: dict[int, list] = {}  # id(transfer) -> the values it set last
 
     def refresh(self, name: str, t: int) -> None:
         """Read the outputs of ``name`` at ``t`` [ns]."""
@@ -111,9 +112,16 @@ class _Outputs:
         return self._values[name]
 
     def transfer(self, transfer: Transfer, t: int) -> None:
-        """Set the destination inputs of ``transfer`` from its sources' current outputs."""
+        """Set the destination inputs of ``transfer`` from its sources' current outputs.
+
+        Only changed values are sent: an FMI input keeps its value until it is set, and
+        nothing else sets these inputs during a run.
+        """
         values = [self.current(source, t)[slot] for source, slot in transfer.sources]
+        if values == self._sent.get(id(transfer)):
+            return
         transfer.target.call(t, transfer.put, values)
+        self._sent[id(transfer)] = values
         if transfer.stale is not None:
             self._stale.add(transfer.stale)
 

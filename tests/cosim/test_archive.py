@@ -1,6 +1,7 @@
 """Tests of cosim.archive: the safe extraction of untrusted archives."""
 
 import os
+from pathlib import Path
 
 import pytest
 from zip_archives import make_zip
@@ -57,3 +58,19 @@ def test_safe_extract_extracts_normal_archive(tmp_path):
     out = safe_extract(archive, tmp_path / "out")
     assert (out / "resources" / "a.fmu").read_bytes() == b"1"
     assert not os.path.islink(out / "resources" / "a.fmu")
+
+
+def test_an_fmu_is_extracted_once_per_content(toys, tmp_path):
+    import shutil
+
+    from cosim.instance import extracted
+
+    fmu = Path(toys["CosimToyGain"])
+    first = extracted(fmu)
+    assert extracted(fmu) == first and (first / "modelDescription.xml").is_file()
+    copy = tmp_path / "copy.fmu"
+    shutil.copyfile(fmu, copy)
+    assert extracted(copy) == first  # same bytes, same folder
+    assert extracted(Path(toys["CosimToyStep"])) != first
+    shutil.rmtree(first)  # a folder removed behind the cache's back is extracted again
+    assert extracted(fmu) == first and (first / "modelDescription.xml").is_file()

@@ -160,3 +160,27 @@ def test_cli_console_entry_ends_with_the_exit_status_of_main():
     bad = hmcvt("simulate", "--pedal", "2")
     assert bad.returncode == 2
     assert "pedal opening must be within [0, 1], got 2.0" in bad.stderr
+
+
+def test_the_cli_builds_its_parser_without_scipy_signal_or_matplotlib():
+    """`hmcvt --help` and every handler's parser stay light: heavy modules load on use."""
+    code = (
+        "import sys; from cosim.cli import _build_parser; _build_parser(); "
+        "heavy = ('scipy.signal', 'matplotlib', 'scipy.stats'); "
+        "print(sorted(m for m in heavy if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
+
+
+def test_identify_package_names_load_on_first_use():
+    import importlib
+
+    import cosim.identify as identify
+
+    assert sorted(identify.__all__) == sorted(identify._HOME)
+    for name, home in identify._HOME.items():
+        module = importlib.import_module(f"cosim.identify.{home}")
+        assert getattr(identify, name) is getattr(module, name)
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        identify.nothing  # noqa: B018

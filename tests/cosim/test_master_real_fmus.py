@@ -78,3 +78,28 @@ def test_master_runs_again_after_fatal_and_discarded_runs(toys, built_fmus):
         again = simulate(plant)
         for name in first.dtype.names:
             np.testing.assert_array_equal(again[name], first[name])
+
+
+def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatch):
+    """Every FMI call goes through FmuInstance.call; unchanged inputs are not set again."""
+    from pathlib import Path
+
+    from cosim.instance import FmuInstance
+    from cosim.study import run_start
+
+    calls = {"all": 0}
+    original = FmuInstance.call
+
+    def counting(self, t, fn, *args):
+        calls["all"] += 1
+        calls[self.name, fn.__qualname__] = calls.get((self.name, fn.__qualname__), 0) + 1
+        return original(self, t, fn, *args)
+
+    monkeypatch.setattr(FmuInstance, "call", counting)
+    result = run_start(built_fmus, 0.5)
+    steps = len(result.recording) - 1
+    setter = "FmuInstance._writer.<locals>.write"
+    assert calls["plant", setter] < steps / 10  # sigma_cmd moves at most every 12th step
+    docs = (Path(__file__).parents[2] / "docs" / "cosim.md").read_text(encoding="utf-8")
+    claim = f"a start of the study makes {calls['all']} FMI calls for its {steps} macro steps"
+    assert claim in " ".join(docs.split())
