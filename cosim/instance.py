@@ -205,6 +205,20 @@ class FmuInstance:
         fn, cast, vrs = getattr(self.slave, f"set{var.type}"), _CAST[var.type], [var.vr]
         return lambda value: fn(vrs, [cast(value)])
 
+    def reset(self, time_s: float) -> None:
+        """Return the instance to its state right after instantiation (``fmi2Reset``).
+
+        Its log is cleared; parameters and inputs are back at their start values, so a run
+        set up again from here is a run of a fresh instance (:class:`cosim.pool.InstancePool`).
+
+        Raises
+        ------
+        CosimStepError
+            If ``fmi2Reset`` fails.
+        """
+        self.log.clear()
+        self.call(round(time_s * TICKS_PER_SECOND), self.slave.reset)
+
     def release(self) -> None:
         """Free the instance, unless it reported fmi2Fatal (then no call is allowed).
 

@@ -141,6 +141,11 @@ class Master:
     algorithm : {"gauss-seidel", "jacobi"}
     record : sequence of str or None
         Variables to record as ``instance.variable``; None records every output.
+    instances : mapping of str to FmuInstance or None
+        Instances to run, by component name, already instantiated (and reset if they ran
+        before) by their owner, which also frees them: :meth:`run_loaded` runs them and
+        :meth:`run` must not be called (:class:`cosim.pool.InstancePool`). None: the
+        master opens its own and :meth:`run` loads and frees them.
 
     Raises
     ------
@@ -156,6 +161,7 @@ class Master:
         *,
         algorithm: str = "gauss-seidel",
         record: Sequence[str] | None = None,
+        instances: Mapping[str, FmuInstance] | None = None,
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise ConfigurationError(
@@ -164,7 +170,23 @@ class Master:
         system.check()
         self.system = system
         self.algorithm = algorithm
-        self._instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
+        self._owned = instances is None
+        if instances is None:
+            instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
+        self._instances = dict(instances)
+        wrong = [
+            c.name
+            for c in system.components
+            if c.name not in self._instances or self._instances[c.name].fmu_path != Path(c.fmu)
+        ]
+        wrong += sorted(set(self._instances) - {c.name for c in system.components})
+        if wrong:
+            raise ConfigurationError(
+                [
+                    "the instances given must be one per component, of its FMU; "
+                    f"missing, of another FMU or not a component: {', '.join(wrong)}"
+                ]
+            )
         problems = self._variable_problems()
         self.record = self._record_list(record, problems)
         if problems:
@@ -255,7 +277,7 @@ class Master:
 
     # -- run ------------------------------------------------------------------------
     def run(self, observers: Sequence[Observer] = ()) -> np.ndarray:
-        """Instantiate, initialize, step to the stop time and terminate.
+        """Instantiate, run (:meth:`run_loaded`) and free the instances.
 
         Parameters
         ----------
@@ -274,19 +296,37 @@ class Master:
         CosimStepError
             If an FMU call fails; it names the component, the time and the FMU's log.
         """
+        if not self._owned:
+            raise ConfigurationError(["this master runs instances it was given: use run_loaded"])
+        start_s = self.system.experiment.start_time_s
         with tempfile.TemporaryDirectory(prefix="hmcvt_cosim_") as tmp:
             try:
-                return self._run(Path(tmp), observers)
+                for i, name in enumerate(self.order):
+                    self._instances[name].load(Path(tmp) / f"{i}_{name}", start_s)
+                return self.run_loaded(observers)
             finally:
                 for inst in self._instances.values():
                     inst.release()
 
-    def _run(self, tmp: Path, observers: Sequence[Observer]) -> np.ndarray:
+    def run_loaded(self, observers: Sequence[Observer] = ()) -> np.ndarray:
+        """Set up and initialize the instantiated instances, step to the stop time, terminate.
+
+        Each instance must be freshly instantiated or reset (``fmi2Reset``); parameters
+        are set from the system. :meth:`run` calls this between loading and freeing.
+
+        Parameters
+        ----------
+        observers : sequence of Observer
+            As for :meth:`run`.
+
+        Returns
+        -------
+        numpy.ndarray
+            As for :meth:`run`.
+        """
         exp = self.system.experiment
         start, stop, macro = to_ticks(exp.start_time_s), to_ticks(exp.stop_time_s), self._macro
         insts = [self._instances[n] for n in self.order]
-        for i, inst in enumerate(insts):
-            inst.load(tmp / f"{i}_{inst.name}", start / TICKS_PER_SECOND)
         for inst in insts:
             inst.call(start, inst.slave.setupExperiment, None, start / TICKS_PER_SECOND)
             for name, value in self.system.component(inst.name).parameters.items():

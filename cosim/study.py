@@ -11,6 +11,7 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from cosim.system import (
     System,
     hmcvt_system,
 )
+
+if TYPE_CHECKING:
+    from cosim.pool import InstancePool
 
 __all__ = [
     "CONTROLLER_PERIOD_PARAMETER",
@@ -357,6 +361,7 @@ def run_start(
     *,
     overrides: Overrides | None = None,
     label: str | None = None,
+    pool: InstancePool | None = None,
 ) -> StudyResult:
     """Simulate one start and compute its metrics.
 
@@ -372,13 +377,17 @@ def run_start(
         ``{"plant.vehicle_drawbar_force": 29150.0}`` (:func:`check_overrides`).
     label : str or None
         Name of the run in tables and plots; None: made from the pedal and the overrides.
+    pool : InstancePool or None
+        Run on the instances kept loaded by this pool (:class:`cosim.pool.InstancePool`,
+        bit-identical results); None: load the FMUs for this run and free them after.
 
     Returns
     -------
     StudyResult
     """
     checked = check_overrides(overrides)
-    return _run_start(fmus, _check_pedal(pedal), settings or StudySettings(), checked, label)
+    settings = settings or StudySettings()
+    return _run_start(fmus, _check_pedal(pedal), settings, checked, label, pool)
 
 
 def _run_start(
@@ -387,9 +396,11 @@ def _run_start(
     settings: StudySettings,
     overrides: Mapping[str, Mapping[str, float | int | bool]],
     label: str | None,
+    pool: InstancePool | None = None,
 ) -> StudyResult:
     system = _scenario_system(fmus, pedal, settings, overrides)
-    recording = simulate(system, algorithm=settings.algorithm)
+    run = simulate if pool is None else pool.simulate
+    recording = run(system, algorithm=settings.algorithm)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
     return StudyResult(
         pedal,

@@ -1,0 +1,141 @@
+"""FMU instances kept loaded across runs: extracted and instantiated once, reset between runs."""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+
+from cosim.errors import CosimError
+from cosim.instance import FmuInstance
+from cosim.master import Master
+from cosim.system import System
+
+__all__ = ["InstancePool"]
+
+
+class InstancePool:
+    """Run systems of the same FMUs one after the other on instances kept loaded.
+
+    The first run of a component extracts its FMU and instantiates it; every later run of
+    a component of the same name and FMU file resets the instance (``fmi2Reset``) and sets
+    it up again (``fmi2SetupExperiment``, the parameters, initialization), instead of
+    extracting and instantiating anew (:func:`cosim.master.simulate`). The FMUs of this
+    project rebuild their simulation object on reset, so a run on a reused instance is bit
+    for bit the run of a fresh one (``tests/cosim/test_pool.py``). An instance whose run
+    failed is reset as well; one that reported ``fmi2Fatal`` or whose reset failed is
+    dropped and loaded again when next needed.
+
+    Not thread-safe: use one pool per thread. Use it as a context manager, or call
+    :meth:`close`, to free the instances and delete the extracted files.
+
+    Parameters
+    ----------
+    folder : path or None
+        Where the FMUs are extracted (a new folder inside it); None: the system's
+        temporary folder.
+
+    Attributes
+    ----------
+    loads : int
+        Instances loaded (extracted and instantiated) so far.
+    resets : int
+        Instances reset for reuse so far.
+    """
+
+    def __init__(self, folder: str | Path | None = None) -> None:
+        self._root = Path(tempfile.mkdtemp(prefix="hmcvt_pool_", dir=folder))
+        self._instances: dict[str, FmuInstance] = {}
+        self._folders: dict[str, Path] = {}
+        self._used: set[str] = set()
+        self._serial = itertools.count()
+        self.loads = 0
+        self.resets = 0
+
+    def simulate(
+        self,
+        system: System,
+        *,
+        algorithm: str = "gauss-seidel",
+        record: Sequence[str] | None = None,
+    ) -> np.ndarray:
+        """Run ``system`` on the pool's instances; as :func:`cosim.master.simulate`.
+
+        Parameters
+        ----------
+        system : System
+        algorithm : {"gauss-seidel", "jacobi"}
+        record : sequence of str or None
+            Variables as ``instance.variable``; None records every output.
+
+        Returns
+        -------
+        numpy.ndarray
+            Structured array, ``time`` [s] first.
+        """
+        if self._root is None:
+            raise CosimError("the instance pool is closed")
+        system.check()
+        start_s = system.experiment.start_time_s
+        instances = {}
+        for comp in system.components:
+            instances[comp.name] = self._ready(comp.name, Path(comp.fmu), start_s)
+        master = Master(system, algorithm=algorithm, record=record, instances=instances)
+        self._used.update(instances)
+        return master.run_loaded()
+
+    def _ready(self, name: str, fmu: Path, start_s: float) -> FmuInstance:
+        """Return the instance of component ``name``: loaded, or reset after a run."""
+        inst = self._instances.get(name)
+        if inst is not None and (inst.fmu_path != fmu or inst.fatal):
+            self._drop(name)
+            inst = None
+        if inst is not None and name in self._used:
+            try:
+                inst.reset(start_s)
+            except CosimError:
+                self._drop(name)
+                inst = None
+            else:
+                self._used.discard(name)
+                self.resets += 1
+        if inst is None:
+            inst = FmuInstance.open(name, fmu)
+            folder = self._root / f"{next(self._serial)}_{name}"
+            try:
+                inst.load(folder, start_s)
+            except BaseException:
+                shutil.rmtree(folder, ignore_errors=True)
+                raise
+            self._instances[name], self._folders[name] = inst, folder
+            self.loads += 1
+        return inst
+
+    def _drop(self, name: str) -> None:
+        self._instances.pop(name).release()
+        self._used.discard(name)
+        shutil.rmtree(self._folders.pop(name), ignore_errors=True)
+
+    def close(self) -> None:
+        """Free every instance and delete the extracted FMUs; the pool cannot run again."""
+        for name in list(self._instances):
+            self._drop(name)
+        if self._root is not None:
+            shutil.rmtree(self._root, ignore_errors=True)
+            self._root = None
+
+    def __enter__(self) -> InstancePool:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
