@@ -7,6 +7,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from cosim.errors import SweepInterrupted
+
 __all__ = ["main", "run"]
 
 Handler = Callable[[argparse.Namespace], int]
@@ -292,6 +294,188 @@ def _export_ssp(args: argparse.Namespace) -> int:
 _SUBCOMMANDS.append(_add_export_ssp)
 
 
+def _add_execution(parser: argparse.ArgumentParser) -> None:
+    """Add the cluster and output options of ``sweep`` and ``sensitivity``."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes of a local Dask cluster (default: one per CPU)",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (docs/sweep.md)",
+    )
+    parser.add_argument("--resume", action="store_true", help="skip the scenarios already in --out")
+    parser.add_argument("--overwrite", action="store_true", help="start --out again if it exists")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (default: on a terminal)"
+    )
+    _add_fmu_dir(parser)
+    _add_experiment(parser)
+
+
+def _add_param(parser: argparse.ArgumentParser, help_text: str) -> None:
+    """Add ``--param NAME=SPEC`` (sweep, sensitivity)."""
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=SPEC", help=help_text)
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    return not args.no_progress and sys.stderr.isatty()
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt sweep [STUDY] [--pedal P ...] [--param NAME=SPEC ...] ...``."""
+    from cosim.sweep import METHODS
+
+    parser = sub.add_parser(
+        "sweep",
+        help="run a batch study (grid or Monte Carlo) of starts on a Dask cluster",
+        description=(
+            "Co-simulate one start per scenario (every combination of the listed values, "
+            "each with --samples draws of the ranges) on dask.distributed and write one "
+            "row per scenario (parameters, the metrics of `hmcvt simulate --json`, wall "
+            "time, error) to --out as it finishes. docs/sweep.md."
+        ),
+    )
+    parser.add_argument(
+        "study", nargs="?", type=Path, default=None, help="TOML study file (options win)"
+    )
+    parser.add_argument(
+        "--pedal", type=float, nargs="+", default=None, metavar="P", help="pedal openings"
+    )
+    _add_param(
+        parser,
+        "vary an FMU parameter (SI units) or the pedal: NAME=LO:HI:N grid, NAME=A,B,.. "
+        "values, NAME=LO:HI range to sample, NAME=V fixed; repeatable",
+    )
+    parser.add_argument("--samples", type=int, default=None, help="Monte Carlo draws")
+    parser.add_argument(
+        "--method", choices=METHODS, default=None, help="Monte Carlo draws (default: lhs)"
+    )
+    parser.add_argument("--seed", type=int, default=None, help="seed of the draws (default 0)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/sweep.csv"),
+        help="result file, .csv or .parquet (default: results/sweep.csv)",
+    )
+    _add_execution(parser)
+    parser.set_defaults(handler=_sweep)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from cosim.sweep import SweepSpec, sweep_report
+
+    spec = SweepSpec.from_options(
+        args.study,
+        pedals=args.pedal,
+        params=args.param,
+        samples=args.samples,
+        method=args.method,
+        seed=args.seed,
+        stop_time_s=args.stop_time,
+        step_size_s=args.step,
+    )
+    print(
+        sweep_report(
+            spec,
+            out=args.out,
+            fmu_dir=args.fmu_dir,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=_progress(args),
+        )
+    )
+    return 0
+
+
+_SUBCOMMANDS.append(_add_sweep)
+
+
+def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt sensitivity --param NAME=LO:HI ... --samples N [--method M] ...``."""
+    from cosim.sensitivity import SENSITIVITY_METHODS
+
+    parser = sub.add_parser(
+        "sensitivity",
+        help="global sensitivity (Sobol, Morris) of start time, engine speed drop, peak jerk",
+        description=(
+            "Draw runs over the parameter ranges with SALib, co-simulate them on a Dask "
+            "cluster as `hmcvt sweep` does, and print the Sobol first- and total-order "
+            "indices (or Morris mu* and sigma) of the start time, the engine speed drop "
+            "and the peak jerk. docs/sweep.md."
+        ),
+    )
+    _add_param(
+        parser,
+        "a parameter to analyse (SI units) or the pedal: NAME=LO:HI uniform, NAME=A,B,.. "
+        "a uniform choice, NAME=V fixed; repeatable",
+    )
+    parser.add_argument(
+        "--pedal", type=float, default=None, help="fixed pedal opening (default: 0.5)"
+    )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        required=True,
+        help="sobol: base samples N, a power of 2 (N (D + 2) runs); morris: trajectories "
+        "(N (D + 1) runs)",
+    )
+    parser.add_argument(
+        "--method", choices=SENSITIVITY_METHODS, default="sobol", help="default: sobol"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    parser.add_argument("--json", action="store_true", help="print the indices as JSON")
+    parser.add_argument("--plot", type=Path, default=None, help="write the bar chart (PNG)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="keep the runs' table (.csv or .parquet)"
+    )
+    _add_execution(parser)
+    parser.set_defaults(handler=_sensitivity)
+
+
+def _sensitivity(args: argparse.Namespace) -> int:
+    from cosim.sensitivity import sensitivity_report
+    from cosim.study import StudySettings
+    from cosim.sweep import parse_param
+
+    dimensions = [parse_param(item) for item in args.param]
+    if args.pedal is not None:
+        if any(d.name == "pedal" for d in dimensions):
+            raise UsageError("give the pedal once: --pedal or --param pedal=...")
+        dimensions.insert(0, parse_param(f"pedal={args.pedal!r}"))
+    text, notes = sensitivity_report(
+        dimensions,
+        as_json=args.json,
+        plot=args.plot,
+        samples=args.samples,
+        method=args.method,
+        seed=args.seed,
+        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+        fmu_dir=args.fmu_dir,
+        out=args.out,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=_progress(args),
+    )
+    print(text)
+    for note in notes:
+        print(f"hmcvt sensitivity: {note}", file=sys.stderr)
+    return 1 if notes else 0
+
+
+_SUBCOMMANDS.append(_add_sensitivity)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``hmcvt`` command line; return the exit status."""
     parser = _build_parser()
@@ -301,6 +485,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ValueError, OSError) as err:
         print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except SweepInterrupted as stop:
+        print(f"hmcvt {args.command}: {stop}", file=sys.stderr)
+        return 130
 
 
 def run() -> NoReturn:

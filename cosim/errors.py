@@ -1,5 +1,7 @@
 """Errors raised by the co-simulation master, the archive and SSP readers and the study."""
 
+from pathlib import Path
+
 __all__ = [
     "AlgebraicLoopError",
     "ArchiveError",
@@ -9,6 +11,7 @@ __all__ = [
     "IdentificationError",
     "SspError",
     "StepDataError",
+    "SweepInterrupted",
     "UnsafeArchiveError",
 ]
 
@@ -149,3 +152,26 @@ class StepDataError(IdentificationError):
 
     def __reduce__(self):
         return (StepDataError, (self.args[0], self.source, self.column, self.row, self.value))
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A batch study was stopped (Ctrl-C) after its cluster shut down.
+
+    Parameters
+    ----------
+    done : int
+        Scenarios with a result (finished now or found in the output).
+    total : int
+        Scenarios of the study.
+    out : Path or None
+        The file holding the finished rows (None: none was written).
+    """
+
+    def __init__(self, done: int, total: int, out: Path | None) -> None:
+        self.done, self.total, self.out = done, total, out
+        kept = f"{done} of {total} scenarios are in {out}" if out else f"{done} of {total} ran"
+        hint = "; run the same command with --resume to finish" if out else ""
+        super().__init__(f"interrupted: {kept}{hint}")
+
+    def __reduce__(self):
+        return (SweepInterrupted, (self.done, self.total, self.out))

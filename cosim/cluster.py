@@ -1,0 +1,249 @@
+"""Scenarios on dask.distributed: a local cluster or an existing one, FMUs shipped to workers."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import signal
+import sys
+import threading
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from distributed import WorkerPlugin
+
+from cosim.batch import Scenario, failed_row, scenario_row
+from cosim.errors import ConfigurationError
+from cosim.pool import InstancePool
+from cosim.study import StudySettings
+
+if TYPE_CHECKING:
+    from distributed import Client, Future, Worker
+
+__all__ = ["FmuFiles", "execute", "worker_count"]
+
+
+def worker_count(workers: int | None) -> int:
+    """Return the worker processes of a local cluster: ``workers``, or one per CPU.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``workers`` is not an integer >= 1.
+    """
+    if workers is None:
+        if hasattr(os, "sched_getaffinity"):
+            return len(os.sched_getaffinity(0))
+        return os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
+    return workers
+
+
+class FmuFiles(WorkerPlugin):
+    """The study's FMU files, shipped to every worker of the cluster (also later ones).
+
+    Dask sends the plugin, FMU bytes included (about 2.6 MB for the three), to each worker
+    when it is registered and to each worker that joins later; :meth:`setup` writes the
+    files into the worker's local directory. Each thread of a worker runs its scenarios on
+    its own :class:`cosim.pool.InstancePool`, so the FMUs are extracted and instantiated
+    once per worker thread.
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+        FMU file by model identifier (:func:`cosim.study.find_fmus`).
+    """
+
+    def __init__(self, fmus: Mapping[str, Path]) -> None:
+        self.files = {model: Path(path).read_bytes() for model, path in fmus.items()}
+        digest = hashlib.sha256()
+        for model in sorted(self.files):
+            digest.update(model.encode() + hashlib.sha256(self.files[model]).digest())
+        self.name = f"hmcvt-fmus-{digest.hexdigest()[:16]}"
+        """Plugin name: the same FMU files give the same name (registered once)."""
+        self.paths: dict[str, Path] = {}
+
+    def setup(self, worker: Worker) -> None:
+        """Write the FMU files into the worker's local directory."""
+        self.folder = Path(worker.local_directory) / self.name
+        self.folder.mkdir(parents=True, exist_ok=True)
+        for model, data in self.files.items():
+            path = self.folder / f"{model}.fmu"
+            partial = path.with_name(path.name + ".partial")
+            partial.write_bytes(data)
+            os.replace(partial, path)
+            self.paths[model] = path
+        self.files = {}
+        self._lock = threading.Lock()
+        self._pools: dict[int, InstancePool] = {}
+
+    def pool(self) -> InstancePool:
+        """Return the instance pool of the calling thread."""
+        with self._lock:
+            key = threading.get_ident()
+            if key not in self._pools:
+                self._pools[key] = InstancePool(self.folder)
+            return self._pools[key]
+
+    def teardown(self, worker: Worker) -> None:
+        """Free the instances of every pool."""
+        for pool in self._pools.values():
+            pool.close()
+
+
+def _run_on_worker(
+    scenario: Scenario, settings: StudySettings, plugin: str, reuse: bool
+) -> dict[str, Any]:
+    """Run one scenario on this worker with its shipped FMUs (the task of each scenario)."""
+    from distributed import get_worker
+
+    files = get_worker().plugins[plugin]
+    return scenario_row(scenario, settings, files.paths, files.pool() if reuse else None)
+
+
+@contextmanager
+def _connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
+    """Yield a client of an existing scheduler, or of a new local cluster (shut after)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as err:
+            problem = f"cannot reach the Dask scheduler {scheduler}: {err}"
+            raise ConfigurationError([problem]) from err
+        with client:
+            yield client
+        return
+    with _children_ignore_ctrl_c():
+        cluster = LocalCluster(
+            n_workers=worker_count(workers),
+            threads_per_worker=1,  # the FMUs run Python: one scenario per process at a time
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+    with cluster, Client(cluster) as client:
+        yield client
+
+
+@contextmanager
+def _children_ignore_ctrl_c() -> Iterator[None]:
+    """Start processes that ignore SIGINT: Ctrl-C stops this process, which ends them.
+
+    A terminal sends Ctrl-C to every process of the foreground group; the local workers
+    would each print a traceback. An ignored signal stays ignored in a child process
+    (and Python and asyncio install no handler of their own then).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _row(future: Future, scenario: Scenario, settings: StudySettings) -> dict[str, Any]:
+    """Return a finished task's row; a task that Dask gave up on becomes an error row."""
+    from distributed.scheduler import KilledWorker
+
+    try:
+        return future.result()
+    except KilledWorker as err:
+        return failed_row(
+            scenario,
+            settings,
+            f"KilledWorker: every worker that ran this scenario died ({err}); an FMU may "
+            "crash the process: run it alone with cosim.study.run_start",
+        )
+    except Exception as err:  # a task that could not run is a failed scenario, not a stop
+        return failed_row(scenario, settings, f"{type(err).__name__}: {err}")
+
+
+def execute(
+    scenarios: Sequence[Scenario],
+    settings: StudySettings,
+    fmus: Mapping[str, Path],
+    *,
+    on_row: Callable[[dict[str, Any]], None],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    reuse: bool = True,
+) -> int:
+    """Run scenarios on Dask; hand each row to ``on_row`` as its run ends.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    settings : StudySettings
+    fmus : mapping of str to Path
+        FMU by model identifier; shipped to the workers (:class:`FmuFiles`).
+    on_row : callable
+        Called in this process with each row (:func:`cosim.sweep.scenario_row`), in the
+        order the runs end.
+    workers : int or None
+        Worker processes of a new local cluster; None: one per CPU.
+    scheduler : str or None
+        Address of an existing scheduler instead of a local cluster.
+    progress : bool
+        Show a tqdm bar on stderr: runs done, failed, rate and time left.
+    reuse : bool
+        Run on each worker thread's :class:`InstancePool`; False loads the FMUs per run.
+
+    Returns
+    -------
+    int
+        Workers of the cluster when the runs were submitted.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C, after the pending runs are cancelled and the cluster is shut down.
+    """
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    with _connect(workers, scheduler) as client:
+        plugin = FmuFiles(fmus)
+        client.register_plugin(plugin)
+        size = len(client.scheduler_info()["workers"])
+        token = uuid.uuid4().hex[:8]
+        futures = client.map(
+            _run_on_worker,
+            scenarios,
+            settings=settings,
+            plugin=plugin.name,
+            reuse=reuse,
+            key=[f"hmcvt-{token}-scenario-{s.index}" for s in scenarios],
+        )
+        by_key = {f.key: s for f, s in zip(futures, scenarios, strict=True)}
+        failed = 0
+        bar = tqdm(
+            total=len(scenarios),
+            unit="run",
+            desc=f"{size} workers",
+            disable=not progress,
+            file=sys.stderr,
+            dynamic_ncols=True,
+        )
+        try:
+            for future in as_completed(futures):
+                row = _row(future, by_key[future.key], settings)
+                on_row(row)
+                failed += bool(row["error"])
+                bar.set_postfix_str(f"failed {failed}", refresh=False)
+                bar.update()
+        except BaseException:
+            client.cancel(futures)
+            raise
+        finally:
+            bar.close()
+    return size

@@ -1,0 +1,376 @@
+"""Global sensitivity of the start metrics to FMU parameters: Sobol indices, Morris screening.
+
+SALib draws the runs (Saltelli's extension of the Sobol' sequence, or Morris trajectories)
+over the dimensions given (:class:`cosim.sweep.Dimension`: a range is a uniform
+distribution, listed values a uniform choice among them, one value is held fixed), the
+runs go through the batch engine of ``hmcvt sweep`` (:func:`cosim.batch.run_scenarios`),
+and SALib computes the indices of each metric. The command is ``hmcvt sensitivity``
+(docs/sweep.md).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cosim.batch import PEDAL, RunStats, require_extra, run_scenarios
+from cosim.errors import ConfigurationError
+from cosim.study import StudySettings
+from cosim.sweep import Dimension, check_scenarios
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = [
+    "INDICES",
+    "METRIC_LABELS",
+    "MORRIS_LEVELS",
+    "SENSITIVITY_METHODS",
+    "SensitivityDesign",
+    "SensitivityResult",
+    "run_sensitivity",
+    "sensitivity_design",
+    "sensitivity_indices",
+    "sensitivity_report",
+    "sensitivity_table",
+]
+
+SENSITIVITY_METHODS = ("sobol", "morris")
+"""Sobol first- and total-order indices (variance-based), or Morris elementary effects
+(a cheap screen: D + 1 runs per trajectory instead of D + 2 per Sobol sample)."""
+
+METRIC_LABELS = {
+    "start_time_s": "start time",
+    "engine_speed_drop_rpm": "engine speed drop",
+    "max_jerk_mps3": "peak jerk",
+}
+"""The metrics analysed (columns of the sweep table) and their names in tables and plots."""
+
+INDICES = {
+    "sobol": ("S1", "S1_conf", "ST", "ST_conf"),
+    "morris": ("mu_star", "mu_star_conf", "sigma", "mu"),
+}
+"""Indices reported per method: Sobol first-order and total-order indices with their 95 %
+confidence half-widths; Morris mean |elementary effect| (in the metric's unit) with its
+confidence half-width, the effects' standard deviation and their mean."""
+
+MORRIS_LEVELS = 4
+"""Grid levels of the Morris trajectories (SALib's default)."""
+
+
+@dataclass(frozen=True)
+class SensitivityDesign:
+    """The runs of a sensitivity analysis, as SALib drew them.
+
+    Parameters
+    ----------
+    method : {"sobol", "morris"}
+    dimensions : tuple of Dimension
+        The analysed dimensions (a range, or two or more listed values), in order.
+    fixed : dict
+        Dimensions held at one value, name -> value.
+    problem : dict
+        SALib's problem (``num_vars``, ``names``, ``bounds``); a dimension of k listed
+        values has bounds [0, k] and a draw x picks value ``floor(x)``.
+    samples : numpy.ndarray
+        SALib's sample matrix, one row per run, one column per analysed dimension.
+    seed : int
+        Seed of the draws and of the confidence intervals (bootstrap).
+    """
+
+    method: str
+    dimensions: tuple[Dimension, ...]
+    fixed: dict[str, Any]
+    problem: dict[str, Any]
+    samples: np.ndarray
+    seed: int
+
+    def points(self) -> list[dict[str, Any]]:
+        """Return the parameter values of each run (analysed and fixed), by name."""
+        points = []
+        for row in self.samples:
+            point = dict(self.fixed)
+            for dim, x in zip(self.dimensions, row, strict=True):
+                if dim.is_range:
+                    point[dim.name] = float(x)
+                else:
+                    point[dim.name] = dim.values[min(int(x), len(dim.values) - 1)]
+            points.append(point)
+        return points
+
+
+def sensitivity_design(
+    dimensions: Sequence[Dimension], samples: int, method: str = "sobol", seed: int = 0
+) -> SensitivityDesign:
+    """Return the runs of a sensitivity analysis.
+
+    Parameters
+    ----------
+    dimensions : sequence of Dimension
+        Ranges and lists are analysed, single values held fixed.
+    samples : int
+        Sobol: base samples N, a power of 2, giving N (D + 2) runs for D analysed
+        dimensions (first and total order, no second order). Morris: trajectories,
+        >= 2, giving N (D + 1) runs.
+    method : {"sobol", "morris"}
+    seed : int
+
+    Raises
+    ------
+    ConfigurationError
+        For a bad method, sample count, dimension or a name given twice.
+    """
+    require_extra("SALib")
+    problems = [p for d in dimensions for p in d.problems()]
+    names = [d.name for d in dimensions]
+    problems += [
+        f"{n}: given more than once" for n in sorted({n for n in names if names.count(n) > 1})
+    ]
+    analysed = tuple(d for d in dimensions if d.is_range or len(d.values) > 1)
+    if method not in SENSITIVITY_METHODS:
+        problems.append(f"method must be one of {', '.join(SENSITIVITY_METHODS)}, got {method!r}")
+    elif isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
+        problems.append(f"samples must be an integer >= 2, got {samples!r}")
+    elif method == "sobol" and samples & (samples - 1):
+        problems.append(
+            f"sobol needs samples a power of 2 (the Sobol' sequence's balance), e.g. "
+            f"{2 ** round(math.log2(samples))}, got {samples}"
+        )
+    if not analysed:
+        problems.append("give at least one dimension to analyse: NAME=LO:HI or NAME=A,B,...")
+    if problems:
+        raise ConfigurationError(problems)
+    from SALib.sample import morris, sobol
+
+    problem = {
+        "num_vars": len(analysed),
+        "names": [d.name for d in analysed],
+        "bounds": [[d.low, d.high] if d.is_range else [0.0, len(d.values)] for d in analysed],
+    }
+    if method == "sobol":
+        matrix = sobol.sample(problem, samples, calc_second_order=False, seed=seed)
+    else:
+        matrix = morris.sample(problem, samples, num_levels=MORRIS_LEVELS, seed=seed)
+    fixed = {d.name: d.values[0] for d in dimensions if d not in analysed}
+    return SensitivityDesign(method, analysed, fixed, problem, matrix, seed)
+
+
+def sensitivity_indices(
+    design: SensitivityDesign, outputs: Sequence[float]
+) -> dict[str, dict[str, float | None]]:
+    """Return the indices of one output of the design's runs, by dimension name.
+
+    Parameters
+    ----------
+    design : SensitivityDesign
+    outputs : sequence of float
+        One finite value per run, in the order of ``design.samples``.
+
+    Returns
+    -------
+    dict
+        Dimension name -> index name (:data:`INDICES`) -> value; None where SALib gives
+        no number (an output that does not vary).
+    """
+    from SALib.analyze import morris, sobol
+
+    y = np.asarray(outputs, dtype=float)
+    if y.shape != (len(design.samples),) or not np.all(np.isfinite(y)):
+        raise ValueError(f"need {len(design.samples)} finite outputs, got shape {y.shape}")
+    with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # a constant output: 0 / 0
+        if design.method == "sobol":
+            found = sobol.analyze(design.problem, y, calc_second_order=False, seed=design.seed)
+        else:
+            found = morris.analyze(
+                design.problem, design.samples, y, num_levels=MORRIS_LEVELS, seed=design.seed
+            )
+    return {
+        name: {key: _number(found[key][i]) for key in INDICES[design.method]}
+        for i, name in enumerate(design.problem["names"])
+    }
+
+
+def _number(value: Any) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    """A sensitivity analysis of the start metrics.
+
+    Parameters
+    ----------
+    design : SensitivityDesign
+    indices : dict
+        Metric -> dimension -> index -> value (:func:`sensitivity_indices`), for each
+        metric of :data:`METRIC_LABELS` that every run gave.
+    missing : dict
+        Metric -> number of runs without a value (failed, or no start within the stop
+        time), for the metrics left out of ``indices``.
+    runs : pandas.DataFrame
+        The runs' table (:func:`cosim.batch.table_columns`), by scenario.
+    stats : RunStats
+    """
+
+    design: SensitivityDesign
+    indices: dict[str, dict[str, dict[str, float | None]]]
+    missing: dict[str, int]
+    runs: pd.DataFrame
+    stats: RunStats
+
+    def to_json(self) -> str:
+        """Return ``{metric: {param: {"S1": .., "ST": .., ...}}}`` as JSON text."""
+        return json.dumps(self.indices, indent=2)
+
+
+def run_sensitivity(
+    dimensions: Sequence[Dimension],
+    *,
+    samples: int,
+    method: str = "sobol",
+    seed: int = 0,
+    settings: StudySettings | None = None,
+    fmu_dir: str | Path | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    reuse: bool = True,
+) -> SensitivityResult:
+    """Run a global sensitivity analysis of the start metrics on dask.distributed.
+
+    The pedal is one of the dimensions or :data:`cosim.sweep.DEFAULT_PEDAL`. Every run's
+    parameters are checked before any run. A script that calls this needs
+    ``if __name__ == "__main__":`` (spawned workers).
+
+    Parameters
+    ----------
+    dimensions : sequence of Dimension
+        See :func:`sensitivity_design`.
+    samples, method, seed
+        See :func:`sensitivity_design`.
+    settings : StudySettings or None
+        Run length, macro step, algorithm.
+    fmu_dir, out, resume, overwrite, workers, scheduler, progress, reuse
+        As for :func:`cosim.batch.run_scenarios`; ``out`` keeps the runs' table.
+
+    Returns
+    -------
+    SensitivityResult
+    """
+    design = sensitivity_design(dimensions, samples, method, seed)
+    scenarios = check_scenarios(design.points())
+    names = [d.name for d in dimensions]
+    columns = (PEDAL, *(n for n in names if n != PEDAL))
+    runs, stats = run_scenarios(
+        scenarios,
+        settings or StudySettings(),
+        names=columns,
+        fmu_dir=fmu_dir,
+        out=out,
+        resume=resume,
+        overwrite=overwrite,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        reuse=reuse,
+    )
+    indices, missing = {}, {}
+    for metric in METRIC_LABELS:
+        values = runs[metric].to_numpy(dtype=float)
+        if np.all(np.isfinite(values)):
+            indices[metric] = sensitivity_indices(design, values)
+        else:
+            missing[metric] = int(np.sum(~np.isfinite(values)))
+    return SensitivityResult(design, indices, missing, runs, stats)
+
+
+def sensitivity_table(indices: Mapping[str, Mapping[str, Mapping[str, float | None]]]) -> str:
+    """Return the indices as a Markdown table: a row per parameter, two columns per metric.
+
+    Sobol: S1 and ST with their 95 % confidence half-widths; Morris: mu* (with its
+    half-width, in the metric's unit) and sigma.
+    """
+    metrics = list(indices)
+    params = list(next(iter(indices.values()))) if indices else []
+    sobol = bool(params) and "S1" in indices[metrics[0]][params[0]]
+    keys = (
+        (("S1", "S1_conf"), ("ST", "ST_conf"))
+        if sobol
+        else (("mu_star", "mu_star_conf"), ("sigma", None))
+    )
+    head = ["parameter"]
+    for metric in metrics:
+        label = METRIC_LABELS.get(metric, metric)
+        head += [f"{label} {'S1' if sobol else 'mu*'}", f"{label} {'ST' if sobol else 'sigma'}"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for param in params:
+        cells = [f"`{param}`"]
+        for metric in metrics:
+            values = indices[metric][param]
+            cells += [_cell(values[key], values.get(conf) if conf else None) for key, conf in keys]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _cell(value: float | None, conf: float | None) -> str:
+    if value is None:
+        return "-"
+    text = f"{value:.3g}" if abs(value) >= 10 else f"{value:.2f}"
+    return f"{text} ± {conf:.2f}" if conf is not None else text
+
+
+def sensitivity_report(
+    dimensions: Sequence[Dimension],
+    *,
+    as_json: bool = False,
+    plot: str | Path | None = None,
+    **options: Any,
+) -> tuple[str, list[str]]:
+    """Run :func:`run_sensitivity` and return the ``hmcvt sensitivity`` output and notes.
+
+    Parameters
+    ----------
+    dimensions : sequence of Dimension
+    as_json : bool
+        Return the indices as JSON (:meth:`SensitivityResult.to_json`) instead of the
+        table and the run summary.
+    plot : path or None
+        Also write the bar chart (:func:`cosim.sweep_plots.plot_sensitivity`) there.
+    **options
+        Passed to :func:`run_sensitivity`.
+
+    Returns
+    -------
+    text : str
+    notes : list of str
+        One per metric that could not be analysed (empty when all were).
+    """
+    from cosim.batch import run_summary
+
+    result = run_sensitivity(dimensions, **options)
+    notes = [
+        f"{metric} not analysed: {n} of {len(result.runs)} runs gave no value (failed, or no "
+        "start within the stop time; the error column of --out says why)"
+        for metric, n in result.missing.items()
+    ]
+    if plot is not None and result.indices:
+        from cosim.sweep_plots import plot_sensitivity
+
+        plot_sensitivity(result.indices).savefig(plot, dpi=110)
+    if as_json:
+        return result.to_json(), notes
+    summary = run_summary(result.stats, options.get("out"))
+    method = f"{result.design.method}, {len(result.runs)} runs"
+    return f"{sensitivity_table(result.indices)}\n({method}; {summary})", notes
