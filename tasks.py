@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
-Creates ``.venv`` beside this file if needed, installs the project with its test and plot extras
-(skipped when ``pyproject.toml`` is unchanged since the last install) and runs the job in
+Creates ``.venv`` beside this file if needed, installs the project with its extras (test, plot,
+sweep, parquet; skipped when ``pyproject.toml`` is unchanged since the last install) and runs
+the job in
 the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
 ``test`` installs Debian's ``fuzzylite`` CLI where it can (root on Debian), runs ruff and
 then pytest (extra arguments go to pytest; the tests build their own FMUs).
@@ -20,6 +21,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".install-stamp"
+EXTRAS = "test,plot,sweep,parquet"
 
 
 def run(*cmd: str | Path, quiet: bool = False) -> None:
@@ -45,7 +47,7 @@ def ensure_venv() -> None:
     if STAMP.exists() and STAMP.read_text() == digest:
         return
     run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip", quiet=True)
-    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test,plot]", quiet=True)
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", f".[{EXTRAS}]", quiet=True)
     STAMP.write_text(digest)
 
 

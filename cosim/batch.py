@@ -26,6 +26,7 @@ __all__ = [
     "SETTINGS_COLUMNS",
     "RunStats",
     "Scenario",
+    "check_runs",
     "failed_row",
     "read_table",
     "require_extra",
@@ -97,6 +98,35 @@ def require_extra(*modules: str, extra: str = "sweep") -> None:
                 f"pip install 'hmcvt-cosim[{extra}]'"
             ]
         )
+
+
+def check_runs(
+    scenarios: Sequence[Scenario], settings: StudySettings, fmus: Mapping[str, Path]
+) -> None:
+    """Refuse, before any run, scenarios whose system the master would refuse.
+
+    The run length and the steps (the macro step, the controller's sample period, which
+    a scenario may change) are checked as :meth:`cosim.system.System.problems` checks
+    them, once per distinct controller period.
+
+    Raises
+    ------
+    ConfigurationError
+        Naming each refused scenario and the problem.
+    """
+    from cosim.study import CONTROLLER_PERIOD_PARAMETER, scenario_system
+    from cosim.system import CONTROLLER
+
+    period = f"{CONTROLLER}.{CONTROLLER_PERIOD_PARAMETER}"
+    first: dict[object, Scenario] = {}
+    for scenario in scenarios:
+        first.setdefault(dict(scenario.overrides).get(period), scenario)
+    problems = []
+    for scenario in first.values():
+        system = scenario_system(fmus, scenario.pedal, settings, overrides=dict(scenario.overrides))
+        problems += [f"scenario {scenario.index}: {p}" for p in system.problems()]
+    if problems:
+        raise ConfigurationError(problems)
 
 
 def table_columns(names: Sequence[str]) -> tuple[str, ...]:
@@ -267,6 +297,8 @@ def run_scenarios(
     worker_count(workers)  # checks the value before anything starts
     if journal_file is None and (resume or overwrite):
         raise ConfigurationError(["resume and overwrite need an output file (out)"])
+    fmus = find_fmus(fmu_dir)
+    check_runs(scenarios, settings, fmus)
     rows: list[dict[str, Any]] = []
     journal = None
     if journal_file is not None:
@@ -289,7 +321,7 @@ def run_scenarios(
             size = execute(
                 pending,
                 settings,
-                find_fmus(fmu_dir),
+                fmus,
                 on_row=record,
                 workers=workers,
                 scheduler=scheduler,

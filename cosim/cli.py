@@ -442,15 +442,16 @@ def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
 
 
 def _sensitivity(args: argparse.Namespace) -> int:
+    from cosim.batch import PEDAL
     from cosim.sensitivity import sensitivity_report
     from cosim.study import StudySettings
-    from cosim.sweep import parse_param
+    from cosim.sweep import Dimension, parse_param
 
     dimensions = [parse_param(item) for item in args.param]
     if args.pedal is not None:
-        if any(d.name == "pedal" for d in dimensions):
+        if any(d.name == PEDAL for d in dimensions):
             raise UsageError("give the pedal once: --pedal or --param pedal=...")
-        dimensions.insert(0, parse_param(f"pedal={args.pedal!r}"))
+        dimensions.insert(0, Dimension(PEDAL, (args.pedal,)))
     text, notes = sensitivity_report(
         dimensions,
         as_json=args.json,

@@ -29,12 +29,15 @@ if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = [
+    "INDEX_LABELS",
     "INDICES",
     "METRIC_LABELS",
     "MORRIS_LEVELS",
     "SENSITIVITY_METHODS",
+    "SHOWN",
     "SensitivityDesign",
     "SensitivityResult",
+    "method_of",
     "run_sensitivity",
     "sensitivity_design",
     "sensitivity_indices",
@@ -60,6 +63,15 @@ INDICES = {
 """Indices reported per method: Sobol first-order and total-order indices with their 95 %
 confidence half-widths; Morris mean |elementary effect| (in the metric's unit) with its
 confidence half-width, the effects' standard deviation and their mean."""
+
+SHOWN = {
+    "sobol": (("S1", "S1_conf"), ("ST", "ST_conf")),
+    "morris": (("mu_star", "mu_star_conf"), ("sigma", None)),
+}
+"""The two indices tables and bar charts show per method, each with its confidence key."""
+
+INDEX_LABELS = {"mu_star": "mu*"}
+"""Names of indices in tables and plots where they differ from the keys."""
 
 MORRIS_LEVELS = 4
 """Grid levels of the Morris trajectories (SALib's default)."""
@@ -140,8 +152,8 @@ def sensitivity_design(
         problems.append(f"samples must be an integer >= 2, got {samples!r}")
     elif method == "sobol" and samples & (samples - 1):
         problems.append(
-            f"sobol needs samples a power of 2 (the Sobol' sequence's balance), e.g. "
-            f"{2 ** round(math.log2(samples))}, got {samples}"
+            f"sobol needs samples a power of 2, e.g. {2 ** round(math.log2(samples))}, "
+            f"got {samples} (the balance of the Sobol' sequence)"
         )
     if not analysed:
         problems.append("give at least one dimension to analyse: NAME=LO:HI or NAME=A,B,...")
@@ -296,6 +308,14 @@ def run_sensitivity(
     return SensitivityResult(design, indices, missing, runs, stats)
 
 
+def method_of(indices: Mapping[str, Mapping[str, Mapping[str, float | None]]]) -> str:
+    """Return the method ("sobol" or "morris") whose indices these are."""
+    for by_param in indices.values():
+        for values in by_param.values():
+            return "sobol" if "S1" in values else "morris"
+    return "sobol"
+
+
 def sensitivity_table(indices: Mapping[str, Mapping[str, Mapping[str, float | None]]]) -> str:
     """Return the indices as a Markdown table: a row per parameter, two columns per metric.
 
@@ -304,16 +324,11 @@ def sensitivity_table(indices: Mapping[str, Mapping[str, Mapping[str, float | No
     """
     metrics = list(indices)
     params = list(next(iter(indices.values()))) if indices else []
-    sobol = bool(params) and "S1" in indices[metrics[0]][params[0]]
-    keys = (
-        (("S1", "S1_conf"), ("ST", "ST_conf"))
-        if sobol
-        else (("mu_star", "mu_star_conf"), ("sigma", None))
-    )
+    keys = SHOWN[method_of(indices)]
     head = ["parameter"]
     for metric in metrics:
         label = METRIC_LABELS.get(metric, metric)
-        head += [f"{label} {'S1' if sobol else 'mu*'}", f"{label} {'ST' if sobol else 'sigma'}"]
+        head += [f"{label} {INDEX_LABELS.get(key, key)}" for key, _ in keys]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for param in params:
         cells = [f"`{param}`"]

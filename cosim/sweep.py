@@ -140,7 +140,7 @@ def parse_param(text: str) -> Dimension:
 
 
 _TOML_KEYS = {
-    "pedal": "list of pedal openings within [0, 1]",
+    PEDAL: "list of pedal openings within [0, 1]",
     "parameters": "table of component.variable = values",
     "samples": "number of Monte Carlo samples",
     "method": f"one of {', '.join(METHODS)}",
@@ -367,8 +367,8 @@ def load_study(path: str | Path) -> SweepSpec:
         if key not in _TOML_KEYS
     ]
     dims = []
-    if "pedal" in data:
-        pedal = data["pedal"]
+    if PEDAL in data:
+        pedal = data[PEDAL]
         dims.append(Dimension(PEDAL, tuple(pedal) if isinstance(pedal, list) else (pedal,)))
     parameters = data.get("parameters", {})
     if not isinstance(parameters, dict):

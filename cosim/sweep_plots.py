@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 from cosim.batch import PEDAL
 from cosim.errors import ConfigurationError
-from cosim.sensitivity import METRIC_LABELS
+from cosim.sensitivity import INDEX_LABELS, METRIC_LABELS, SHOWN, method_of
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -125,12 +125,8 @@ def plot_sensitivity(indices: Mapping[str, Mapping[str, Mapping[str, float | Non
     """
     metrics = list(indices)
     params = list(next(iter(indices.values()))) if metrics else []
-    sobol = bool(params) and "S1" in indices[metrics[0]][params[0]]
-    bars = (
-        (("S1", "S1_conf"), ("ST", "ST_conf"))
-        if sobol
-        else (("mu_star", "mu_star_conf"), ("sigma", None))
-    )
+    sobol = method_of(indices) == "sobol"
+    bars = SHOWN[method_of(indices)]
     fig = Figure(figsize=(4.0 * max(1, len(metrics)), 0.5 * len(params) + 1.6))
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(1, max(1, len(metrics)), sharey=True))
@@ -144,7 +140,7 @@ def plot_sensitivity(indices: Mapping[str, Mapping[str, Mapping[str, float | Non
                 [np.nan if v is None else v for v in values],
                 height=0.4,
                 xerr=None if errors is None else [np.nan if e is None else e for e in errors],
-                label={"mu_star": "mu*"}.get(key, key),
+                label=INDEX_LABELS.get(key, key),
                 capsize=2,
             )
         label = METRIC_LABELS.get(metric, metric)

@@ -10,6 +10,16 @@ from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 
 @pytest.fixture(scope="session")
+def dask_cluster():
+    """A local Dask cluster of two worker processes, once per session; its address."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.fixture(scope="session")
 def toys(tmp_path_factory):
     """Toy FMUs built once per session: {model identifier: path}."""
     return build_toys(tmp_path_factory.mktemp("toy_fmus"))

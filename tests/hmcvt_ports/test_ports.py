@@ -112,7 +112,11 @@ SPELLED = {
     "cosim/metrics.py": "the columns the study measures",
 }
 #: The same words used for something else than a port.
-HOMONYMS = {("cosim/study.py", "pedal"): "the pedal opening's key in the summary rows"}
+HOMONYMS = {
+    ("cosim/study.py", "pedal"): "the pedal opening's key in the summary rows",
+    ("cosim/batch.py", "pedal"): "the pedal opening's name among a batch study's dimensions",
+    ("cosim/sensitivity.py", "sigma"): "the standard deviation of Morris' elementary effects",
+}
 
 
 def test_no_adapter_or_host_module_spells_a_port_name():

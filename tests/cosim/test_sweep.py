@@ -1,0 +1,328 @@
+"""Batch studies: study definition, checks, and runs on a real two-worker Dask cluster."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from cosim.batch import METRICS, read_table
+from cosim.cli import main
+from cosim.errors import ConfigurationError
+from cosim.study import StudySettings, run_start, summary_rows
+from cosim.sweep import DEFAULT_PEDAL, Dimension, SweepSpec, load_study, parse_param, run_sweep
+
+STALL = 600.0  # plant.engine_accessory_torque [N*m] that stalls the engine at t = 1.29 s
+SHORT = StudySettings(stop_time_s=2.0)
+
+
+# -- the study: dimensions, scenarios, files -------------------------------------------
+
+
+def test_parse_param_reads_grid_range_list_and_fixed_value():
+    grid = parse_param("plant.vehicle_drawbar_force=23000:30000:5")
+    assert grid.values == (23000.0, 24750.0, 26500.0, 28250.0, 30000.0)
+    sampled = parse_param("plant.vehicle_mass = 5000:7000")
+    assert sampled.is_range and (sampled.low, sampled.high) == (5000.0, 7000.0)
+    assert parse_param("controller.control_lookup_mode=nearest,bilinear").values == (
+        "nearest",
+        "bilinear",
+    )
+    assert parse_param("pedal=0.4") == Dimension("pedal", ("0.4",))
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("plant.vehicle_mass", "NAME=LO:HI:N"),
+        ("plant.vehicle_mass=5000:7000:1", "N >= 2"),
+        ("plant.vehicle_mass=7000:5000:3", "LO < HI"),
+        ("plant.vehicle_mass=a:7000", "must be numbers"),
+        ("plant.vehicle_mass=7000:5000", "low < high"),
+        ("plant.vehicle_mass=1,,2", "empty value"),
+        ("vehicle_mass=1", "component.variable"),
+    ],
+)
+def test_parse_param_names_the_bad_text(text, match):
+    with pytest.raises(ConfigurationError, match=match):
+        parse_param(text)
+
+
+def test_grid_scenarios_are_every_combination_pedal_first():
+    spec = SweepSpec.from_options(
+        pedals=[0.3, 0.5], params=["plant.vehicle_mass=5000:7000:3", "plant.engine_inertia=1.5"]
+    )
+    scenarios = spec.scenarios()
+    assert spec.names == ("pedal", "plant.vehicle_mass", "plant.engine_inertia")
+    assert [s.parameters() for s in scenarios[:2]] == [
+        {"pedal": 0.3, "plant.vehicle_mass": 5000.0, "plant.engine_inertia": 1.5},
+        {"pedal": 0.3, "plant.vehicle_mass": 6000.0, "plant.engine_inertia": 1.5},
+    ]
+    assert [s.pedal for s in scenarios] == [0.3] * 3 + [0.5] * 3
+    assert [s.index for s in scenarios] == list(range(6))
+    assert isinstance(scenarios[0].overrides[1][1], float)  # "1.5" parsed as the FMU's Real
+
+
+def test_latin_hypercube_fills_every_stratum_once_and_repeats_with_its_seed():
+    ranges = ["plant.vehicle_mass=5000:7000", "plant.vehicle_drawbar_force=20000:30000"]
+    spec = SweepSpec.from_options(params=ranges, samples=20, method="lhs", seed=3)
+    scenarios = spec.scenarios()
+    for name, low, high in (
+        ("plant.vehicle_mass", 5000, 7000),
+        ("plant.vehicle_drawbar_force", 20000, 30000),
+    ):
+        x = np.array([s.parameters()[name] for s in scenarios])
+        strata = np.floor((x - low) / (high - low) * 20).astype(int)
+        assert sorted(strata) == list(range(20))
+    assert spec.scenarios() == scenarios
+    assert SweepSpec.from_options(params=ranges, samples=20, seed=4).scenarios() != scenarios
+    assert {s.pedal for s in scenarios} == {DEFAULT_PEDAL}
+
+
+def test_samples_are_crossed_with_the_listed_values():
+    spec = SweepSpec.from_options(
+        pedals=[0.3, 0.6], params=["plant.vehicle_mass=5000:7000"], samples=4, method="random"
+    )
+    scenarios = spec.scenarios()
+    assert len(scenarios) == 8
+    masses = [s.parameters()["plant.vehicle_mass"] for s in scenarios]
+    assert masses[:4] == masses[4:]  # the same draws at each pedal
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"params": ["plant.vehicle_mass=5000:7000"]}, "give the number of samples"),
+        ({"params": ["plant.vehicle_mass=5000:7000:3"], "samples": 5}, "at least one range"),
+        ({"params": ["plant.vehicle_mass=1:2"], "samples": 0}, "samples must be"),
+    ],
+)
+def test_spec_refuses_inconsistent_samples(options, match):
+    with pytest.raises(ConfigurationError, match=match):
+        SweepSpec.from_options(**options)
+
+
+def test_every_scenario_is_checked_as_the_fmus_check_it():
+    spec = SweepSpec.from_options(params=["plant.vehicle_mass=-1000:7000:3"])
+    with pytest.raises(ConfigurationError) as err:
+        spec.scenarios()
+    assert "scenario 0 (pedal=0.5, plant.vehicle_mass=-1000.0)" in str(err.value)
+    assert "vehicle_mass" in str(err.value)
+    assert "scenario 1" not in str(err.value)  # 3000 kg is a valid mass
+
+
+STUDY = """
+pedal = [0.3, 0.5]
+stop_time = 12.0
+samples = 3
+method = "random"
+seed = 7
+
+[parameters]
+"plant.vehicle_drawbar_force" = {low = 23000, high = 30000, points = 3}
+"plant.vehicle_mass" = {low = 5000, high = 7000}
+"controller.control_sample_period" = [0.05, 0.055]
+"plant.engine_inertia" = 1.5
+"""
+
+
+def test_study_file_gives_the_scenarios_of_the_same_options(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY)
+    from_file = load_study(path)
+    from_options = SweepSpec.from_options(
+        pedals=[0.3, 0.5],
+        params=[
+            "plant.vehicle_drawbar_force=23000:30000:3",
+            "plant.vehicle_mass=5000:7000",
+            "controller.control_sample_period=0.05,0.055",
+            "plant.engine_inertia=1.5",
+        ],
+        samples=3,
+        method="random",
+        seed=7,
+        stop_time_s=12.0,
+    )
+    assert from_file.settings == from_options.settings == StudySettings(stop_time_s=12.0)
+    assert from_file.scenarios() == from_options.scenarios()
+    assert len(from_file.scenarios()) == 2 * 3 * 2 * 3
+    mixed = SweepSpec.from_options(path, pedals=[0.7], samples=2)  # options win
+    assert {s.pedal for s in mixed.scenarios()} == {0.7}
+    assert len(mixed.scenarios()) == 3 * 2 * 2
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("pedal = [0.3\n", "not valid TOML"),
+        ("pedals = [0.3]\n", "unknown key 'pedals'"),
+        ('[parameters]\n"plant.vehicle_mass" = {low = 1}\n', "takes low, high"),
+        ('[parameters]\n"plant.vehicle_mass" = []\n', "empty list"),
+        ('[parameters]\n"plant.nothing" = 3.0\n', "has no parameter 'nothing'"),
+        ('method = "sobol"\n', "method must be one of random, lhs"),
+        ("stop_time = -1.0\n", "stop time must be"),
+    ],
+)
+def test_bad_study_file_exits_2_naming_the_problem(tmp_path, capsys, text, match):
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "s.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hmcvt sweep: error: ") and len(err.splitlines()) == 1
+    assert match in err
+    assert not (tmp_path / "s.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--param", "plant.no_such=1:2:3"], "plant has no parameter 'no_such'"),
+        (["--param", "plant.vehicle_mass=heavy"], "vehicle_mass takes a number [kg], got 'heavy'"),
+        (["--param", "plant.vehicle_mass=-5:10:3"], "vehicle_mass must be within"),
+        (["--param", "plant.vehicle_mass=5:10"], "give the number of samples"),
+        (["--param", "pedal=0.5:1.5:3"], "pedal opening must be within [0, 1], got 1.5"),
+        (["--param", "pedal=0.5", "--pedal", "0.3"], "give the pedal once"),
+        (["--pedal", "0.5", "--out", "x.txt"], "must end in .csv or .parquet"),
+        (["--pedal", "0.5", "--workers", "0"], "workers must be an integer >= 1"),
+        (["--samples", "3"], "at least one range"),
+    ],
+)
+def test_bad_param_exits_2_naming_the_value(tmp_path, capsys, monkeypatch, args, match):
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hmcvt sweep: error: ") and len(err.splitlines()) == 1
+    assert match in err
+    assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--stop-time", "0.0123"], "whole number of macro steps"),
+        (["--param", "controller.control_sample_period=0.05,0.0523"], "must divide the macro"),
+    ],
+)
+def test_runs_the_master_would_refuse_exit_2_before_any_run(
+    built_fmus, tmp_path, capsys, args, match
+):
+    fmu_dir = str(built_fmus["HmcvtPlant"].parent)
+    out = tmp_path / "s.csv"
+    assert main(["sweep", *args, "--fmu-dir", fmu_dir, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hmcvt sweep: error: ") and match in err
+    assert not out.exists()
+
+
+# -- runs on a real two-worker LocalCluster -------------------------------------------
+
+
+def _serial_metrics(fmus, scenario, settings):
+    result = run_start(fmus, scenario.pedal, settings, overrides=dict(scenario.overrides))
+    row = summary_rows([result.metrics])[0]
+    return [np.nan if row[k] is None else row[k] for k in METRICS]
+
+
+@pytest.mark.integration
+def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
+    built_fmus, dask_cluster, tmp_path
+):
+    fmu_dir = built_fmus["HmcvtPlant"].parent
+    spec = SweepSpec.from_options(
+        pedals=[0.5, 0.75],
+        params=[f"plant.engine_accessory_torque=15,{STALL}"],
+        stop_time_s=SHORT.stop_time_s,
+    )
+    out = tmp_path / "sweep.parquet"
+    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
+    assert list(table["scenario"]) == [0, 1, 2, 3]
+    stalled = table["plant.engine_accessory_torque"] == STALL
+    assert table.loc[stalled, "error"].str.contains("engine stalled").all()
+    assert table.loc[stalled, list(METRICS)].isna().all().all()
+    assert (table.loc[~stalled, "error"] == "").all()
+    for scenario in spec.scenarios():
+        if dict(scenario.overrides)["plant.engine_accessory_torque"] == STALL:
+            continue
+        got = table.loc[scenario.index, list(METRICS)].to_numpy(dtype=float)
+        np.testing.assert_array_equal(got, _serial_metrics(built_fmus, scenario, SHORT))
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(read_table(out), table)
+    pd.testing.assert_frame_equal(read_table(out.with_suffix(".csv")), table)
+    fresh = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, reuse=False)
+    pd.testing.assert_frame_equal(
+        fresh.drop(columns="wall_time_s"), table.drop(columns="wall_time_s")
+    )
+
+
+@pytest.mark.integration
+def test_killing_a_worker_mid_sweep_loses_no_scenario(built_fmus, dask_cluster, tmp_path):
+    from distributed import Client
+
+    spec = SweepSpec.from_options(params=["plant.vehicle_mass=5000:7000:8"], stop_time_s=4.0)
+    out = tmp_path / "sweep.csv"
+    with Client(dask_cluster) as client:
+        before = client.run(os.getpid)
+
+        def kill_one_worker_after_the_first_row():
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                if out.exists() and out.read_text().count("\n") >= 2:
+                    os.kill(min(before.values()), signal.SIGKILL)
+                    return
+                time.sleep(0.01)
+
+        killer = threading.Thread(target=kill_one_worker_after_the_first_row)
+        killer.start()
+        table = run_sweep(
+            spec, fmu_dir=built_fmus["HmcvtPlant"].parent, scheduler=dask_cluster, out=out
+        )
+        killer.join()
+        client.wait_for_workers(2, timeout=60)
+        after = client.run(os.getpid)
+    assert min(before.values()) not in after.values()  # that worker did die
+    assert list(table["scenario"]) == list(range(8))
+    assert (table["error"] == "").all()
+    drops = table["engine_speed_drop_rpm"].to_numpy()
+    assert np.all(np.diff(drops) > 0)  # heavier, larger drop: every run is a real run
+    assert len(out.read_text().splitlines()) == 1 + 8
+
+
+@pytest.mark.integration
+def test_resume_after_ctrl_c_completes_without_repeating_work(built_fmus, tmp_path):
+    out = tmp_path / "sweep.csv"
+    command = [
+        *(sys.executable, "-c", "from cosim.cli import run; run()"),
+        *("sweep", "--param", "plant.vehicle_mass=5000:7000:10", "--stop-time", "4"),
+        *("--workers", "2", "--fmu-dir", str(built_fmus["HmcvtPlant"].parent), "--out", str(out)),
+    ]
+    first = subprocess.Popen(
+        command, start_new_session=True, stderr=subprocess.PIPE, text=True, cwd=tmp_path
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and first.poll() is None:
+        if out.exists() and out.read_text().count("\n") >= 3:
+            break
+        time.sleep(0.01)
+    os.killpg(first.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    _, err = first.communicate(timeout=60)
+    assert first.returncode == 130, err
+    assert "interrupted:" in err and "--resume" in err
+    assert "Traceback" not in err  # neither this process nor its workers
+    kept = out.read_text()
+    done = len(kept.splitlines()) - 1
+    assert 2 <= done < 10
+    second = subprocess.run([*command, "--resume"], capture_output=True, text=True, cwd=tmp_path)
+    assert second.returncode == 0, second.stderr
+    assert f"{10 - done} run" in second.stdout and f"{done} found in the output" in second.stdout
+    text = out.read_text()
+    assert text.startswith(kept)  # the finished rows are kept as they were
+    table = read_table(out)
+    assert sorted(table["scenario"]) == list(range(10))  # each once: nothing repeated
+    assert (table["error"] == "").all()
