@@ -95,12 +95,14 @@ class Journal:
         Raises
         ------
         ConfigurationError
-            If the file exists and neither ``resume`` nor ``overwrite`` is given, or its
-            header differs when resuming.
+            If the file holds rows and neither ``resume`` nor ``overwrite`` is given, or
+            its header differs when resuming.
         """
         path = Path(path)
         rows: list[dict[str, str]] = []
         exists = path.is_file() and path.stat().st_size > 0
+        if exists and not (resume or overwrite) and _holds_no_rows(path, columns):
+            overwrite = True  # the header of a study that never finished a run
         if exists and not (resume or overwrite):
             raise ConfigurationError(
                 [f"{path} exists: resume it (--resume) or start it again (--overwrite)"]
@@ -145,6 +147,14 @@ class Journal:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _holds_no_rows(path: Path, columns: Sequence[str]) -> bool:
+    try:
+        header, rows = read_journal(path)
+    except ConfigurationError:
+        return False
+    return tuple(header) == tuple(columns) and not rows
 
 
 def read_journal(path: str | Path, *, repair: bool = False) -> tuple[list[str], list[dict]]:

@@ -32,6 +32,7 @@ __all__ = [
     "INDEX_LABELS",
     "INDICES",
     "METRIC_LABELS",
+    "METRIC_UNITS",
     "MORRIS_LEVELS",
     "SENSITIVITY_METHODS",
     "SHOWN",
@@ -55,6 +56,9 @@ METRIC_LABELS = {
     "max_jerk_mps3": "peak jerk",
 }
 """The metrics analysed (columns of the sweep table) and their names in tables and plots."""
+
+METRIC_UNITS = {"start_time_s": "s", "engine_speed_drop_rpm": "r/min", "max_jerk_mps3": "m/s^3"}
+"""Units of the metrics (of Morris' mu* and sigma)."""
 
 INDICES = {
     "sobol": ("S1", "S1_conf", "ST", "ST_conf"),
@@ -320,15 +324,17 @@ def sensitivity_table(indices: Mapping[str, Mapping[str, Mapping[str, float | No
     """Return the indices as a Markdown table: a row per parameter, two columns per metric.
 
     Sobol: S1 and ST with their 95 % confidence half-widths; Morris: mu* (with its
-    half-width, in the metric's unit) and sigma.
+    half-width) and sigma, in the metric's unit. Two decimals, three digits from 10 up.
     """
     metrics = list(indices)
     params = list(next(iter(indices.values()))) if indices else []
-    keys = SHOWN[method_of(indices)]
+    method = method_of(indices)
+    keys = SHOWN[method]
     head = ["parameter"]
     for metric in metrics:
         label = METRIC_LABELS.get(metric, metric)
-        head += [f"{label} {INDEX_LABELS.get(key, key)}" for key, _ in keys]
+        unit = f" [{METRIC_UNITS.get(metric, '?')}]" if method == "morris" else ""
+        head += [f"{label} {INDEX_LABELS.get(key, key)}{unit}" for key, _ in keys]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for param in params:
         cells = [f"`{param}`"]
@@ -342,8 +348,12 @@ def sensitivity_table(indices: Mapping[str, Mapping[str, Mapping[str, float | No
 def _cell(value: float | None, conf: float | None) -> str:
     if value is None:
         return "-"
+    return f"{_fmt(value)} ± {_fmt(conf)}" if conf is not None else _fmt(value)
+
+
+def _fmt(value: float) -> str:
     text = f"{value:.3g}" if abs(value) >= 10 else f"{value:.2f}"
-    return f"{text} ± {conf:.2f}" if conf is not None else text
+    return "0.00" if text == "-0.00" else text
 
 
 def sensitivity_report(

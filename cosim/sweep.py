@@ -319,7 +319,7 @@ def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
         values = dict(point)
         pedal = values.pop(PEDAL, DEFAULT_PEDAL)
         try:
-            pedal = check_pedals([float(pedal) if isinstance(pedal, str) else pedal])[0]
+            pedal = check_pedals([_number_or_text(pedal)])[0]
             key = tuple(sorted((k, repr(v)) for k, v in values.items()))
             if key not in checked:
                 checked[key] = check_overrides(values)
@@ -333,6 +333,14 @@ def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
         tail = [f"... and {more} more scenarios"] if more > 0 else []
         raise ConfigurationError(problems[:_MAX_LISTED] + tail)
     return scenarios
+
+
+def _number_or_text(text: object) -> object:
+    """Return a number written as text as a float (a pedal on the command line)."""
+    try:
+        return float(text) if isinstance(text, str) else text
+    except ValueError:
+        return text
 
 
 def _describe(point: Mapping[str, Any]) -> str:

@@ -59,3 +59,12 @@ def test_journal_path_of_the_output_file(tmp_path):
     assert journal_path(tmp_path / "s.parquet") == tmp_path / "s.csv"
     with pytest.raises(ConfigurationError, match=r"must end in \.csv or \.parquet"):
         journal_path(tmp_path / "s.json")
+
+
+def test_a_journal_without_rows_is_started_again(tmp_path):
+    path = tmp_path / "j.csv"
+    path.write_text("scenario,pedal,error\n")  # a study that stopped before its first run
+    journal, rows = Journal.open(path, COLUMNS)
+    with journal:
+        journal.write({"scenario": 0, "pedal": 0.5, "error": ""})
+    assert rows == [] and path.read_text() == "scenario,pedal,error\n0,0.5,\n"

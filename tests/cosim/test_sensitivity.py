@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -131,3 +132,17 @@ def test_drawbar_pull_sets_the_engine_speed_drop_an_inert_parameter_does_not(
     assert drop["plant.vehicle_drawbar_force"]["ST"] > 0.5
     assert plot.stat().st_size > 0
     assert len((tmp_path / "runs.csv").read_text().splitlines()) == 1 + 32
+
+
+@pytest.mark.parametrize(
+    ("marker", "stored"),
+    [("sobol", "sensitivity.json"), ("morris", "sensitivity_morris_pedal25.json")],
+)
+def test_readme_tables_are_the_stored_results_of_the_documented_commands(marker, stored):
+    root = Path(__file__).resolve().parents[2]
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    begin, end = f"<!-- BEGIN sensitivity {marker} -->\n", f"\n<!-- END sensitivity {marker} -->"
+    shown = readme[readme.index(begin) + len(begin) : readme.index(end)]
+    indices = json.loads((root / "docs" / "data" / stored).read_text(encoding="utf-8"))
+    assert shown == sensitivity_table(indices)
+    assert set(indices) <= {"start_time_s", "engine_speed_drop_rpm", "max_jerk_mps3"}

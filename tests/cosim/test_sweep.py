@@ -326,3 +326,21 @@ def test_resume_after_ctrl_c_completes_without_repeating_work(built_fmus, tmp_pa
     table = read_table(out)
     assert sorted(table["scenario"]) == list(range(10))  # each once: nothing repeated
     assert (table["error"] == "").all()
+
+
+@pytest.mark.integration
+def test_sweep_example_writes_its_table_and_figures(built_fmus, dask_cluster, tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "sweep_drawbar.py"
+    spec = importlib.util.spec_from_file_location("example_sweep_drawbar", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    fmu_dir = str(built_fmus["HmcvtPlant"].parent)
+    argv = ["--fmu-dir", fmu_dir, "--out", str(tmp_path), "--stop-time", "1"]
+    assert example.main([*argv, "--scheduler", dask_cluster]) == 0
+    assert "21 starts, 0 failed" in capsys.readouterr().out
+    assert len(read_table(tmp_path / "sweep_drawbar.csv")) == 21
+    for stem in ("drop", "start"):
+        assert (tmp_path / f"sweep_drawbar_{stem}.png").stat().st_size > 0
