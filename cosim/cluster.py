@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -51,7 +52,8 @@ class FmuFiles(WorkerPlugin):
     when it is registered and to each worker that joins later; :meth:`setup` writes the
     files into the worker's local directory. Each thread of a worker runs its scenarios on
     its own :class:`cosim.pool.InstancePool`, so the FMUs are extracted and instantiated
-    once per worker thread.
+    once per worker thread. :func:`execute` unregisters the plugin when the study ends:
+    :meth:`teardown` frees the instances and deletes the files.
 
     Parameters
     ----------
@@ -64,8 +66,8 @@ class FmuFiles(WorkerPlugin):
         digest = hashlib.sha256()
         for model in sorted(self.files):
             digest.update(model.encode() + hashlib.sha256(self.files[model]).digest())
-        self.name = f"hmcvt-fmus-{digest.hexdigest()[:16]}"
-        """Plugin name: the same FMU files give the same name (registered once)."""
+        self.name = f"hmcvt-fmus-{digest.hexdigest()[:12]}-{uuid.uuid4().hex[:8]}"
+        """Plugin name: the FMUs' digest and a token of this study (studies never share)."""
         self.paths: dict[str, Path] = {}
 
     def setup(self, worker: Worker) -> None:
@@ -91,9 +93,10 @@ class FmuFiles(WorkerPlugin):
             return self._pools[key]
 
     def teardown(self, worker: Worker) -> None:
-        """Free the instances of every pool."""
+        """Free the instances of every pool and delete the files."""
         for pool in self._pools.values():
             pool.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _run_on_worker(
@@ -214,8 +217,8 @@ def execute(
     with _connect(workers, scheduler) as client:
         plugin = FmuFiles(fmus)
         client.register_plugin(plugin)
-        size = len(client.scheduler_info()["workers"])
-        token = uuid.uuid4().hex[:8]
+        size = len(client.nthreads())
+        token = plugin.name.rpartition("-")[2]
         futures = client.map(
             _run_on_worker,
             scenarios,
@@ -246,4 +249,13 @@ def execute(
             raise
         finally:
             bar.close()
+            _unregister(client, plugin.name)
     return size
+
+
+def _unregister(client: Client, name: str) -> None:
+    """Remove the study's plugin from the workers: their instances are freed, files deleted."""
+    try:
+        client.unregister_worker_plugin(name)
+    except Exception as err:  # a lost scheduler: nothing left to clean up there
+        logging.getLogger(__name__).info("could not unregister %s: %s", name, err)

@@ -256,6 +256,11 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
     pd.testing.assert_frame_equal(read_table(out), table)
     pd.testing.assert_frame_equal(read_table(out.with_suffix(".csv")), table)
     fresh = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, reuse=False)
+    from distributed import Client
+
+    with Client(dask_cluster) as client:  # the study's FMUs and instances are gone after it
+        left = client.run(lambda dask_worker: [n for n in dask_worker.plugins if "hmcvt" in n])
+    assert all(names == [] for names in left.values())
     pd.testing.assert_frame_equal(
         fresh.drop(columns="wall_time_s"), table.drop(columns="wall_time_s")
     )
