@@ -353,9 +353,14 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         "vary an FMU parameter (SI units) or the pedal: NAME=LO:HI:N grid, NAME=A,B,.. "
         "values, NAME=LO:HI range to sample, NAME=V fixed; repeatable",
     )
-    parser.add_argument("--samples", type=int, default=None, help="Monte Carlo draws")
     parser.add_argument(
-        "--method", choices=METHODS, default=None, help="Monte Carlo draws (default: lhs)"
+        "--samples", type=int, default=None, metavar="N", help="Monte Carlo draws of the ranges"
+    )
+    parser.add_argument(
+        "--method",
+        choices=METHODS,
+        default=None,
+        help="draws: independent (random) or a Latin hypercube (lhs, the default)",
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of the draws (default 0)")
     parser.add_argument(
@@ -419,12 +424,13 @@ def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
         "a uniform choice, NAME=V fixed; repeatable",
     )
     parser.add_argument(
-        "--pedal", type=float, default=None, help="fixed pedal opening (default: 0.5)"
+        "--pedal", type=float, default=None, metavar="P", help="fixed pedal opening (default 0.5)"
     )
     parser.add_argument(
         "--samples",
         type=int,
         required=True,
+        metavar="N",
         help="sobol: base samples N, a power of 2 (N (D + 2) runs); morris: trajectories "
         "(N (D + 1) runs)",
     )
