@@ -55,19 +55,22 @@ def main(argv: list[str]) -> None:
     fmus = find_fmus(fmu_dir)
     spec = _spec(count)
     print(f"{count} scenarios of {spec.settings.stop_time_s:g} s starts, {os.cpu_count()} CPUs")
+    walls: dict[tuple, list[float]] = {}
+    for r in range(rounds):  # before any cluster: no scheduler threads in this process
+        print(f"in process, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
+        for reuse in (False, True):
+            walls.setdefault(("in process", reuse), []).append(_in_process(fmus, spec, reuse))
     clusters = {}
     for workers in (1, 2):
         start = time.perf_counter()
         clusters[workers] = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
         )
         print(f"{workers} workers: cluster start {time.perf_counter() - start:.2f} s")
         _on_cluster(clusters[workers].scheduler_address, fmu_dir, _spec(2 * workers, 1.0), True)
-    walls: dict[tuple, list[float]] = {}
     for r in range(rounds):
-        print(f"round {r + 1}: load average {os.getloadavg()[0]:.2f}")
+        print(f"on Dask, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
         for reuse in (False, True):
-            walls.setdefault(("in process", reuse), []).append(_in_process(fmus, spec, reuse))
             for workers, cluster in clusters.items():
                 wall = _on_cluster(cluster.scheduler_address, fmu_dir, spec, reuse)
                 walls.setdefault((workers, reuse), []).append(wall)

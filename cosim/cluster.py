@@ -128,7 +128,7 @@ def _connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
             n_workers=worker_count(workers),
             threads_per_worker=1,  # the FMUs run Python: one scenario per process at a time
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: other clusters may hold 8787
             silence_logs=logging.ERROR,
         )
     with cluster, Client(cluster) as client:
