@@ -13,6 +13,7 @@ import os
 import sys
 import time
 
+from cosim.cluster import local_cluster
 from cosim.pool import InstancePool
 from cosim.study import find_fmus, run_start
 from cosim.sweep import SweepSpec, run_sweep
@@ -47,8 +48,6 @@ def _on_cluster(address: str, fmu_dir: str, spec: SweepSpec, reuse: bool) -> flo
 
 def main(argv: list[str]) -> None:
     """Print the rates; ``argv[1]`` FMU folder, ``argv[2]`` scenarios, ``argv[3]`` rounds."""
-    from distributed import LocalCluster
-
     fmu_dir = argv[1] if len(argv) > 1 else "fmus"
     count = int(argv[2]) if len(argv) > 2 else 16
     rounds = int(argv[3]) if len(argv) > 3 else 3
@@ -63,9 +62,7 @@ def main(argv: list[str]) -> None:
     clusters = {}
     for workers in (1, 2):
         start = time.perf_counter()
-        clusters[workers] = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
-        )
+        clusters[workers] = local_cluster(workers)
         print(f"{workers} workers: cluster start {time.perf_counter() - start:.2f} s")
         _on_cluster(clusters[workers].scheduler_address, fmu_dir, _spec(2 * workers, 1.0), True)
     for r in range(rounds):

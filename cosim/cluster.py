@@ -23,9 +23,9 @@ from cosim.pool import InstancePool
 from cosim.study import StudySettings
 
 if TYPE_CHECKING:
-    from distributed import Client, Future, Worker
+    from distributed import Client, Future, LocalCluster, Worker
 
-__all__ = ["FmuFiles", "execute", "worker_count"]
+__all__ = ["WORKER_CONFIG", "FmuFiles", "execute", "local_cluster", "worker_count"]
 
 
 def worker_count(workers: int | None) -> int:
@@ -112,7 +112,7 @@ def _run_on_worker(
 @contextmanager
 def _connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     """Yield a client of an existing scheduler, or of a new local cluster (shut after)."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         try:
@@ -123,16 +123,45 @@ def _connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         with client:
             yield client
         return
-    with _children_ignore_ctrl_c():
-        cluster = LocalCluster(
+    with local_cluster(workers) as cluster, Client(cluster) as client:
+        yield client
+
+
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local workers: no statistical profiler (a stack sample every 10 ms)
+and fewer periodic checks. Each wake-up of a worker's event loop takes the GIL from the
+thread that runs the FMUs; with Dask's defaults a 30 s start took 25 % longer on a worker
+than in a plain process (docs/sweep.md gives the same settings for remote workers)."""
+
+
+def local_cluster(workers: int | None = None) -> LocalCluster:
+    """Return a new local cluster of worker processes for scenarios.
+
+    One thread per worker (the FMUs run Python: one scenario per process at a time),
+    :data:`WORKER_CONFIG`, the dashboard on a free port, and workers that ignore the
+    terminal's Ctrl-C (this process handles it).
+
+    Parameters
+    ----------
+    workers : int or None
+        Worker processes; None: one per CPU (:func:`worker_count`).
+    """
+    import dask
+    from distributed import LocalCluster
+
+    with _children_ignore_ctrl_c(), dask.config.set(WORKER_CONFIG):
+        return LocalCluster(
             n_workers=worker_count(workers),
-            threads_per_worker=1,  # the FMUs run Python: one scenario per process at a time
+            threads_per_worker=1,
             processes=True,
             dashboard_address=":0",  # a free port: other clusters may hold 8787
             silence_logs=logging.ERROR,
         )
-    with cluster, Client(cluster) as client:
-        yield client
 
 
 @contextmanager

@@ -12,10 +12,10 @@ from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 @pytest.fixture(scope="session")
 def dask_cluster():
     """A local Dask cluster of two worker processes, once per session; its address."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
-    ) as cluster:
+    pytest.importorskip("distributed")
+    from cosim.cluster import local_cluster
+
+    with local_cluster(2) as cluster:
         yield cluster.scheduler_address
 
 
