@@ -1,17 +1,28 @@
 """Benchmark: scenarios per second of a sweep, 1 and 2 workers, with and without instance reuse.
 
 Usage: ``python bench/bench_sweep.py FMU_DIR [SCENARIOS] [ROUNDS]`` (default 16 scenarios of
-30 s starts per configuration, best of 3 rounds). Both local clusters (1 and 2 workers) are
-started first (their start-up is timed separately) and warmed up, so the rates are those of
-a long sweep; the rounds go through every configuration in turn, so that load from other
-processes on a shared machine spreads over all of them. The reference rows run the same
-scenarios in this process, one after the other, without Dask. The load average before each
-round is printed.
+30 s starts per configuration, best of 3 rounds).
+
+The reference runs the scenarios in this process, one after the other, without Dask (before
+any cluster starts). Both local clusters (``cosim.cluster.local_cluster``, 1 and 2 workers)
+are then started (timed) and warmed up, so the rates are those of a long sweep; the rounds
+go through every configuration in turn, so that load from other processes on a shared
+machine spreads over all of them. Besides the wall rate (best round), each configuration
+reports figures that other processes on the machine hardly change:
+
+- CPU seconds per scenario in the workers and in this process (client and scheduler),
+  from psutil;
+- the workers' utilization: the sum of the runs' wall times over (workers x sweep wall
+  time); 1.0 means Dask never leaves a worker idle;
+- the rate on dedicated cores it implies: workers x utilization / (worker CPU seconds per
+  scenario), as a CPU-bound run takes its CPU time when nothing else runs.
 """
 
 import os
 import sys
 import time
+
+import psutil
 
 from cosim.cluster import local_cluster
 from cosim.pool import InstancePool
@@ -26,66 +37,103 @@ def _spec(count: int, stop_time_s: float | None = None) -> SweepSpec:
     return SweepSpec.from_options(params=[drawbar], stop_time_s=stop_time_s)
 
 
-def _in_process(fmus, spec: SweepSpec, reuse: bool) -> float:
-    start = time.perf_counter()
+def _in_process(fmus, spec: SweepSpec, reuse: bool) -> dict[str, float]:
+    me = psutil.Process()
+    cpu, start = sum(me.cpu_times()[:2]), time.perf_counter()
     with InstancePool() as pool:
         for s in spec.scenarios():
             overrides = dict(s.overrides)
             run_start(
                 fmus, s.pedal, spec.settings, overrides=overrides, pool=pool if reuse else None
             )
-    return time.perf_counter() - start
-
-
-def _on_cluster(address: str, fmu_dir: str, spec: SweepSpec, reuse: bool) -> float:
-    start = time.perf_counter()
-    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=address, reuse=reuse)
     wall = time.perf_counter() - start
+    return {"wall": wall, "worker_cpu": sum(me.cpu_times()[:2]) - cpu, "client_cpu": 0.0}
+
+
+def _on_cluster(cluster, fmu_dir: str, spec: SweepSpec, reuse: bool) -> dict[str, float]:
+    from distributed import Client
+
+    with Client(cluster) as client:
+        workers = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
+    me = psutil.Process()
+
+    def cpu() -> tuple[float, float]:
+        return sum(sum(w.cpu_times()[:2]) for w in workers), sum(me.cpu_times()[:2])
+
+    (worker0, client0), start = cpu(), time.perf_counter()
+    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=cluster.scheduler_address, reuse=reuse)
+    wall = time.perf_counter() - start
+    worker1, client1 = cpu()
     if (table["error"] != "").any():
         raise RuntimeError(f"a benchmark run failed: {table['error'].tolist()}")
-    return wall
+    return {
+        "wall": wall,
+        "worker_cpu": worker1 - worker0,
+        "client_cpu": client1 - client0,
+        "utilization": table["wall_time_s"].sum() / (len(workers) * wall),
+    }
 
 
 def main(argv: list[str]) -> None:
-    """Print the rates; ``argv[1]`` FMU folder, ``argv[2]`` scenarios, ``argv[3]`` rounds."""
+    """Print the figures; ``argv[1]`` FMU folder, ``argv[2]`` scenarios, ``argv[3]`` rounds."""
     fmu_dir = argv[1] if len(argv) > 1 else "fmus"
     count = int(argv[2]) if len(argv) > 2 else 16
     rounds = int(argv[3]) if len(argv) > 3 else 3
     fmus = find_fmus(fmu_dir)
     spec = _spec(count)
     print(f"{count} scenarios of {spec.settings.stop_time_s:g} s starts, {os.cpu_count()} CPUs")
-    walls: dict[tuple, list[float]] = {}
-    for r in range(rounds):  # before any cluster: no scheduler threads in this process
+    runs: dict[tuple, list[dict[str, float]]] = {}
+    for r in range(rounds):
         print(f"in process, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
         for reuse in (False, True):
-            walls.setdefault(("in process", reuse), []).append(_in_process(fmus, spec, reuse))
+            runs.setdefault(("in process", reuse), []).append(_in_process(fmus, spec, reuse))
     clusters = {}
     for workers in (1, 2):
         start = time.perf_counter()
         clusters[workers] = local_cluster(workers)
         print(f"{workers} workers: cluster start {time.perf_counter() - start:.2f} s")
-        _on_cluster(clusters[workers].scheduler_address, fmu_dir, _spec(2 * workers, 1.0), True)
+        _on_cluster(clusters[workers], fmu_dir, _spec(2 * workers, 1.0), True)
     for r in range(rounds):
         print(f"on Dask, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
         for reuse in (False, True):
             for workers, cluster in clusters.items():
-                wall = _on_cluster(cluster.scheduler_address, fmu_dir, spec, reuse)
-                walls.setdefault((workers, reuse), []).append(wall)
+                runs.setdefault((workers, reuse), []).append(
+                    _on_cluster(cluster, fmu_dir, spec, reuse)
+                )
     for cluster in clusters.values():
         cluster.close()
-    rates = {key: count / min(values) for key, values in walls.items()}
-    for (where, reuse), rate in rates.items():
+    rates, dedicated = {}, {}
+    for (where, reuse), found in runs.items():
+        best = min(found, key=lambda m: m["wall"])
+        rates[where, reuse] = count / best["wall"]
+        worker_cpu = min(m["worker_cpu"] for m in found) / count
+        client_cpu = min(m["client_cpu"] for m in found) / count
+        n = 1 if where == "in process" else where
+        use = max(m.get("utilization", 1.0) for m in found)
+        dedicated[where, reuse] = n * use / worker_cpu
         label = "in process, no Dask" if where == "in process" else f"{where} workers"
-        spread = ", ".join(f"{w:.2f}" for w in walls[where, reuse])
-        print(f"{label:20s} reuse={reuse!s:5}: {rate:.3f} scenarios/s (walls {spread} s)")
-    for reuse in (False, True):
+        walls = ", ".join(f"{m['wall']:.2f}" for m in found)
         print(
-            f"reuse={reuse!s:5}: 2 workers / 1 worker = {rates[2, reuse] / rates[1, reuse]:.2f}; "
-            f"1 worker / in process = {rates[1, reuse] / rates['in process', reuse]:.2f}"
+            f"{label:20s} reuse={reuse!s:5}: {rates[where, reuse]:.3f} scenarios/s (walls {walls}"
+            f" s); CPU per scenario: workers {worker_cpu:.3f} s, this process {client_cpu:.3f} s;"
+            f" utilization {use:.3f}; on dedicated cores {dedicated[where, reuse]:.3f}/s"
         )
-    for where in ("in process", 1, 2):
-        print(f"{where}: reuse / reload = {rates[where, True] / rates[where, False]:.3f}")
-    print(f"1000 such scenarios on 2 workers at this rate: {1000 / rates[2, True] / 60:.1f} min")
+    for name, table in (("wall", rates), ("dedicated cores", dedicated)):
+        for reuse in (False, True):
+            print(
+                f"{name}, reuse={reuse!s:5}: 2 workers / 1 worker = "
+                f"{table[2, reuse] / table[1, reuse]:.2f}; 1 worker / in process = "
+                f"{table[1, reuse] / table['in process', reuse]:.2f}"
+            )
+        for where in ("in process", 1, 2):
+            print(
+                f"{name}, {where}: reuse / reload = {table[where, True] / table[where, False]:.3f}"
+            )
+    for name, table in (("wall", rates), ("dedicated cores", dedicated)):
+        print(
+            f"1000 such scenarios on 2 workers at the {name} rate: "
+            f"{1000 / table[2, True] / 60:.1f} min"
+        )
 
 
 if __name__ == "__main__":  # needed: the local cluster's workers are spawned processes
