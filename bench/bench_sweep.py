@@ -16,6 +16,9 @@ reports figures that other processes on the machine hardly change:
   time); 1.0 means Dask never leaves a worker idle;
 - the rate on dedicated cores it implies: workers x utilization / (worker CPU seconds per
   scenario), as a CPU-bound run takes its CPU time when nothing else runs.
+
+It also times 30 short (2 s) starts in process with and without reuse, where loading the
+FMUs is a larger part of a run.
 """
 
 import os
@@ -87,6 +90,10 @@ def main(argv: list[str]) -> None:
         print(f"in process, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
         for reuse in (False, True):
             runs.setdefault(("in process", reuse), []).append(_in_process(fmus, spec, reuse))
+    short = _spec(30, 2.0)  # short starts: loading the FMUs weighs more
+    for reuse in (False, True):
+        best = min(_in_process(fmus, short, reuse)["wall"] for _ in range(rounds)) / 30
+        print(f"2 s starts in process, reuse={reuse!s:5}: {best:.4f} s per scenario")
     clusters = {}
     for workers in (1, 2):
         start = time.perf_counter()
