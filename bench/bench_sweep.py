@@ -5,7 +5,8 @@ Usage: ``python bench/bench_sweep.py FMU_DIR [SCENARIOS] [ROUNDS]`` (default 16 
 
 The reference runs the scenarios in this process, one after the other, without Dask (before
 any cluster starts). Both local clusters (``cosim.cluster.local_cluster``, 1 and 2 workers)
-are then started (timed) and warmed up, so the rates are those of a long sweep; the rounds
+are then started (timed) and warmed up, and a one-worker cluster with Dask's default
+settings for comparison, so the rates are those of a long sweep; the rounds
 go through every configuration in turn, so that load from other processes on a shared
 machine spreads over all of them. Besides the wall rate (best round), each configuration
 reports figures that other processes on the machine hardly change:
@@ -100,6 +101,10 @@ def main(argv: list[str]) -> None:
         clusters[workers] = local_cluster(workers)
         print(f"{workers} workers: cluster start {time.perf_counter() - start:.2f} s")
         _on_cluster(clusters[workers], fmu_dir, _spec(2 * workers, 1.0), True)
+    from distributed import LocalCluster
+
+    defaults = LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0")
+    _on_cluster(defaults, fmu_dir, _spec(2, 1.0), True)
     for r in range(rounds):
         print(f"on Dask, round {r + 1}: load average {os.getloadavg()[0]:.2f}")
         for reuse in (False, True):
@@ -107,7 +112,10 @@ def main(argv: list[str]) -> None:
                 runs.setdefault((workers, reuse), []).append(
                     _on_cluster(cluster, fmu_dir, spec, reuse)
                 )
-    for cluster in clusters.values():
+        runs.setdefault(("1, Dask defaults", True), []).append(
+            _on_cluster(defaults, fmu_dir, spec, True)
+        )
+    for cluster in (*clusters.values(), defaults):
         cluster.close()
     rates, dedicated = {}, {}
     for (where, reuse), found in runs.items():
@@ -115,10 +123,10 @@ def main(argv: list[str]) -> None:
         rates[where, reuse] = count / best["wall"]
         worker_cpu = min(m["worker_cpu"] for m in found) / count
         client_cpu = min(m["client_cpu"] for m in found) / count
-        n = 1 if where == "in process" else where
+        n = where if isinstance(where, int) else 1
         use = max(m.get("utilization", 1.0) for m in found)
         dedicated[where, reuse] = n * use / worker_cpu
-        label = "in process, no Dask" if where == "in process" else f"{where} workers"
+        label = "in process, no Dask" if where == "in process" else f"{where} worker(s)"
         walls = ", ".join(f"{m['wall']:.2f}" for m in found)
         print(
             f"{label:20s} reuse={reuse!s:5}: {rates[where, reuse]:.3f} scenarios/s (walls {walls}"
@@ -136,6 +144,9 @@ def main(argv: list[str]) -> None:
             print(
                 f"{name}, {where}: reuse / reload = {table[where, True] / table[where, False]:.3f}"
             )
+    for name, table in (("wall", rates), ("dedicated cores", dedicated)):
+        gain = table[1, True] / table["1, Dask defaults", True]
+        print(f"{name}: 1 worker, cosim.cluster.WORKER_CONFIG / Dask's defaults = {gain:.3f}")
     for name, table in (("wall", rates), ("dedicated cores", dedicated)):
         print(
             f"1000 such scenarios on 2 workers at the {name} rate: "
