@@ -135,8 +135,8 @@ WORKER_CONFIG = {
 }
 """Dask settings of the local workers: no statistical profiler (a stack sample every 10 ms)
 and fewer periodic checks. Each wake-up of a worker's event loop takes the GIL from the
-thread that runs the FMUs; with Dask's defaults a 30 s start took 25 % longer on a worker
-than in a plain process (docs/sweep.md gives the same settings for remote workers)."""
+thread that runs the FMUs; with Dask's defaults a 30 s start costs a worker about 15 % more
+CPU time (BENCHMARKS.md). docs/sweep.md gives the same settings for remote workers."""
 
 
 def local_cluster(workers: int | None = None) -> LocalCluster:
