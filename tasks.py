@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
 """Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
 
-Creates ``.venv`` beside this file if needed, installs the project with its test, plot and
-export extras (skipped when ``pyproject.toml`` is unchanged since the last install) and runs
-the job in the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
-``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for ecos) and ``valgrind`` where it
-can (root on Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build
-their own FMUs).
+Creates ``.venv`` beside this file if needed, installs the project with its extras (test, plot,
+export, sweep, parquet; skipped when ``pyproject.toml`` is unchanged since the last install) and
+runs the job in the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start
+study; ``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for ecos) and ``valgrind``
+where it can (root on Debian), runs ruff and then pytest (extra arguments go to pytest; the
+tests build their own FMUs).
 """
 
 import hashlib
@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".install-stamp"
+EXTRAS = "test,plot,export,sweep,parquet"
 
 
 def run(*cmd: str | Path, quiet: bool = False) -> None:
@@ -46,7 +47,7 @@ def ensure_venv() -> None:
     if STAMP.exists() and STAMP.read_text() == digest:
         return
     run(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip", quiet=True)
-    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", ".[test,plot,export]", quiet=True)
+    run(BIN / "python", "-m", "pip", "install", "--quiet", "-e", f".[{EXTRAS}]", quiet=True)
     STAMP.write_text(digest)
 
 

@@ -10,6 +10,16 @@ from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 
 @pytest.fixture(scope="session")
+def dask_cluster():
+    """A local Dask cluster of two worker processes, once per session; its address."""
+    pytest.importorskip("distributed")
+    from cosim.cluster import local_cluster
+
+    with local_cluster(2) as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.fixture(scope="session")
 def toys(tmp_path_factory):
     """Toy FMUs built once per session: {model identifier: path}."""
     return build_toys(tmp_path_factory.mktemp("toy_fmus"))
