@@ -322,3 +322,41 @@ def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp
             f"{drop:.3f} / {row['engine_speed_drop_rpm']:.3f}",
             f"{gap:.1f}",
         ]
+
+
+@pytest.mark.slow
+def test_ecos_runs_exported_ssp_like_our_jacobi_master_at_the_base_step(fmu_dir, tmp_path):
+    """ecos (ecospy 0.7.2) applies the "parameters" set; Jacobi, everything at 5 ms: equal.
+
+    Run in a subprocess (ecos unloads the FMU binaries when it is freed).
+    """
+    import dataclasses
+
+    from cosim.master import simulate
+    from cosim.ssp import read_ssp
+
+    try:
+        import ecospy  # noqa: F401  (loads libecos, which needs Debian's libtbb12)
+    except (ImportError, OSError) as err:
+        pytest.skip(f"ecospy or libtbb12 is not installable here: {err}")
+    ssp, csv = tmp_path / "study.ssp", tmp_path / "ecos.csv"
+    assert main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
+    script = [sys.executable, str(EXAMPLES / "ecos_ssp.py"), str(ssp), str(csv)]
+    subprocess.run(script, check=True, capture_output=True, timeout=300)
+    theirs = read_csv(csv)
+    names = [n for n in theirs.dtype.names if n != "time"]
+    system = read_ssp(ssp, tmp_path / "unpacked")
+    base_step = dataclasses.replace(
+        system,
+        components=tuple(dataclasses.replace(c, step_size_s=None) for c in system.components),
+    )
+    runs = {
+        algorithm: simulate(base_step, algorithm=algorithm, record=names)[1:]
+        for algorithm in ("jacobi", "gauss-seidel")
+    }
+    assert len(theirs) == 6000
+    np.testing.assert_allclose(theirs["time"], runs["jacobi"]["time"], rtol=1e-12)
+    for name in names:
+        np.testing.assert_array_equal(theirs[name], runs["jacobi"][name], err_msg=name)
+    gap = np.abs(theirs["plant.output_speed"] - runs["gauss-seidel"]["plant.output_speed"])
+    assert gap.max() > 1e-3  # Gauss-Seidel differs by design: no step of delay

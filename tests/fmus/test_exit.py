@@ -215,10 +215,7 @@ ECOS_THEN_FMPY = textwrap.dedent(
     print("ecos", sim.get_real("plant::engine_speed"), flush=True)
     sim.terminate()
     del sim  # ecos unloads the FMU binaries here
-    try:
-        simulate_ssp(ssp, stop_time=0.2)
-    except Exception as err:  # issue 12: FMPy's runner starts the connectors at 0
-        print("fmpy.ssp", type(err).__name__, flush=True)
+    simulate_ssp(ssp, stop_time=0.2)
     print("end of script", flush=True)
     """
 )
