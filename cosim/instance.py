@@ -11,8 +11,8 @@ from __future__ import annotations
 import atexit
 import functools
 import hashlib
-import math
 import shutil
+import sys
 import tempfile
 import threading
 from collections import deque
@@ -51,6 +51,10 @@ _ERROR = 3
 _FATAL = 4
 _LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _WARNING = 1
+_LARGEST_REAL = sys.float_info.max
+_INTEGER_BITS = {"Integer": (32, True), "Int8": (8, True), "UInt8": (8, False)}
+_INTEGER_BITS |= {"Int16": (16, True), "UInt16": (16, False), "Int32": (32, True)}
+_INTEGER_BITS |= {"UInt32": (32, False), "Int64": (64, True), "UInt64": (64, False)}
 _FMI2_TYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
 _FMI3_BASE = {"Float32": "Real", "Float64": "Real", "Boolean": "Boolean", "String": "String"}
 _FMI3_INTEGERS = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
@@ -154,8 +158,13 @@ class Variable:
         }[self.type]
         if not ok:
             return f"is {self.type}, got {type(value).__name__} {value!r}"
-        if self.type == "Real" and not math.isfinite(value):
+        if self.type == "Real" and not (abs(value) <= _LARGEST_REAL):  # also catches nan
             return f"must be finite, got {value}"
+        if self.type == "Integer":
+            bits, signed = _INTEGER_BITS[self.accessor]
+            low, high = (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if signed else (0, 2**bits - 1)
+            if not low <= value <= high:
+                return f"must be within [{low}, {high}] (FMI {self.accessor}), got {value}"
         return None
 
 

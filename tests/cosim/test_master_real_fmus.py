@@ -103,3 +103,17 @@ def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatc
     docs = (Path(__file__).parents[2] / "docs" / "cosim.md").read_text(encoding="utf-8")
     claim = f"a start of the study makes {calls['all']} FMI calls for its {steps} macro steps"
     assert claim in " ".join(docs.split())
+
+
+def test_master_refuses_values_the_fmi_types_cannot_hold(built_fmus):
+    """An Integer beyond 32 bits would wrap silently in the C call; a huge int is no Real."""
+    from cosim.errors import ConfigurationError
+    from cosim.master import Master
+
+    bad = {"engine_bench_mode": 2**32 + 1, "vehicle_mass": 10**400, "vehicle_gravity": -(2**31)}
+    with pytest.raises(ConfigurationError) as info:
+        Master(_plant_alone(built_fmus["HmcvtPlant"], 1.0, **bad))
+    text = "\n".join(info.value.problems)
+    assert "engine_bench_mode must be within [-2147483648, 2147483647] (FMI Integer)" in text
+    assert "vehicle_mass must be finite" in text
+    assert "vehicle_gravity" not in text  # an int is a valid Real value (the FMU checks range)
