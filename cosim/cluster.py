@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 from distributed import WorkerPlugin
 
 from cosim.batch import Scenario, failed_row, scenario_row
-from cosim.errors import ConfigurationError
+from cosim.errors import ConfigurationError, CosimError
 from cosim.pool import InstancePool
 from cosim.study import StudySettings
 
@@ -83,17 +83,40 @@ class FmuFiles(WorkerPlugin):
         self.files = {}
         self._lock = threading.Lock()
         self._pools: dict[int, InstancePool] = {}
+        self._on_loan = 0
+        self._closed = False
 
-    def pool(self) -> InstancePool:
-        """Return the instance pool of the calling thread."""
+    @contextmanager
+    def lease(self, reuse: bool) -> Iterator[InstancePool | None]:
+        """Lend the calling thread's instance pool (None without ``reuse``) for one run.
+
+        A scenario that Dask cancelled keeps running in its thread until it returns; a
+        :meth:`teardown` meanwhile leaves the instances and files to the last run on loan,
+        which frees them when it ends.
+        """
         with self._lock:
-            key = threading.get_ident()
-            if key not in self._pools:
-                self._pools[key] = InstancePool()
-            return self._pools[key]
+            if self._closed:
+                raise CosimError(f"the FMUs of {self.name} were removed from this worker")
+            pool = self._pools.setdefault(threading.get_ident(), InstancePool())
+            self._on_loan += 1
+        try:
+            yield pool if reuse else None
+        finally:
+            with self._lock:
+                self._on_loan -= 1
+                last = self._closed and self._on_loan == 0
+            if last:
+                self._free()
 
     def teardown(self, worker: Worker) -> None:
-        """Free the instances of every pool and delete the files."""
+        """Free the instances and delete the files, now or when the last run ends."""
+        with self._lock:
+            self._closed = True
+            idle = self._on_loan == 0
+        if idle:
+            self._free()
+
+    def _free(self) -> None:
         for pool in self._pools.values():
             pool.close()
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -106,7 +129,8 @@ def _run_on_worker(
     from distributed import get_worker
 
     files = get_worker().plugins[plugin]
-    return scenario_row(scenario, settings, files.paths, files.pool() if reuse else None)
+    with files.lease(reuse) as pool:
+        return scenario_row(scenario, settings, files.paths, pool)
 
 
 @contextmanager
@@ -275,11 +299,33 @@ def execute(
                 bar.update()
         except BaseException:
             client.cancel(futures)
+            if scheduler is None:
+                _quiet_shutdown(client)
             raise
         finally:
             bar.close()
             _unregister(client, plugin.name)
     return size
+
+
+def _quiet_shutdown(client: Client) -> None:
+    """Silence Dask's log of a local cluster closed while its workers still run.
+
+    After Ctrl-C the scenarios that Dask cancelled keep their worker threads busy until
+    they return, and the closing workers and scheduler log every heartbeat and broadcast
+    cut short on the way (tracebacks of ``CommClosedError``). Which runs finished is
+    already written; those messages say nothing to the user.
+    """
+
+    def quiet() -> None:
+        for name in ("distributed", "asyncio", "tornado"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+    quiet()
+    try:
+        client.run(quiet)
+    except Exception as err:  # a worker lost on the way: it logs nothing more either
+        logging.getLogger(__name__).info("could not quiet the workers: %s", err)
 
 
 def _unregister(client: Client, name: str) -> None:

@@ -6,15 +6,17 @@ import subprocess
 import sys
 import threading
 import time
+import types
 
 import numpy as np
 import pytest
 
 pytest.importorskip("distributed")
 
-from cosim.batch import METRICS, read_table
+from cosim.batch import METRICS, Scenario, read_table, scenario_row
 from cosim.cli import main
-from cosim.errors import ConfigurationError
+from cosim.cluster import FmuFiles
+from cosim.errors import ConfigurationError, CosimError
 from cosim.study import StudySettings, run_start, summary_rows
 from cosim.sweep import DEFAULT_PEDAL, Dimension, SweepSpec, load_study, parse_param, run_sweep
 
@@ -297,6 +299,24 @@ def test_killing_a_worker_mid_sweep_loses_no_scenario(built_fmus, dask_cluster, 
     drops = table["engine_speed_drop_rpm"].to_numpy()
     assert np.all(np.diff(drops) > 0)  # heavier, larger drop: every run is a real run
     assert len(out.read_text().splitlines()) == 1 + 8
+
+
+def test_worker_files_outlive_a_teardown_until_the_run_on_loan_ends(built_fmus, tmp_path):
+    # Dask cancels a running scenario without stopping its thread; the study's unregister
+    # then tears the plugin down: the run must keep its FMU instances and files
+    files = FmuFiles(built_fmus)
+    files.setup(types.SimpleNamespace(local_directory=str(tmp_path)))
+    with files.lease(reuse=True) as pool:
+        first = scenario_row(Scenario(0, 0.5), SHORT, files.paths, pool)
+        files.teardown(None)
+        assert files.folder.is_dir()
+        again = scenario_row(Scenario(1, 0.5), SHORT, files.paths, pool)
+    assert first["error"] == again["error"] == "" and pool.resets == 3
+    assert not files.folder.exists()
+    with pytest.raises(CosimError, match="closed"):
+        pool.simulate(None)
+    with pytest.raises(CosimError, match="removed from this worker"):
+        files.lease(reuse=True).__enter__()
 
 
 @pytest.mark.integration
