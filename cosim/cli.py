@@ -4,6 +4,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 __all__ = ["main"]
 
@@ -14,12 +15,17 @@ class UsageError(Exception):
     """A bad command-line value; reported as one line and exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors: ``hmcvt <cmd>: error: ...``, exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from importlib.metadata import PackageNotFoundError, version
 
-    parser = argparse.ArgumentParser(
-        prog="hmcvt", description="HMCVT start-up co-simulation toolkit."
-    )
+    parser = _Parser(prog="hmcvt", description="HMCVT start-up co-simulation toolkit.")
     try:
         release = version("hmcvt-cosim")
     except PackageNotFoundError:  # run from a source tree that is not installed
@@ -108,7 +114,9 @@ def _table(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        Path(args.out).write_text(text, encoding="utf-8")
+        from cosim.results import replace_atomically
+
+        replace_atomically(Path(args.out), lambda path: path.write_text(text, encoding="utf-8"))
     return 0
 
 

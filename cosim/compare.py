@@ -255,6 +255,7 @@ def comparison_report(
     from cosim.results import ResultsFolder
     from cosim.study import find_fmus
 
+    folder = ResultsFolder(out_dir)  # a bad folder is refused before the runs
     rows = compare_strategies(
         find_fmus(fmu_dir),
         strategy_names=strategy_names,
@@ -264,7 +265,6 @@ def comparison_report(
         settings=settings,
         progress=progress,
     )
-    folder = ResultsFolder(out_dir)
     folder.write_json("compare.json", rows)
     if plots:
         folder.save_figure("compare.png", comparison_figure(rows))

@@ -215,6 +215,7 @@ def write_container(system: System, out_path: str | Path) -> Path:
     ConfigurationError
         For a bad output path or system, or when the toolbox refuses the description.
     """
+    from cosim.results import replace_atomically
     from fmus.wrapper_patch import patch_fmu
 
     out_path = Path(out_path)
@@ -245,7 +246,7 @@ def write_container(system: System, out_path: str | Path) -> Path:
             log.setLevel(level)
         built = folder / out_path.name
         _complete_model_description(built, system)
-        shutil.move(built, out_path)
+        replace_atomically(out_path, lambda path: shutil.copyfile(built, path))
     return out_path
 
 
@@ -304,7 +305,13 @@ def export_study_fmu(
     -------
     Path
     """
-    from cosim.study import EXPORT_PEDAL, StudySettings, find_fmus, scenario_system
+    from cosim.study import (
+        EXPORT_PEDAL,
+        StudySettings,
+        check_overrides,
+        find_fmus,
+        scenario_system,
+    )
 
     _toolbox()  # fail early, before any FMU is built
     settings = settings or StudySettings()
@@ -312,6 +319,7 @@ def export_study_fmu(
         raise ConfigurationError(
             ["the FMU Container embeds FMI 2.0 FMUs (its boolean outputs are FMI 2.0 ones)"]
         )
+    check_overrides(overrides)  # bad values are refused before any FMU is looked for
     fmus = find_fmus(fmu_dir, 2)
     system = scenario_system(
         fmus, EXPORT_PEDAL if pedal is None else pedal, settings, overrides=overrides

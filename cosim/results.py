@@ -79,7 +79,10 @@ def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
     The temporary file is in the same folder (so the rename is atomic) and is removed if
     ``write`` fails; ``path`` is then untouched.
     """
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    except OSError as err:  # name the file asked for, not the temporary one
+        raise OSError(err.errno, err.strerror, str(path)) from err
     os.close(fd)
     try:
         write(Path(tmp))

@@ -233,7 +233,10 @@ def read_ssp(
     ssd = folder / "SystemStructure.ssd"
     if not ssd.is_file():
         raise SspError(f"{path} has no SystemStructure.ssd at its top level")
-    return read_ssd(ssd)
+    try:
+        return read_ssd(ssd)
+    except SspError as err:  # name the archive, not the temporary extraction
+        raise SspError(str(err).replace(str(ssd), f"{path}: SystemStructure.ssd")) from err
 
 
 def read_ssd(path: str | os.PathLike) -> System:

@@ -18,7 +18,7 @@ import numpy as np
 from cosim.errors import ConfigurationError, CosimError
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
-from cosim.results import ResultsFolder, column_units
+from cosim.results import ResultsFolder, column_units, replace_atomically
 from cosim.system import (
     CONTROLLER,
     PEDAL,
@@ -307,7 +307,8 @@ def write_overrides(
     lines = [f"# {c}" for c in comments]
     lines += [f"{key}={value!r}" for key, value in overrides.items()]
     out = Path(path)
-    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    text = "\n".join(lines) + "\n"
+    replace_atomically(out, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return out
 
 

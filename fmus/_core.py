@@ -22,9 +22,17 @@ from hmcvt_ports import UNITS, Port, Ports
 __all__ = ["STATE_FORMAT", "DefaultExperiment", "HmcvtModel", "unit_definitions"]
 
 #: Tag of the serialized FMU state; a state with another tag is refused.
-STATE_FORMAT = "hmcvt-fmu-state/1"
+STATE_FORMAT = "hmcvt-fmu-state/2"
 
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+#: Where the life cycle stands, in the words of a refusal ("... is not allowed <text>").
+_PHASE_TEXT = {
+    "instantiated": "before the initialization mode (enterInitializationMode ... exit first)",
+    "init": "in the initialization mode",
+    "step": "after the initialization mode",
+    "terminated": "after terminate (reset the instance to start again)",
+}
 
 
 class DefaultExperiment(NamedTuple):
@@ -132,6 +140,7 @@ class HmcvtModel:
             self._values[port.name] = port.start if port.start is not None else port.kind()
             self._by_vr[self._declare(port)] = port
         self._flat_names = list(flat_ports)
+        self._real_outputs = [p for p in self.ports.outputs if p.kind is float]
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
 
     # -- shell hooks -------------------------------------------------------------------------
@@ -214,6 +223,12 @@ class HmcvtModel:
 
     def _set(self, name: str, value: Any) -> None:
         port = self._ports[name]
+        if port.causality == "output":
+            self._report(f"{name} is an output and cannot be set (value ignored)")
+            return
+        if self._phase == "terminated":
+            self._report(f"{name} not set: the instance is terminated (reset it to start again)")
+            return
         if port.causality == "parameter" and self._phase == "step":
             self._report(f"parameter {name} is fixed: set it before initialization ends")
             return
@@ -230,16 +245,28 @@ class HmcvtModel:
         """Create the simulation object from the current parameter values."""
         try:
             sim = self._make(self._values)
-        except ValueError as err:
-            self._faults["parameters"] = f"invalid parameters: {err}"
+            outputs = self._finite_outputs(sim)
+        except (ValueError, ArithmeticError) as err:
+            self._faults["parameters"] = f"invalid parameters: {_reason(err)}"
             self._report(self._faults["parameters"])
             return
         self._faults.pop("parameters", None)
         self._sim, self._dirty = sim, False
-        self._copy_outputs()
+        self._copy_outputs(outputs)
 
-    def _copy_outputs(self) -> None:
-        outputs = self._sim.outputs()
+    def _finite_outputs(self, sim: Any) -> Mapping[str, Any]:
+        """Return the library object's outputs; FloatingPointError if a real one is not finite."""
+        outputs = sim.outputs()
+        bad = [
+            f"{p.name} = {outputs[p.name]!r}"
+            for p in self._real_outputs
+            if not math.isfinite(outputs[p.name])
+        ]
+        if bad:
+            raise FloatingPointError(f"non-finite output {', '.join(bad)}")
+        return outputs
+
+    def _copy_outputs(self, outputs: Mapping[str, Any]) -> None:
         for port in self.ports.outputs:
             self._values[port.name] = port.kind(outputs[port.name])
 
@@ -269,13 +296,23 @@ class HmcvtModel:
         self._access(kind, label, list(pairs), lambda name, vr: self._set(name, pairs[vr]))
 
     # -- life cycle --------------------------------------------------------------------------
+    def _in_phase(self, call: str, phase: str) -> bool:
+        """True if the life cycle allows `call` now; else log it as refused."""
+        if self._phase == phase:
+            return True
+        self._report(f"{call} is not allowed {_PHASE_TEXT[self._phase]}; call ignored")
+        return False
+
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
         """Remember the start time (the library objects start there)."""
+        if not self._in_phase("setupExperiment", "instantiated"):
+            return
         self._start_known = True
         if math.isfinite(start_time):
             self.start_time = self.time = float(start_time)
+            self._faults.pop("start_time", None)
             self._dirty = True
         else:
             self._faults["start_time"] = f"start time must be finite, got {start_time!r}"
@@ -283,10 +320,13 @@ class HmcvtModel:
 
     def enter_initialization_mode(self) -> None:
         """Enter initialization mode (fixed parameters may still be set)."""
-        self._phase = "init"
+        if self._in_phase("enterInitializationMode", "instantiated"):
+            self._phase = "init"
 
     def exit_initialization_mode(self) -> None:
         """Apply the parameters and enter step mode."""
+        if not self._in_phase("exitInitializationMode", "init"):
+            return
         try:
             if self._dirty:
                 self._rebuild()
@@ -303,11 +343,18 @@ class HmcvtModel:
             self._report(f"step from t = {current_time!r} s failed: {err!r}")
             return False
 
+    def terminate(self) -> None:
+        """End the run: steps and setters are refused until a reset (getters still work)."""
+        self._phase = "terminated"
+
     def _step(self, current_time: float, step_size: float) -> bool:
         if self._phase != "step":
-            self._report("doStep called before the end of initialization")
+            self._report(f"doStep is not allowed {_PHASE_TEXT[self._phase]}; step discarded")
             return False
-        if not (math.isfinite(current_time) and math.isfinite(step_size) and step_size > 0):
+        if not math.isfinite(current_time):
+            self._report(f"communication point must be finite [s], got {current_time!r}")
+            return False
+        if not (math.isfinite(step_size) and step_size > 0):
             self._report(f"step size must be finite and > 0 [s], got {step_size!r}")
             return False
         if not self._start_known:
@@ -325,13 +372,14 @@ class HmcvtModel:
         inputs = {p.name: self._values[p.name] for p in self.ports.inputs}
         try:
             self._sim.step(current_time, step_size, inputs)
-        except ValueError as err:
+            outputs = self._finite_outputs(self._sim)
+        except (ValueError, ArithmeticError) as err:
             self._sim.set_state(before)
-            self._report(f"step from t = {current_time!r} s discarded: {err}")
+            self._report(f"step from t = {current_time!r} s discarded: {_reason(err)}")
             return False
         for notice in getattr(self._sim, "drain_notices", list)():
             self._report(notice, error=False)
-        self._copy_outputs()
+        self._copy_outputs(outputs)
         self.time = current_time + step_size
         return True
 
@@ -349,6 +397,7 @@ class HmcvtModel:
             "time": self.time,
             "values": dict(self._values),
             "faults": dict(self._faults),
+            "dirty": self._dirty,  # the library object is still to be built from "values"
             "sim": None if self._sim is None else copy.deepcopy(self._sim.get_state()),
         }
 
@@ -357,17 +406,18 @@ class HmcvtModel:
         try:
             if state.get("format") != STATE_FORMAT or state.get("model") != type(self).__name__:
                 raise ValueError(state.get("invalid", "not a state of this model"))
-            values = state["values"]
-            sim = self._make(values)
-            if state["sim"] is not None:
+            values, faults = state["values"], dict(state["faults"])
+            sim = None  # saved before the library object was (re)built: built when needed
+            if not state["dirty"]:
+                sim = self._make(values)
                 sim.set_state(copy.deepcopy(state["sim"]))
             known, time = bool(state["start_known"]), float(state["time"])
         except Exception as err:  # an escaping exception is fatal for the wrapper
             self._report(f"FMU state refused, instance unchanged: {err}")
             return
-        self._sim, self._dirty = sim, False
+        self._sim, self._dirty = sim, sim is None
         self._values = {n: port.kind(values[n]) for n, port in self._ports.items()}
-        self._faults = dict(state["faults"])
+        self._faults = faults
         self._phase, self.start_time = state["phase"], state["start_time"]
         self._start_known, self.time = known, time
 
@@ -404,6 +454,13 @@ class HmcvtModel:
 
     def _float_units(self) -> set[str]:
         return {p.unit for p in self._ports.values() if p.kind is float}
+
+
+def _reason(err: Exception) -> str:
+    """Return a library refusal's own message, or name an arithmetic failure as such."""
+    if isinstance(err, ValueError):
+        return str(err)
+    return f"the model's arithmetic failed on these values ({type(err).__name__}: {err})"
 
 
 def _plain(value: Any) -> Any:

@@ -5,6 +5,7 @@ import functools
 import hashlib
 import importlib
 import importlib.util
+import shutil
 import sys
 import tempfile
 import zipfile
@@ -317,18 +318,24 @@ def build_fmu(
     saved_path, saved_modules = list(sys.path), set(sys.modules)
     with tempfile.TemporaryDirectory(prefix="hmcvt_fmu_") as tmp:
         script, package = _stage(spec, Path(tmp), fmi)
+        (Path(tmp) / "built").mkdir()
         try:
-            fmu = _BUILDERS[fmi](script, out_dir / f"{name}.fmu", package)
+            fmu = _BUILDERS[fmi](script, Path(tmp) / "built" / f"{name}.fmu", package)
         finally:
             sys.path[:] = saved_path
             for module in set(sys.modules) - saved_modules:
                 if module.startswith("hmcvt_fmu_"):
                     del sys.modules[module]
-    with zipfile.ZipFile(fmu, "a") as archive:
-        for arcname, path in reference.items():
-            archive.write(path, f"{REFERENCE_ARCDIR}/{arcname}")
-    patch_fmu(fmu)
-    return Path(fmu)
+        with zipfile.ZipFile(fmu, "a") as archive:
+            for arcname, path in reference.items():
+                archive.write(path, f"{REFERENCE_ARCDIR}/{arcname}")
+        patch_fmu(fmu)
+        # complete in the temporary folder, then renamed into place: never a partial FMU
+        from cosim.results import replace_atomically
+
+        target = out_dir / f"{name}.fmu"
+        replace_atomically(target, lambda path: shutil.copyfile(fmu, path))
+    return target
 
 
 def _build_fmi2(script: Path, fmu: Path, package: Path) -> Path:

@@ -26,6 +26,7 @@ from cosim.identify.pretreat import lowpass, remove_offsets, resample
 from cosim.identify.select import IdentificationResult, identify
 from cosim.identify.structures import Structure
 from cosim.recorder import write_csv
+from cosim.results import replace_atomically
 from cosim.system import PLANT
 from hmcvt_plant import ParameterError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
@@ -227,7 +228,7 @@ class Identification:
             counts[run.role] = counts.get(run.role, 0) + 1
             key = f"{run.role}_{counts[run.role]}"
             written[key] = out / f"{key}.csv"
-            write_csv(written[key], run.data)
+            replace_atomically(written[key], lambda path, data=run.data: write_csv(path, data))
         report = self.as_dict()
         if report["parameters"] is not None:
             from cosim.study import write_overrides
@@ -242,17 +243,17 @@ class Identification:
                     "run the start study on it: hmcvt simulate --set-file <this file>",
                 ],
             )
-        written["figure"] = plot_identification(
-            self.result,
-            self.estimation,
-            self.validation,
-            out / FILES["figure"],
-            EQ9_MODEL,
-            "eq. 9",
+        written["figure"] = out / FILES["figure"]
+        replace_atomically(
+            written["figure"],
+            lambda path: plot_identification(
+                self.result, self.estimation, self.validation, path, EQ9_MODEL, "eq. 9"
+            ),
         )
         written["model"] = out / FILES["model"]
         report["files"] = {k: str(v) for k, v in written.items()}
-        written["model"].write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        text = json.dumps(report, indent=1) + "\n"
+        replace_atomically(written["model"], lambda path: path.write_text(text, encoding="utf-8"))
         return written
 
     def source_text(self) -> str:

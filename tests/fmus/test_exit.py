@@ -242,3 +242,12 @@ def test_ecos_then_fmpy_process_exits_with_a_sound_heap(built_fmus, tmp_path):
     status, out = _valgrind(command, "", env, tmp_path / "memcheck.txt")
     assert status == 0 and "end of script" in out, out[-3000:]
     assert invalid_accesses((tmp_path / "memcheck.txt").read_text()) == []
+
+
+@pytest.mark.integration
+@pytest.mark.slow
+def test_plain_python_script_running_a_start_exits_cleanly(built_fmus):
+    """examples/plain_fmpy.py returning normally; docs/fmus.md records 200 runs, CI runs 3."""
+    from count_exits import count_exits
+
+    assert count_exits(Path(built_fmus["HmcvtPlant"]).parent, 3) == {"clean": 3}

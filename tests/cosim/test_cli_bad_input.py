@@ -1,0 +1,190 @@
+"""``hmcvt`` under bad input: one line ``hmcvt <cmd>: error: ...``, exit status 2, nothing written.
+
+The cases the other CLI tests (test_cli.py, test_cli_outputs.py, test_identify_cli.py,
+test_overrides.py) leave out: malformed ``.ssp`` archives, an output path under a regular
+file (unwritable also for root, unlike a chmod), unknown option values, ragged and dangling
+CSV files, non-finite and mistyped ``--set`` values on every command that takes them.
+"""
+
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main
+
+
+def _fails(capsys, argv: list[str], *names: str) -> str:
+    """Run `argv`; check exit status 2 and one error line naming `names`; return it."""
+    try:
+        status = main(argv)
+    except SystemExit as exit_:  # argparse's own refusals
+        status = exit_.code
+    err = capsys.readouterr().err
+    assert status == 2, err
+    assert err.startswith(f"hmcvt {argv[0]}: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err and all(n in err for n in names), err
+    return err
+
+
+def _listing(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+# -- malformed archives -----------------------------------------------------------------------
+def _write_archive(path: Path, kind: str) -> None:
+    if kind == "not a zip":
+        path.write_text("SystemStructure.ssd, honestly")
+    elif kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "truncated":
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", "<a/>" * 5000)
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    else:
+        with zipfile.ZipFile(path, "w") as zf:
+            if kind == "no SystemStructure.ssd":
+                zf.writestr("resources/readme.txt", "no system here")
+            else:  # bad XML
+                zf.writestr("SystemStructure.ssd", "<ssd:SystemStructureDescription <<")
+
+
+ARCHIVES = {
+    "not a zip": "is not a readable zip archive",
+    "empty": "is not a readable zip archive",
+    "truncated": "is not a readable zip archive",
+    "no SystemStructure.ssd": "has no SystemStructure.ssd at its top level",
+    "bad XML": "broken.ssp: SystemStructure.ssd is not well-formed XML",
+}
+
+
+@pytest.mark.parametrize("kind", ARCHIVES)
+def test_simulate_ssp_malformed_archive_exits_2_and_writes_nothing(capsys, tmp_path, kind):
+    archive = tmp_path / "broken.ssp"
+    _write_archive(archive, kind)
+    out = tmp_path / "out"
+    err = _fails(capsys, ["simulate", "--ssp", str(archive), "--out", str(out)], ARCHIVES[kind])
+    assert "broken.ssp" in err and "hmcvt_ssp_" not in err  # the user's file, not a temporary
+    assert not out.exists() and _listing(tmp_path) == ["broken.ssp"]
+
+
+# -- an output path under a regular file --------------------------------------------------------
+@pytest.fixture(scope="module")
+def fmu_dir(built_fmus) -> Path:
+    return Path(built_fmus["HmcvtPlant"]).parent
+
+
+def _outputs(fmu_dir: Path, blocker: Path) -> dict[str, list[str]]:
+    fmus = ["--fmu-dir", str(fmu_dir)]
+    short = ["--stop-time", "0.1"]
+    return {
+        "table": ["table", "--out", str(blocker / "table.txt")],
+        "build-fmus": ["build-fmus", "--out", str(blocker / "fmus")],
+        "simulate": ["simulate", "--pedal", "0.5", *short, "--out", str(blocker / "r"), *fmus],
+        "export-ssp": ["export-ssp", "--out", str(blocker / "study.ssp"), *fmus],
+        "export-fmu": ["export-fmu", "--out", str(blocker / "start.fmu"), *fmus],
+        "compare": [
+            "compare",
+            "--pedal",
+            "0.5",
+            "--drawbar",
+            "1",
+            "--mass",
+            "1",
+            *short,
+            *fmus,
+            "--out",
+            str(blocker / "cmp"),
+        ],
+    }
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "command", ["table", "build-fmus", "simulate", "export-ssp", "export-fmu", "compare"]
+)
+def test_output_under_a_regular_file_exits_2_before_any_work(capsys, fmu_dir, tmp_path, command):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("in the way")
+    argv = _outputs(fmu_dir, blocker)[command]
+    _fails(capsys, argv, "a_file")
+    assert _listing(tmp_path) == ["a_file"] and blocker.read_text() == "in the way"
+
+
+# -- unknown option values ----------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("argv", "allowed"),
+    [
+        (["simulate", "--algorithm", "newton"], "(choose from 'gauss-seidel', 'jacobi')"),
+        (["simulate", "--strategy", "bangbang"], "(choose from 'fuzzy', 'ramp', 'pi')"),
+        (["simulate", "--fmi", "4"], "(choose from 2, 3)"),
+        (["export-ssp", "--out", "x.ssp", "--fmi", "1"], "(choose from 2, 3)"),
+        (["build-fmus", "--fmi", "4"], "(choose from 2, 3)"),
+        (["table", "--format", "xml"], "(choose from 'text', 'csv', 'fis', 'fcl')"),
+        (["table", "--centroid", "middle"], "(choose from 'exact', 'discrete')"),
+        (["identify", "--bench", "loose"], "(choose from 'held', 'free')"),
+        (["compare", "--strategy", "fuzzy", "magic"], "(choose from 'fuzzy', 'ramp', 'pi')"),
+        (["export-fmu", "--out", "x.fmu", "--step", "fast"], "invalid float value: 'fast'"),
+    ],
+)
+def test_unknown_option_value_is_one_line_naming_the_choices(capsys, argv, allowed):
+    err = _fails(capsys, argv, allowed, f"see hmcvt {argv[0]} --help")
+    assert "usage:" not in err
+
+
+# -- data and parameter files -------------------------------------------------------------------
+def _step_csv(path: Path, edit=None) -> Path:
+    lines = ["t,u,y"] + [f"{0.01 * k:.2f},{float(k >= 10)},0.0" for k in range(40)]
+    if edit is not None:
+        edit(lines)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("case", "message"),
+    [
+        ("ragged", "bad.csv: line 6 has 4 fields, the header has 3"),
+        ("short row", "bad.csv: line 7 has 2 fields, the header has 3"),
+        ("dangling link", "bad.csv: no such file"),
+    ],
+)
+def test_identify_data_ragged_or_dangling_csv_exits_2(capsys, tmp_path, case, message):
+    good = _step_csv(tmp_path / "good.csv")
+    bad = tmp_path / "bad.csv"
+    if case == "dangling link":  # unreadable also for root (a chmod is not)
+        os.symlink(tmp_path / "gone" / "data.csv", bad)
+    else:
+        edit = {"ragged": lambda ls: ls.__setitem__(5, ls[5] + ",7")}.get(case)
+        _step_csv(bad, edit or (lambda ls: ls.__setitem__(6, "0.05,1")))
+    argv = ["identify", "--data", str(bad), "--data", str(good), "--time", "t", "--input", "u"]
+    _fails(capsys, [*argv, "--output", "y", "--out", str(tmp_path / "out")], message)
+    assert not (tmp_path / "out").exists()
+
+
+def test_set_file_dangling_link_exits_2(capsys, tmp_path):
+    link = tmp_path / "identified_model.txt"
+    os.symlink(tmp_path / "gone.txt", link)
+    _fails(capsys, ["simulate", "--set-file", str(link)], "cannot be read (no such file)")
+
+
+@pytest.mark.parametrize("command", ["simulate", "export-ssp", "export-fmu", "identify"])
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("plant.vehicle_mass=nan", "vehicle_mass must be a finite number [kg], got nan"),
+        ("plant.vehicle_mass=-inf", "vehicle_mass must be a finite number [kg], got -inf"),
+        ("plant.plant_model=1.5", "plant.plant_model takes an integer [1], got '1.5'"),
+        ("plant.vehicle_mass=", "--set takes COMPONENT.VARIABLE=VALUE, got 'plant.vehicle_mass='"),
+    ],
+)
+def test_bad_set_value_exits_2_on_every_command(capsys, tmp_path, command, item, message):
+    argv = {
+        "simulate": ["simulate", "--out", str(tmp_path / "r")],
+        "export-ssp": ["export-ssp", "--out", str(tmp_path / "s.ssp")],
+        "export-fmu": ["export-fmu", "--out", str(tmp_path / "s.fmu")],
+        "identify": ["identify", "--out", str(tmp_path / "i")],
+    }[command]
+    _fails(capsys, [*argv, "--fmu-dir", str(tmp_path / "no_fmus"), "--set", item], message)
+    assert _listing(tmp_path) == []
