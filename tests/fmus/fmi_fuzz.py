@@ -797,7 +797,9 @@ def fuzz(
         Extra environment variables of the workers.
     """
     summary = FuzzSummary(fmu=str(fmu))
-    report = workdir / f"{Path(fmu).stem}_{seed}.json"
+    fd, name = tempfile.mkstemp(prefix=f"{Path(fmu).stem}_{seed}_", suffix=".json", dir=workdir)
+    os.close(fd)  # a name of its own: batches of several FMUs may share `workdir`
+    report = Path(name)
     current = report.with_name(report.name + ".current")
     start, began = 0, time.perf_counter()
     while start < count:
