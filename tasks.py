@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""Bootstrap and run the project: ``python3 tasks.py study`` or ``python3 tasks.py test``.
+"""Bootstrap and run the project: ``python3 tasks.py study``, ``test`` or ``bench``.
 
 Creates ``.venv`` beside this file if needed, installs the project with its test, plot and
 export extras (skipped when ``pyproject.toml`` is unchanged since the last install) and runs
 the job in the venv: ``study`` builds the FMUs into ``fmus/`` and runs the paper's start study;
 ``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for ecos) and ``valgrind`` where it
 can (root on Debian), runs ruff and then pytest (extra arguments go to pytest; the tests build
-their own FMUs).
+their own FMUs); ``bench`` builds the FMUs into a temporary folder and runs every benchmark
+(``bench/run_all.py``; extra arguments go to it), which rewrites BENCHMARKS.md.
 """
 
 import hashlib
@@ -14,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import venv
 from pathlib import Path
 
@@ -77,7 +79,7 @@ def ensure_debian_packages() -> None:
 
 
 def main(argv: list[str]) -> int:
-    jobs = {"study", "test"}
+    jobs = {"bench", "study", "test"}
     if len(argv) < 1 or argv[0] not in jobs:
         print(f"usage: python3 tasks.py {{{'|'.join(sorted(jobs))}}} [extra arguments]")
         return 2
@@ -88,6 +90,10 @@ def main(argv: list[str]) -> int:
         run(BIN / "ruff", "check", ".")
         run(BIN / "ruff", "format", "--check", ".")
         run(BIN / "python", "-m", "pytest", "-q", *extra)
+    elif job == "bench":
+        with tempfile.TemporaryDirectory(prefix="hmcvt_bench_fmus_") as fmu_dir:
+            run(BIN / "hmcvt", "build-fmus", "--out", fmu_dir, quiet=True)
+            run(BIN / "python", ROOT / "bench" / "run_all.py", "--fmu-dir", fmu_dir, *extra)
     else:
         run(BIN / "hmcvt", "build-fmus")
         run(BIN / "hmcvt", "simulate", *extra)

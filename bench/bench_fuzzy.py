@@ -1,77 +1,225 @@
-"""Benchmark the fuzzy engine, the query-table lookup and the controller."""
+"""Benchmark: our fuzzy engine and table lookup against scikit-fuzzy and pyfuzzylite."""
 
-import time
-from collections.abc import Callable
+import warnings
 
 import numpy as np
+from _report import Context, Section, repository_module, table
+from _timing import BenchError, best, interleave, repeated
 
-from fuzzy_ctrl import (
-    QueryTable,
-    StartController,
-    default_controller_params,
-    intention_fis,
-    params_from_flat,
-    query_table,
-    rate_fis,
-)
+__all__ = ["TITLE", "run"]
 
-__all__ = ["main"]
+TITLE = "Fuzzy evaluation (`bench/bench_fuzzy.py`)"
 
-N_POINTS = 100_000
-LOOKUP_LIMIT_US = 5.0  # issue 3: single-point lookup well under 5 us
-VECTOR_LIMIT_S = 1.0  # issue 3: 1e5 points well under 1 s
-
-
-def _best_us(fn: Callable[[], object], calls: int, repeat: int = 5) -> float:
-    """Best-of-``repeat`` time per call [us] of ``calls`` calls of ``fn``."""
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - start) / calls)
-    return best * 1e6
+N_PEER = 20
+"""Random points of the rate FIS that every contender evaluates (one at a time)."""
+N_VECTOR = 100_000
+"""Points of one vectorised call (the N_PEER points repeated)."""
+PASSES = {"lookup": 500, "inference": 10, "reference": 1}
+"""Passes over the points per timing: more for the fast calls."""
+PYFUZZYLITE_RESOLUTION = 200
+"""pyfuzzylite's centroid points: the fewest (of 100, 200, 1000) within AGREE of our exact
+centroid (its default 100 gives 1.6e-3); its time grows with them."""
+AGREE = 1e-3
+"""Our exact centroid against the references (tests/fuzzy_ctrl/test_mamdani.py)."""
+LOOKUP_LIMIT_US = 5.0
+"""Issue 3: one table lookup well under 5 us."""
 
 
-def main() -> None:
-    """Print times per call [us], throughput and their ratios."""
-    fis = rate_fis()
-    table = QueryTable(query_table(fis), 0, -5)
-    near = _best_us(lambda: table.nearest(3.7, -1.2), 100_000)
-    bil = _best_us(lambda: table.bilinear(3.7, -1.2), 100_000)
-    single = _best_us(lambda: fis.evaluate(3.7, -1.2), 2_000)
-    print(f"table nearest   : {near:8.3f} us/call ({LOOKUP_LIMIT_US / near:.0f} x under 5 us)")
-    print(f"table bilinear  : {bil:8.3f} us/call ({LOOKUP_LIMIT_US / bil:.0f} x under 5 us)")
-    print(f"inference 1 pt  : {single:8.1f} us/call")
+def _points() -> tuple[np.ndarray, np.ndarray]:
+    from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE
+
     rng = np.random.default_rng(0)
-    i, e = rng.uniform(0, 8, N_POINTS), rng.uniform(-5, 5, N_POINTS)
-    vec = {}
-    for mode in ("exact", "discrete"):
-        vec[mode] = _best_us(lambda mode=mode: fis.evaluate(i, e, centroid=mode), 1, 3) / 1e6
-        print(
-            f"inference 1e5 {mode:8s}: {vec[mode]:6.3f} s ({vec[mode] / N_POINTS * 1e6:.2f} "
-            f"us/point, {VECTOR_LIMIT_S / vec[mode]:.1f} x under 1 s)"
+    return rng.uniform(*INTENTION_RANGE, N_PEER), rng.uniform(*DEVIATION_RANGE, N_PEER)
+
+
+def _check(fis, table_obj, i, e, refs) -> dict[str, float]:
+    """Check that everyone computes the same FIS before anyone is timed.
+
+    Raises
+    ------
+    BenchError
+        If a reference is further than AGREE from our exact centroid, or the table
+        differs from the inference at its grid points.
+    """
+    ours = fis.evaluate(i, e)
+    gaps = {}
+    for name, values in refs.items():
+        gaps[name] = float(np.max(np.abs(values - ours)))
+        if not gaps[name] < AGREE:
+            raise BenchError(f"{name} differs from our inference by {gaps[name]:.3g} > {AGREE}")
+    gi, ge = np.meshgrid(np.arange(9.0), np.arange(-5.0, 6.0), indexing="ij")
+    exact = fis.evaluate(gi, ge)
+    for name, lookup in (("nearest", table_obj.nearest), ("bilinear", table_obj.bilinear)):
+        at_grid = np.vectorize(lookup)(gi, ge)
+        if not np.allclose(at_grid, exact, rtol=0.0, atol=1e-12):
+            raise BenchError(f"table {name} differs from the inference at the grid points")
+        gaps[f"table {name} (off the grid)"] = float(
+            np.max(np.abs(np.vectorize(lookup)(i, e) - ours))
         )
-    g = intention_fis()
-    p, r = rng.uniform(0, 1, N_POINTS), rng.uniform(-2, 2, N_POINTS)
-    print(f"intention 1e5 exact   : {_best_us(lambda: g.evaluate(p, r), 1, 3) / 1e6:6.3f} s")
+    return gaps
+
+
+def _controller_contenders(calls: int) -> tuple[dict, float]:
+    """A controller sample with each lookup mode (0 nearest, 1 bilinear, 2 inference)."""
+    from fuzzy_ctrl import StartController, default_controller_params, params_from_flat
+
     period = default_controller_params().control.sample_period
-    u = {"pedal": 0.5, "engine_speed": 160.0, "engine_speed_target": 171.7, "speed_ratio": 0.0}
-    sample = {}
+    p = StartController.ports
+    u = {
+        p.pedal.name: 0.5,
+        p.engine_speed.name: 160.0,
+        p.engine_speed_target.name: 171.7,
+        p.speed_ratio.name: 0.0,
+    }
+    contenders = {}
     for mode in (0, 1, 2):
         c = StartController(params_from_flat({"control_lookup_mode": mode}))
         steps = iter(range(10**9))
-        sample[mode] = _best_us(lambda c=c, s=steps: c.step(next(s) * period, period, u), 2_000)
-        print(f"controller sample (lookup mode {mode}): {sample[mode]:8.1f} us")
-    print("ratios:")
-    print(f"  full inference 1 pt / table nearest      : {single / near:8.0f}")
-    print(f"  full inference 1 pt / table bilinear     : {single / bil:8.0f}")
-    print(f"  table bilinear / table nearest           : {bil / near:8.1f}")
-    print(f"  1e5 points: 101-point / exact centroid   : {vec['discrete'] / vec['exact']:8.2f}")
-    print(f"  1 pt alone / 1 pt within 1e5 (vectorized): {single / (vec['exact'] * 10):8.0f}")
-    print(f"  controller sample inference / nearest    : {sample[2] / sample[0]:8.2f}")
-    print(f"  controller period / sample (nearest)     : {period * 1e6 / sample[0]:8.0f}")
+        contenders[f"controller mode {mode}"] = repeated(
+            lambda c=c, s=steps: c.step(next(s) * period, period, u), calls
+        )
+    return contenders, period
 
 
-if __name__ == "__main__":
-    main()
+def run(ctx: Context) -> Section:
+    """Check agreement, then time every contender per point, side by side."""
+    from fuzzy_ctrl import QueryTable, intention_fis, query_table, rate_fis
+
+    refs = repository_module("tests/fuzzy_ctrl/fuzzy_refs.py")
+    fis = rate_fis()
+    lookup = QueryTable(query_table(fis), 0, -5)
+    i, e = _points()
+    sk = refs.skfuzzy_control_system(fis)
+    fl = refs.pyfuzzylite_engine(fis, PYFUZZYLITE_RESOLUTION)
+    with warnings.catch_warnings():  # skfuzzy 0.5 calls np.fmax with three arguments
+        warnings.simplefilter("ignore", DeprecationWarning)
+        gaps = _check(
+            fis,
+            lookup,
+            i,
+            e,
+            {
+                "scikit-fuzzy": refs.skfuzzy_control_evaluate(sk, fis, i, e),
+                "pyfuzzylite": refs.pyfuzzylite_evaluate(fl, fis, i, e),
+            },
+        )
+    points = list(zip(i.tolist(), e.tolist(), strict=True))
+    vi, ve = np.tile(i, N_VECTOR // N_PEER), np.tile(e, N_VECTOR // N_PEER)
+    g = intention_fis()
+    rng = np.random.default_rng(1)
+    gp, gr = rng.uniform(0, 1, N_VECTOR), rng.uniform(-2, 2, N_VECTOR)
+
+    def each(fn, kind: str):
+        return repeated(lambda: [fn(a, b) for a, b in points], PASSES[kind])
+
+    def no_op(a: float, b: float) -> None:
+        return None
+
+    lookups = N_PEER * PASSES["lookup"]
+    per_call = {
+        "loop over the points (a no-op call)": lookups,
+        "table nearest": lookups,
+        "table bilinear": lookups,
+        "inference, one point": N_PEER * PASSES["inference"],
+        "inference, 1e5 vectorised": N_VECTOR,
+        "inference, 1e5, 101-point centroid": N_VECTOR,
+        "intention FIS, 1e5 vectorised": N_VECTOR,
+        "scikit-fuzzy ControlSystemSimulation.compute": N_PEER * PASSES["reference"],
+        "pyfuzzylite Engine.process": N_PEER * PASSES["reference"],
+    }
+    controller, period = _controller_contenders(N_PEER * PASSES["inference"])
+    contenders = {
+        "loop over the points (a no-op call)": each(no_op, "lookup"),
+        "table nearest": each(lookup.nearest, "lookup"),
+        "table bilinear": each(lookup.bilinear, "lookup"),
+        "inference, one point": each(fis.evaluate, "inference"),
+        "inference, 1e5 vectorised": lambda: fis.evaluate(vi, ve),
+        "inference, 1e5, 101-point centroid": lambda: fis.evaluate(vi, ve, centroid="discrete"),
+        "intention FIS, 1e5 vectorised": lambda: g.evaluate(gp, gr),
+        "scikit-fuzzy ControlSystemSimulation.compute": repeated(
+            lambda: refs.skfuzzy_control_evaluate(sk, fis, i, e), PASSES["reference"]
+        ),
+        "pyfuzzylite Engine.process": repeated(
+            lambda: refs.pyfuzzylite_evaluate(fl, fis, i, e), PASSES["reference"]
+        ),
+        **controller,
+    }
+    per_call.update(dict.fromkeys(controller, N_PEER))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        walls = best(interleave(contenders, ctx.rounds, warmup=1))
+    us = {name: 1e6 * walls[name] / per_call[name] for name in contenders}
+    ours = ("table nearest", "table bilinear", "inference, one point", "inference, 1e5 vectorised")
+    theirs = ("scikit-fuzzy ControlSystemSimulation.compute", "pyfuzzylite Engine.process")
+    loop = "loop over the points (a no-op call)"
+    rows = [[name, f"{us[name]:.3g} us"] for name in (loop, *ours, *theirs)]
+    vs = [[name.split()[0], *(f"{us[name] / us[o]:.3g}" for o in ours)] for name in theirs]
+    figures = {f"{t.split()[0]} / ours {o}": us[t] / us[o] for t in theirs for o in ours}
+    own = {
+        "inference one point / table nearest": us["inference, one point"] / us["table nearest"],
+        "inference one point / table bilinear": us["inference, one point"] / us["table bilinear"],
+        "table bilinear / table nearest": us["table bilinear"] / us["table nearest"],
+        "1e5 points: 101-point / exact centroid": (
+            us["inference, 1e5, 101-point centroid"] / us["inference, 1e5 vectorised"]
+        ),
+        "one point alone / one point within 1e5 (numpy overhead)": (
+            us["inference, one point"] / us["inference, 1e5 vectorised"]
+        ),
+        "controller sample, inference / nearest": (
+            us["controller mode 2"] / us["controller mode 0"]
+        ),
+        "controller period / controller sample (nearest)": period * 1e6 / us["controller mode 0"],
+        "lookup limit 5 us / table nearest": LOOKUP_LIMIT_US / us["table nearest"],
+    }
+    figures["ours: inference one point / table nearest"] = own[
+        "inference one point / table nearest"
+    ]
+    body = f"""
+The paper's rate FIS (Table 1: 2 inputs, 35 rules, 7 output sets) at the same {N_PEER}
+random points (I in 0..8, E in -5..5) in every contender. Before timing, the references are
+checked against our exact centroid (largest difference: scikit-fuzzy
+{gaps["scikit-fuzzy"]:.1e}, pyfuzzylite {gaps["pyfuzzylite"]:.1e}; allowed {AGREE:g}), and
+the query table against the inference at its 99 grid points (equal); off the grid the
+table differs from the inference by up to {gaps["table nearest (off the grid)"]:.2f}
+(nearest) and {gaps["table bilinear (off the grid)"]:.2f} (bilinear) output units (of
+0..10). scikit-fuzzy: `skfuzzy.control.ControlSystemSimulation.compute` (cache off, 601
+points per universe: the sets' corners on the grid); pyfuzzylite: `Engine.process`
+(centroid of {PYFUZZYLITE_RESOLUTION} points, the fewest that agree within {AGREE:g}; its
+time grows with them); both built from our FIS by `tests/fuzzy_ctrl/fuzzy_refs.py`. Best
+of {ctx.rounds} interleaved rounds after one warm-up round; time per point, including the
+Python loop over the points (first row).
+
+{table(["evaluation", "per point"], rows)}
+
+Theirs / ours, per point:
+
+{table(["reference", *ours], vs)}
+
+Our engine and the controller:
+
+{
+        table(
+            ["operation", "per call or point"],
+            [
+                [name, f"{us[name]:.3g} us"]
+                for name in (
+                    "inference, 1e5, 101-point centroid",
+                    "intention FIS, 1e5 vectorised",
+                    "controller mode 0",
+                    "controller mode 1",
+                    "controller mode 2",
+                )
+            ],
+        )
+    }
+
+(controller mode = `control_lookup_mode`: 0 table nearest, 1 bilinear, 2 inference; one
+`StartController.step` per call, the intention from its table, `intention_lookup_mode`
+bilinear by default.)
+
+{table(["ratio", "value"], [[k, f"{v:.3g}"] for k, v in own.items()])}
+
+The exact centroid integrates a few line pieces in closed form instead of evaluating seven
+sets at 101 points.
+"""
+    return Section(TITLE, body, figures)

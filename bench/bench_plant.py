@@ -1,45 +1,60 @@
-"""Benchmark: wall time of a 30 s start of the physical and identified plant."""
+"""Benchmark: a 30 s start of the physical and identified plant, stepped from Python."""
 
-import time
+from _report import Context, Section, table
+from _timing import interleave, median
 
-from hmcvt_plant import Plant, default_params
+__all__ = ["TITLE", "run"]
 
-__all__ = ["main"]
+TITLE = "Plant libraries (`bench/bench_plant.py`)"
 
 T_END_S = 30.0
 STEPS_S = (0.005, 0.055, 0.5)
+MODELS = ("physical", "identified")
 
 
-def _run(model: str, h_s: float, t_end_s: float) -> float:
-    """Return the wall time [s] of one start (sigma ramp 0 -> 1 over 10.6 s, pedal 0.5)."""
+def _start(model: str, h_s: float) -> None:
+    """One start: pedal 0.5, sigma_cmd ramp 0 -> 1 over 10.6 s, outputs read every step."""
+    from hmcvt_plant import Plant, default_params
+
     plant = Plant(default_params(), model=model)
-    n = round(t_end_s / h_s)
-    start = time.perf_counter()
-    for k in range(n):
+    pedal, sigma_cmd = Plant.ports.pedal.name, Plant.ports.sigma_cmd.name
+    for k in range(round(T_END_S / h_s)):
         t = k * h_s
-        plant.step(t, h_s, {"pedal": 0.5, "sigma_cmd": min(1.0, t / 10.6)})
+        plant.step(t, h_s, {pedal: 0.5, sigma_cmd: min(1.0, t / 10.6)})
         plant.outputs()
-    return time.perf_counter() - start
 
 
-def main() -> None:
-    """Print wall time per 30 s start, real-time factor and ratios."""
-    walls = {}
-    for model in ("physical", "identified"):
-        for h_s in STEPS_S:
-            wall = min(_run(model, h_s, T_END_S) for _ in range(3))
-            walls[model, h_s] = wall
-            print(
-                f"{model:10s} h = {h_s:6.3f} s: {wall:7.4f} s wall per {T_END_S:g} s simulated"
-                f" = {T_END_S / wall:8.0f} x real time"
-            )
-    ref = walls["physical", 0.005]
-    print(
-        f"physical, 5 ms steps vs 0.5 s steps (same 5 ms sub-steps): "
-        f"{ref / walls['physical', 0.5]:.2f}"
-    )
-    print(f"physical vs identified at 5 ms steps: {ref / walls['identified', 0.005]:.1f}")
+def run(ctx: Context) -> Section:
+    """Time every (model, step) pair side by side; return the section."""
+    contenders = {(m, h): (lambda m=m, h=h: _start(m, h)) for m in MODELS for h in STEPS_S}
+    walls = median(interleave(contenders, ctx.rounds, warmup=1))
+    rows = [
+        [
+            m if m == "physical" else "identified (eq. 9, exact ZOH)",
+            f"{1000 * h:g} ms",
+            f"{walls[m, h]:.4f} s",
+            f"{T_END_S / walls[m, h]:.0f} x",
+            f"{walls[m, h] / walls['physical', 0.005]:.3f}",
+        ]
+        for m in MODELS
+        for h in STEPS_S
+    ]
+    figures = {
+        "physical 5 ms steps / 0.5 s steps": walls["physical", 0.005] / walls["physical", 0.5],
+        "physical / identified at 5 ms steps": (
+            walls["physical", 0.005] / walls["identified", 0.005]
+        ),
+    }
+    body = f"""
+A {T_END_S:g} s start (pedal 0.5, sigma_cmd ramp 0 -> 1 over 10.6 s), stepped from Python
+with `Plant.step` + `Plant.outputs` at communication step h; the physical model always
+integrates with RK4 sub-steps of at most 5 ms (`numerics_max_step`). Medians of
+{ctx.rounds} interleaved rounds after one warm-up round.
 
+{table(["model", "h", "wall per 30 s", "faster than real time", "/ physical at 5 ms"], rows)}
 
-if __name__ == "__main__":
-    main()
+Ratios: physical at 5 ms steps / at 0.5 s steps (the same 5 ms sub-steps, less per-step
+overhead) = {figures["physical 5 ms steps / 0.5 s steps"]:.2f}; physical / identified at
+5 ms steps = {figures["physical / identified at 5 ms steps"]:.2f}.
+"""
+    return Section(TITLE, body, figures)

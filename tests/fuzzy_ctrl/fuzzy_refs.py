@@ -39,6 +39,54 @@ def skfuzzy_evaluate(fis: MamdaniFis, *x: np.ndarray, n_out: int = 20001) -> np.
     return np.array(result).reshape(np.shape(x[0]))
 
 
+def skfuzzy_control_system(fis: MamdaniFis, n_points: int = 601):
+    """Build the same system with scikit-fuzzy's control API (reference).
+
+    Returns a ``skfuzzy.control.ControlSystemSimulation`` (no cache, inputs clipped to
+    their ranges as ours are). Every universe has ``n_points`` points: 601 puts the
+    corners of the paper's evenly spaced sets (steps of 1/6 and 1/4 of a range) on the
+    grid, so the memberships are exact and only the centroid is sampled (2e-5 from our
+    exact centroid on the rate FIS; its time hardly depends on ``n_points``).
+    """
+    fuzz = pytest.importorskip("skfuzzy")
+    from skfuzzy import control as ctrl
+
+    def universe(var):
+        return np.linspace(*var.range, n_points)
+
+    def add_terms(node, var):
+        for t in var.terms:
+            shape = fuzz.trimf if t.kind == "trimf" else fuzz.trapmf
+            node[t.name] = shape(node.universe, list(t.params))
+        return node
+
+    inputs = [add_terms(ctrl.Antecedent(universe(v), v.name), v) for v in fis.inputs]
+    out = add_terms(ctrl.Consequent(universe(fis.output), fis.output.name), fis.output)
+    rules = []
+    for r in fis.rules:
+        clauses = [
+            ~node[v.terms[abs(c) - 1].name] if c < 0 else node[v.terms[abs(c) - 1].name]
+            for node, v, c in zip(inputs, fis.inputs, r.antecedent, strict=True)
+            if c
+        ]
+        antecedent = clauses[0]
+        for clause in clauses[1:]:
+            antecedent = antecedent & clause if r.connective == "and" else antecedent | clause
+        rules.append(ctrl.Rule(antecedent, out[fis.output.terms[r.consequent - 1].name] % r.weight))
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), clip_to_bounds=True, cache=False)
+
+
+def skfuzzy_control_evaluate(sim, fis: MamdaniFis, *x: np.ndarray) -> np.ndarray:
+    """Evaluate a :func:`skfuzzy_control_system` point by point."""
+    result = []
+    for point in zip(*(np.ravel(v) for v in x), strict=True):
+        for var, value in zip(fis.inputs, point, strict=True):
+            sim.input[var.name] = float(value)
+        sim.compute()
+        result.append(sim.output[fis.output.name])
+    return np.array(result).reshape(np.shape(x[0]))
+
+
 def pyfuzzylite_engine(fis: MamdaniFis, resolution: int = 1000):
     """Build the same system with the pyfuzzylite API (reference)."""
     fl = pytest.importorskip("fuzzylite")

@@ -1,6 +1,12 @@
 import numpy as np
 import pytest
-from fuzzy_refs import pyfuzzylite_engine, pyfuzzylite_evaluate, skfuzzy_evaluate
+from fuzzy_refs import (
+    pyfuzzylite_engine,
+    pyfuzzylite_evaluate,
+    skfuzzy_control_evaluate,
+    skfuzzy_control_system,
+    skfuzzy_evaluate,
+)
 
 from fuzzy_ctrl import ControllerError, LinguisticVariable, MamdaniFis, MembershipFunction, Rule
 
@@ -22,6 +28,15 @@ def test_exact_centroid_matches_pyfuzzylite_on_query_points(rate, table_points):
     ours = rate.evaluate(*table_points)
     ref = pyfuzzylite_evaluate(pyfuzzylite_engine(rate), rate, *table_points)
     assert np.max(np.abs(ours - ref)) < 1e-3
+
+
+@pytest.mark.filterwarnings("ignore:Passing more than 2 positional:DeprecationWarning")
+def test_exact_centroid_matches_skfuzzy_control_system_off_grid(rate):
+    # the skfuzzy.control reference that bench/bench_fuzzy.py times
+    rng = np.random.default_rng(2)
+    i, e = rng.uniform(0, 8, 20), rng.uniform(-5, 5, 20)
+    ref = skfuzzy_control_evaluate(skfuzzy_control_system(rate), rate, i, e)
+    assert np.max(np.abs(rate.evaluate(i, e) - ref)) < 1e-3
 
 
 def test_exact_centroid_matches_skfuzzy_off_grid(intention):

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from plant_reference import reference_solve_ivp, staircase
 
 from hmcvt_plant import (
     MODELS,
@@ -19,53 +19,7 @@ from hmcvt_plant import (
     PlantError,
     engine,
 )
-from hmcvt_plant.model import ModelConstants, breakaway_surplus, derivatives
-
-SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
-SEGMENT_S = 0.5
-
-
-def staircase(t_s: float) -> float:
-    """sigma_cmd rising by 0.05 every 0.5 s from 0.05, reaching 1 at 9.5 s."""
-    return min(1.0, 0.05 * (np.floor(t_s / SEGMENT_S + 1e-9) + 1.0))
-
-
-def reference_solve_ivp(p, pedal, t_end_s, h_s):
-    """Engine and output speed at multiples of h_s from solve_ivp (DOP853, rtol 1e-10).
-
-    Inputs are held over 0.5 s segments (the staircase); the breakaway is an event.
-    """
-    c = ModelConstants.from_params(p)
-    x = np.array([engine.no_load_speed(pedal, p.engine, p.governor), 0.0, 0.0, 0.0, 0.0])
-    x[1] = p.engine.accessory_torque
-    mode = 0
-    t_out = np.arange(1, round(t_end_s / h_s) + 1) * h_s
-    rows = []
-
-    def event(t, y):
-        return breakaway_surplus(tuple(y), c)
-
-    event.terminal = True
-    event.direction = 1
-    for k in range(round(t_end_s / SEGMENT_S)):
-        t0, t1 = k * SEGMENT_S, (k + 1) * SEGMENT_S
-        u = (pedal, staircase(t0))
-        while True:
-            sel = t_out[(t_out > t0 + 1e-12) & (t_out <= t1 + 1e-12)]
-            sol = solve_ivp(
-                lambda t, y, m=mode, u=u: derivatives(t, tuple(y), u, c, m),
-                (t0, t1), x, method="DOP853", rtol=1e-10, atol=1e-12 * SCALE,
-                t_eval=sel, events=event if mode == 0 else None, dense_output=True,
-            )  # fmt: skip
-            if mode == 0 and sol.status == 1:
-                t0, x, mode = sol.t_events[0][0], sol.y_events[0][0], 1
-                rows.extend(sol.y[:, sol.t < t0].T)
-                continue
-            rows.extend(sol.y.T)
-            x = sol.sol(t1)
-            break
-    y = np.array(rows)
-    return np.c_[y[:, 0], y[:, 4] / p.driveline.gear_ratio]
+from hmcvt_plant.model import derivatives
 
 
 def run_staircase(p, pedal, t_end_s, h_s, simulate):

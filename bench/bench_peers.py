@@ -1,0 +1,369 @@
+"""Benchmark: our master against its peers on the same three FMUs and the same .ssp."""
+
+import csv
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from _report import ROOT, Aim, Context, Section, repository_module, table
+from _timing import BenchError, command, interleave, median
+
+__all__ = ["TITLE", "run"]
+
+TITLE = "Peers on the same FMUs (`bench/bench_peers.py`)"
+
+PEDAL = 0.5
+STOP_S = 30.0
+STEP_S = 0.005
+RELATIVE_TOLERANCE = 1e-9
+"""Same algorithm, same FMUs: docs/cosim.md observed 2e-12 relative (libcosim)."""
+FMPY_SSP_GAP = 0.03
+"""FMPy's SSP runner vs our Gauss-Seidel: output speed within 3 % of its maximum
+(docs/cosim.md "Cross-check with FMPy's SSP runner": 1.6 % at pedal 0.5; the test's bound)."""
+AIM_CONTAINER = 1.0
+AIM_LIBCOSIM = 1 / 2.5
+AIM_FLOOR = 1.5
+
+
+def _columns() -> dict[str, tuple[str, str]]:
+    """The compared signals: label -> (instance, output), from the port declarations."""
+    from cosim.system import PLANT
+    from hmcvt_plant import Plant
+
+    ports = Plant.ports
+    return {
+        "engine speed": (PLANT, ports.engine_speed.name),
+        "output speed": (PLANT, ports.output_speed.name),
+        "speed ratio": (PLANT, ports.speed_ratio.name),
+    }
+
+
+def _gap(theirs: np.ndarray, ours: np.ndarray) -> float:
+    """Return the largest difference relative to the largest magnitude of ``ours``."""
+    if theirs.shape != ours.shape:
+        raise BenchError(f"{theirs.shape[0]} samples against our {ours.shape[0]}")
+    return float(np.max(np.abs(theirs - ours)) / np.max(np.abs(ours)))
+
+
+def _agree(who: str, pairs: dict[str, tuple[np.ndarray, np.ndarray]], limit: float) -> float:
+    """Check every (theirs, ours) pair within ``limit`` relative; return the largest gap.
+
+    Raises
+    ------
+    BenchError
+        Naming the contender, the signal and the gap, if one is off.
+    """
+    worst = 0.0
+    for label, (theirs, ours) in pairs.items():
+        try:
+            gap = _gap(np.asarray(theirs, float), np.asarray(ours, float))
+        except BenchError as err:
+            raise BenchError(f"{who}: {label}: {err}") from None
+        if not gap <= limit:
+            raise BenchError(
+                f"{who} did not run our experiment: {label} differs by {gap:.3g} of its "
+                f"maximum (allowed {limit:g})"
+            )
+        worst = max(worst, gap)
+    return worst
+
+
+class _Checks:
+    """Our reference runs and the comparison of every contender's result with them."""
+
+    def __init__(self, gauss_seidel: np.ndarray, jacobi: np.ndarray) -> None:
+        for name, rec in (("Gauss-Seidel", gauss_seidel), ("Jacobi", jacobi)):
+            n = round(STOP_S / STEP_S) + 1
+            if len(rec) != n or not np.isclose(rec["time"][-1], STOP_S):
+                raise BenchError(f"our {name} run has {len(rec)} rows, expected {n} to {STOP_S} s")
+        self.gs, self.jacobi = gauss_seidel, jacobi
+        self.columns = _columns()
+
+    def ours(self, who: str, rec: np.ndarray | dict) -> float:
+        """Our master's CSV against our in-process Gauss-Seidel run (the same numbers)."""
+        return _agree(who, self._pairs(rec, self.gs, "{i}.{v}"), 1e-12)
+
+    def libcosim(self, who: str, rec: np.ndarray | dict) -> float:
+        """libcosim (Jacobi, from its first step on) against our Jacobi run."""
+        return _agree(who, self._pairs(rec, self.jacobi[1:], "{i}.{v}"), RELATIVE_TOLERANCE)
+
+    def fmpy_ssp(self, who: str, rec: np.ndarray | dict) -> float:
+        """FMPy's SSP runner (Jacobi, connectors from 0.0) against our Gauss-Seidel run."""
+        label = "output speed"
+        pairs = {k: v for k, v in self._pairs(rec, self.gs[1:], "{i}.{v}").items() if k == label}
+        return _agree(who, pairs, FMPY_SSP_GAP)
+
+    def container(self, who: str, rec: np.ndarray | dict) -> float:
+        """The FMU Container (sequential = Gauss-Seidel) against our Gauss-Seidel run."""
+        return _agree(who, self._pairs(rec, self.gs, "{v}"), RELATIVE_TOLERANCE)
+
+    def floor(self, who: str, rec: dict) -> float:
+        """The libraries stepped from Python: the study's loop, the same numbers."""
+        return _agree(who, self._pairs(rec, self.gs, "{v}"), RELATIVE_TOLERANCE)
+
+    def _pairs(self, theirs: np.ndarray | dict, ours: np.ndarray, pattern: str) -> dict:
+        """(theirs, ours) by label; ``pattern`` makes their column name from (i, v)."""
+        names = theirs.dtype.names if isinstance(theirs, np.ndarray) else tuple(theirs)
+        pairs = {}
+        for label, (i, v) in self.columns.items():
+            name = pattern.format(i=i, v=v)
+            if name not in names:
+                raise BenchError(f"the result has no column {name!r}")
+            pairs[label] = (theirs[name], ours[f"{i}.{v}"])
+        return pairs
+
+
+def _prepare(ctx: Context) -> tuple[Path, Path]:
+    """Export the .ssp and the FMU Container of the 50 % start with the CLI."""
+    hmcvt = ctx.tool("hmcvt")
+    ssp, fmu = ctx.work_dir / "X.ssp", ctx.work_dir / "HmcvtStart.fmu"
+    for sub, out in (("export-ssp", ssp), ("export-fmu", fmu)):
+        command(hmcvt, sub, "--out", out, "--pedal", PEDAL, "--fmu-dir", ctx.fmu_dir)()
+    return ssp, fmu
+
+
+def _in_process(ctx: Context, ssp: Path, fmu: Path) -> tuple[dict, dict, _Checks, dict]:
+    """Time the in-process contenders (one warm-up round); check their results."""
+    from fmpy import simulate_fmu
+
+    from cosim.ssp import simulate_ssp
+
+    libcosim = repository_module("examples/libcosim_ssp.py")
+    fmpy_ssp = repository_module("examples/fmpy_ssp.py")
+    loop = repository_module("tests/cosim/library_loop.py")
+    record = [f"{i}.{v}" for i, v in _columns().values()]
+    results: dict[str, object] = {}
+
+    def keep(name: str, call: Callable[[], object]) -> Callable[[], None]:
+        def run() -> None:
+            results[name] = call()
+
+        return run
+
+    contenders = {
+        "ours, Gauss-Seidel": keep("gs", lambda: simulate_ssp(ssp)),
+        "ours, Jacobi": keep("jacobi", lambda: simulate_ssp(ssp, algorithm="jacobi")),
+        "libcosim": keep("libcosim", lambda: libcosim.run_ssp(ssp, record)),
+        "fmpy.ssp": keep("fmpy.ssp", lambda: fmpy_ssp.run_ssp(ssp)),
+        "FMU Container": keep(
+            "container",
+            lambda: simulate_fmu(str(fmu), stop_time=STOP_S, output_interval=STEP_S),
+        ),
+        "library floor": keep("floor", lambda: loop.run(loop.held_pedal(PEDAL)).rec),
+    }
+    walls = interleave(contenders, ctx.rounds, warmup=1)
+    checks = _Checks(results["gs"], results["jacobi"])
+    gaps = {
+        "libcosim": checks.libcosim("libcosim run_ssp", results["libcosim"]),
+        "fmpy.ssp": checks.fmpy_ssp("fmpy.ssp run_ssp", results["fmpy.ssp"]),
+        "FMU Container": checks.container("the container in simulate_fmu", results["container"]),
+        "library floor": checks.floor("the library loop", results["floor"]),
+    }
+    recorded = {
+        "ours, Gauss-Seidel": len(results["gs"].dtype.names) - 1,
+        "ours, Jacobi": len(results["jacobi"].dtype.names) - 1,
+        "libcosim": len(record),
+        "fmpy.ssp": len(results["fmpy.ssp"].dtype.names) - 1,
+        "FMU Container": len(results["container"].dtype.names) - 1,
+        "library floor": len(results["floor"]) - 1,
+    }
+    return walls, gaps, checks, recorded
+
+
+def _whole_process(ctx: Context, ssp: Path, fmu: Path, checks: _Checks) -> tuple[dict, dict, dict]:
+    """Time the command lines side by side; check the CSV each one wrote."""
+    python, work = ctx.tool("python"), ctx.work_dir
+    files = {
+        "ours": work / "ours" / f"{ssp.stem}.csv",
+        "libcosim": work / "libcosim.csv",
+        "fmpy.ssp": work / "fmpy_ssp.csv",
+        "FMU Container": work / "container.csv",
+    }
+    contenders = {
+        "ours": command(
+            ctx.tool("hmcvt"), "simulate", "--ssp", ssp, "--no-plots", "--out", work / "ours"
+        ),
+        "libcosim": command(python, ROOT / "examples" / "libcosim_ssp.py", ssp, files["libcosim"]),
+        "fmpy.ssp": command(python, ROOT / "examples" / "fmpy_ssp.py", ssp, files["fmpy.ssp"]),
+        "FMU Container": command(
+            ctx.tool("fmpy"),
+            "simulate",
+            fmu,
+            "--stop-time",
+            STOP_S,
+            "--output-interval",
+            STEP_S,
+            "--output-file",
+            files["FMU Container"],
+        ),
+    }
+    walls = interleave(contenders, ctx.rounds)
+    check = {
+        "ours": checks.ours,
+        "libcosim": checks.libcosim,
+        "fmpy.ssp": checks.fmpy_ssp,
+        "FMU Container": checks.container,
+    }
+    results = {name: _read_csv(path) for name, path in files.items()}
+    gaps = {name: check[name](f"{name} (whole process)", results[name]) for name in files}
+    written = {name: len(columns) - 1 for name, columns in results.items()}
+    return walls, gaps, written
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray | None]:
+    """Return the columns of an FMPy-format CSV (fmpy's reader stops at Booleans).
+
+    Boolean columns ("True" / "False") are None: they are counted, not compared.
+    """
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    columns: dict[str, np.ndarray | None] = {}
+    for k, name in enumerate(header):
+        try:
+            columns[name] = np.array([float(row[k]) for row in body])
+        except ValueError:
+            columns[name] = None
+    return columns
+
+
+def _spread(values: list[float]) -> str:
+    return f"{100 * (max(values) / min(values) - 1):.0f} %"
+
+
+def run(ctx: Context) -> Section:
+    """Export, time in process and as whole processes, check, compare; return the section."""
+    ssp, fmu = _prepare(ctx)
+    walls_in, gaps_in, checks, recorded = _in_process(ctx, ssp, fmu)
+    walls_out, gaps_out, written = _whole_process(ctx, ssp, fmu, checks)
+    med_in, med_out = median(walls_in), median(walls_out)
+    ours_in, ours_out = med_in["ours, Gauss-Seidel"], med_out["ours"]
+    commands = {
+        "ours": "`hmcvt simulate --ssp X.ssp --no-plots --out TMP`",
+        "libcosim": "`python examples/libcosim_ssp.py X.ssp OUT.csv` (libcosimpy)",
+        "fmpy.ssp": "`python examples/fmpy_ssp.py X.ssp OUT.csv` (FMPy's SSP runner)",
+        "FMU Container": "`fmpy simulate HmcvtStart.fmu --stop-time 30 --output-interval 0.005"
+        " --output-file OUT.csv`",
+    }
+    rows_out = [
+        [
+            name,
+            commands[name],
+            written[name],
+            f"{med_out[name]:.3f} s",
+            _spread(walls_out[name]),
+            f"{ours_out / med_out[name]:.2f}",
+            f"{gaps_out[name]:.1e}",
+        ]
+        for name in med_out
+    ]
+    calls = {
+        "ours, Gauss-Seidel": "`cosim.ssp.simulate_ssp(X.ssp)`",
+        "ours, Jacobi": '`simulate_ssp(X.ssp, algorithm="jacobi")`',
+        "libcosim": "`run_ssp` of `examples/libcosim_ssp.py`",
+        "fmpy.ssp": "`run_ssp` of `examples/fmpy_ssp.py`",
+        "FMU Container": "`fmpy.simulate_fmu(HmcvtStart.fmu, output_interval=0.005)`",
+        "library floor": "`tests/cosim/library_loop.py::run(held_pedal(0.5))`, no FMI",
+    }
+    rows_in = [
+        [
+            name,
+            calls[name],
+            recorded[name],
+            f"{med_in[name]:.3f} s",
+            _spread(walls_in[name]),
+            f"{ours_in / med_in[name]:.2f}",
+            "reference" if name.startswith("ours") else f"{gaps_in[name]:.1e}",
+        ]
+        for name in med_in
+    ]
+    figures = {
+        "whole process: ours / libcosim": ours_out / med_out["libcosim"],
+        "whole process: ours / fmpy.ssp": ours_out / med_out["fmpy.ssp"],
+        "whole process: ours / FMU Container": ours_out / med_out["FMU Container"],
+        "in process: ours / libcosim": ours_in / med_in["libcosim"],
+        "in process: ours / fmpy.ssp": ours_in / med_in["fmpy.ssp"],
+        "in process: ours / FMU Container": ours_in / med_in["FMU Container"],
+        "in process: ours Jacobi / ours Gauss-Seidel": med_in["ours, Jacobi"] / ours_in,
+        "in process: ours / library floor": ours_in / med_in["library floor"],
+    }
+    aims = []
+    for where in ("whole process", "in process"):
+        value = figures[f"{where}: ours / FMU Container"]
+        aims.append(
+            Aim(
+                f"{where}: faster than the FMU Container (ours / container < 1)",
+                f"{value:.2f}",
+                value < AIM_CONTAINER,
+            )
+        )
+        value = figures[f"{where}: ours / libcosim"]
+        aims.append(
+            Aim(
+                f"{where}: at least 2.5x libcosim (ours / libcosim <= 0.4)",
+                f"{value:.2f}",
+                value <= AIM_LIBCOSIM,
+            )
+        )
+    value = figures["in process: ours / library floor"]
+    aims.append(
+        Aim(
+            "within 1.5x the library floor (ours in process / floor <= 1.5)",
+            f"{value:.2f}",
+            value <= AIM_FLOOR,
+        )
+    )
+    n_cols = recorded["ours, Gauss-Seidel"]
+    body = f"""
+One {STOP_S:g} s start at pedal {PEDAL} ({round(STOP_S / STEP_S)} macro steps of
+{1000 * STEP_S:g} ms, the controller at its 60 ms period), the same three FMI 2.0 FMUs,
+exported by `hmcvt export-ssp --out X.ssp --pedal {PEDAL}` (and `hmcvt export-fmu` for the
+FMU Container of fmu-manipulation-toolbox, a C master inside one FMU). Medians of
+{ctx.rounds} interleaved rounds; spread = slowest / fastest round - 1. "ours / runner"
+below 1 means ours is faster. Before any ratio is reported, each contender's result is
+checked against ours (column "gap": the largest difference of engine speed, output speed and
+speed ratio relative to their largest value, or output speed alone for FMPy's runner):
+libcosim is Jacobi and is compared with our Jacobi run (allowed {RELATIVE_TOLERANCE:g}), the
+container (sequential) and the library loop with our Gauss-Seidel run (allowed
+{RELATIVE_TOLERANCE:g}), FMPy's runner (Jacobi, one step for all, connectors started at 0)
+with our Gauss-Seidel run (allowed {100 * FMPY_SSP_GAP:g} % of the maximum output speed,
+docs/cosim.md); a contender outside its bound stops the benchmark.
+
+### Whole process (start-up, FMU loading and result file included)
+
+{
+        table(
+            ["runner", "command", "columns written", "wall", "spread", "ours / runner", "gap"],
+            rows_out,
+        )
+    }
+
+Each writes its result as an FMPy-format CSV (ours: every output of the three FMUs, and
+metrics.json; the libcosim example: the plant and controller signals it records; FMPy's
+runner: every connector; `fmpy simulate`: the container's outputs). The gap of ours is its
+CSV against our in-process run (allowed 1e-12).
+
+### In process (after one warm-up round)
+
+{
+        table(
+            [
+                "contender",
+                "call",
+                "columns recorded",
+                "wall",
+                "spread",
+                "ours GS / contender",
+                "gap",
+            ],
+            rows_in,
+        )
+    }
+
+Each call extracts its archive or FMU and loads the FMUs again (ours, libcosim, fmpy.ssp and
+`simulate_fmu` alike). The library floor is the study's closed loop at library level
+(`PedalProfile` -> `StartController` -> `Plant`, stepped exactly as the master steps the
+FMUs): it records {recorded["library floor"]} signals into Python lists (the plant's and the
+controller's that the study's metrics and tests read), ours all {n_cols} outputs.
+"""
+    return Section(TITLE, body, figures, tuple(aims))
