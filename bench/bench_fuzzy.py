@@ -60,7 +60,11 @@ def _check(fis, table_obj, i, e, refs) -> dict[str, float]:
 
 
 def _controller_contenders(calls: int) -> tuple[dict, float]:
-    """A controller sample with each lookup mode (0 nearest, 1 bilinear, 2 inference)."""
+    """``calls`` controller samples from a reset, per lookup mode (0, 1, 2).
+
+    The inputs are held (pedal 0.5, the engine 11.7 rad/s below its target, the vehicle at
+    rest), so each timed call repeats the same first ``calls`` samples of a start.
+    """
     from fuzzy_ctrl import StartController, default_controller_params, params_from_flat
 
     period = default_controller_params().control.sample_period
@@ -74,10 +78,13 @@ def _controller_contenders(calls: int) -> tuple[dict, float]:
     contenders = {}
     for mode in (0, 1, 2):
         c = StartController(params_from_flat({"control_lookup_mode": mode}))
-        steps = iter(range(10**9))
-        contenders[f"controller mode {mode}"] = repeated(
-            lambda c=c, s=steps: c.step(next(s) * period, period, u), calls
-        )
+
+        def samples(c=c) -> None:
+            c.reset()
+            for k in range(calls):
+                c.step(k * period, period, u)
+
+        contenders[f"controller mode {mode}"] = samples
     return contenders, period
 
 
@@ -127,7 +134,8 @@ def run(ctx: Context) -> Section:
         "scikit-fuzzy ControlSystemSimulation.compute": N_PEER * PASSES["reference"],
         "pyfuzzylite Engine.process": N_PEER * PASSES["reference"],
     }
-    controller, period = _controller_contenders(N_PEER * PASSES["inference"])
+    samples = N_PEER * PASSES["inference"]
+    controller, period = _controller_contenders(samples)
     contenders = {
         "loop over the points (a no-op call)": each(no_op, "lookup"),
         "table nearest": each(lookup.nearest, "lookup"),
@@ -144,7 +152,7 @@ def run(ctx: Context) -> Section:
         ),
         **controller,
     }
-    per_call.update(dict.fromkeys(controller, N_PEER))
+    per_call.update(dict.fromkeys(controller, samples))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         walls = best(interleave(contenders, ctx.rounds, warmup=1))
@@ -213,9 +221,11 @@ Our engine and the controller:
         )
     }
 
-(controller mode = `control_lookup_mode`: 0 table nearest, 1 bilinear, 2 inference; one
-`StartController.step` per call, the intention from its table, `intention_lookup_mode`
-bilinear by default.)
+(controller mode = `control_lookup_mode`: 0 table nearest, 1 bilinear, 2 inference; the time
+of one `StartController.step`, averaged over the first {
+        samples
+    } samples after a reset with held inputs; the intention from its table,
+`intention_lookup_mode` bilinear by default.)
 
 {table(["ratio", "value"], [[k, f"{v:.3g}"] for k, v in own.items()])}
 

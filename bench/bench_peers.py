@@ -227,6 +227,50 @@ def _read_csv(path: Path) -> dict[str, np.ndarray | None]:
     return columns
 
 
+LAYERS = (
+    ("/hmcvt_plant/", "plant library (`hmcvt_plant`)"),
+    ("/fuzzy_ctrl/", "controller library (`fuzzy_ctrl`)"),
+    ("/hmcvt_ports/", "port checks (`hmcvt_ports`)"),
+    ("/fmus/", "FMU adapters (`fmus/`)"),
+    ("/pythonfmu", "pythonfmu's Python side"),
+    ("/cosim/", "master (`cosim/`), with the FMI calls through ctypes"),
+    ("/fmpy/", "fmpy"),
+)
+"""Where a profiled function lives (a part of its file path) -> its layer."""
+
+
+OTHER = "other (standard library)"
+
+
+def _layer(path: str) -> str:
+    return next((name for part, name in LAYERS if part in path), OTHER)
+
+
+def _profile(ssp: Path) -> list[list[str]]:
+    """Return the share of each layer in one profiled in-process run of ours.
+
+    A built-in function's time (``math.isfinite``, ``min``, dict methods, ...) counts for
+    the layer of the function that called it.
+    """
+    import cProfile
+    import pstats
+
+    from cosim.ssp import simulate_ssp
+
+    profiler = cProfile.Profile()
+    profiler.runcall(simulate_ssp, ssp)
+    shares: dict[str, float] = {}
+    for (path, _, _), (_, _, own_s, _, callers) in pstats.Stats(profiler).stats.items():
+        if path != "~":
+            shares[_layer(path)] = shares.get(_layer(path), 0.0) + own_s
+            continue
+        for (caller_path, _, _), (_, _, from_caller_s, _) in callers.items():
+            shares[_layer(caller_path)] = shares.get(_layer(caller_path), 0.0) + from_caller_s
+    total = sum(shares.values())
+    order = [name for _, name in LAYERS] + [OTHER]
+    return [[name, f"{100 * shares[name] / total:.0f} %"] for name in order if name in shares]
+
+
 def _spread(values: list[float]) -> str:
     return f"{100 * (max(values) / min(values) - 1):.0f} %"
 
@@ -236,6 +280,7 @@ def run(ctx: Context) -> Section:
     ssp, fmu = _prepare(ctx)
     walls_in, gaps_in, checks, recorded = _in_process(ctx, ssp, fmu)
     walls_out, gaps_out, written = _whole_process(ctx, ssp, fmu, checks)
+    layers = _profile(ssp)
     med_in, med_out = median(walls_in), median(walls_out)
     ours_in, ours_out = med_in["ours, Gauss-Seidel"], med_out["ours"]
     commands = {
@@ -365,5 +410,14 @@ Each call extracts its archive or FMU and loads the FMUs again (ours, libcosim, 
 (`PedalProfile` -> `StartController` -> `Plant`, stepped exactly as the master steps the
 FMUs): it records {recorded["library floor"]} signals into Python lists (the plant's and the
 controller's that the study's metrics and tests read), ours all {n_cols} outputs.
+
+### Where our time goes (one run of ours in process under cProfile)
+
+{table(["layer", "share of the profiled time"], layers)}
+
+Own time of the functions of each layer, and of the built-ins they call (the FMUs' Python
+runs in this interpreter, so the profiler sees it; a call into an FMU through ctypes counts
+for the master up to the FMU's Python code). cProfile's overhead per call inflates the share
+of small, often called functions: read the order, not the exact shares.
 """
     return Section(TITLE, body, figures, tuple(aims))

@@ -29,6 +29,7 @@ from pathlib import Path
 from types import ModuleType
 
 from _report import ROOT, Context, Section, table
+from _timing import BenchError
 
 __all__ = ["BENCHMARKS", "DISTRIBUTIONS", "SUMMARY_HEADINGS", "main", "modules", "render"]
 
@@ -166,6 +167,9 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             section = module.run(Context(fmu_dir, work, args.rounds))
             print(f"{module.__name__}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        except BenchError as err:  # a contender failed or computed something else
+            print(f"run_all.py: error: {module.__name__}: {err}", file=sys.stderr)
+            return 1
         finally:
             shutil.rmtree(work, ignore_errors=True)
         if section.title != module.TITLE:
