@@ -127,8 +127,9 @@ is a ratio of contenders measured side by side in this one run: they take turns 
 round (each round starting with the next contender), so the noise of this shared machine
 hits all of them alike; each section says whether it reports medians or best-of-N, and
 where given, the spread (slowest / fastest round - 1) shows how much the rounds varied. Read
-the ratios, not the last digit. pytest never collects `bench/`; a test checks that the
-sections below are those of the runner's registry.
+the ratios, not the last digit. A benchmark is a module `bench/<name>.py` with `TITLE` and
+`run(ctx) -> Section`, listed in `BENCHMARKS` of `bench/run_all.py`; pytest never collects
+`bench/`, and a test checks that the sections below are those of that registry.
 
 {header}
 - whole run: {took_s:.0f} s; {load}
