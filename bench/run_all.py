@@ -37,6 +37,7 @@ BENCHMARKS = (
     "bench_peers",
     "bench_study",
     "bench_master",
+    "bench_sweep",
     "bench_accuracy",
     "bench_plant",
     "bench_fuzzy",

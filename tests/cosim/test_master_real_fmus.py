@@ -78,3 +78,42 @@ def test_master_runs_again_after_fatal_and_discarded_runs(toys, built_fmus):
         again = simulate(plant)
         for name in first.dtype.names:
             np.testing.assert_array_equal(again[name], first[name])
+
+
+def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatch):
+    """Every FMI call goes through FmuInstance.call; unchanged inputs are not set again."""
+    from pathlib import Path
+
+    from cosim.instance import FmuInstance
+    from cosim.study import run_start
+
+    calls = {"all": 0}
+    original = FmuInstance.call
+
+    def counting(self, t, fn, *args):
+        calls["all"] += 1
+        calls[self.name, fn.__qualname__] = calls.get((self.name, fn.__qualname__), 0) + 1
+        return original(self, t, fn, *args)
+
+    monkeypatch.setattr(FmuInstance, "call", counting)
+    result = run_start(built_fmus, 0.5)
+    steps = len(result.recording) - 1
+    setter = "FmuInstance._writer.<locals>.write"
+    assert calls["plant", setter] < steps / 10  # sigma_cmd moves at most every 12th step
+    docs = (Path(__file__).parents[2] / "docs" / "cosim.md").read_text(encoding="utf-8")
+    claim = f"a start of the study makes {calls['all']} FMI calls for its {steps} macro steps"
+    assert claim in " ".join(docs.split())
+
+
+def test_master_refuses_values_the_fmi_types_cannot_hold(built_fmus):
+    """An Integer beyond 32 bits would wrap silently in the C call; a huge int is no Real."""
+    from cosim.errors import ConfigurationError
+    from cosim.master import Master
+
+    bad = {"engine_bench_mode": 2**32 + 1, "vehicle_mass": 10**400, "vehicle_gravity": -(2**31)}
+    with pytest.raises(ConfigurationError) as info:
+        Master(_plant_alone(built_fmus["HmcvtPlant"], 1.0, **bad))
+    text = "\n".join(info.value.problems)
+    assert "engine_bench_mode must be within [-2147483648, 2147483647] (FMI Integer)" in text
+    assert "vehicle_mass must be finite" in text
+    assert "vehicle_gravity" not in text  # an int is a valid Real value (the FMU checks range)

@@ -126,6 +126,13 @@ def _metric_keys() -> set[str]:
     return set(StartMetrics(**fields).display())
 
 
+#: The same words used for something else than a port.
+HOMONYMS = {
+    ("cosim/batch.py", "pedal"): "the pedal opening's name among a batch study's dimensions",
+    ("cosim/sensitivity.py", "sigma"): "the standard deviation of Morris' elementary effects",
+}
+
+
 def test_no_adapter_or_host_module_spells_a_port_name():
     names = {p.name for cls in (Plant, StartController, PedalProfile) for p in cls.ports}
     names -= _metric_keys()  # "pedal", "start_complete": metrics' keys too (their own module)
@@ -135,5 +142,6 @@ def test_no_adapter_or_host_module_spells_a_port_name():
             rel = path.relative_to(ROOT).as_posix()
             if rel in SPELLED:
                 continue
-            found += [f"{rel}: {word!r}" for word in sorted(_string_constants(path) & names)]
+            words = sorted(_string_constants(path) & names)
+            found += [f"{rel}: {word!r}" for word in words if (rel, word) not in HOMONYMS]
     assert not found, "read these names from the library declarations (Ports): " + str(found)
