@@ -1,5 +1,9 @@
 """fmus.build (vendoring, CLI) and fmus.docs."""
 
+import os
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -85,3 +89,23 @@ def test_generated_doc_tables_report_stale_and_missing_sections(tmp_path):
     assert (tmp_path / "fmus.md").read_text() == (DOCS_DIR / "fmus.md").read_text()
     (tmp_path / "conventions.md").write_text("no markers")
     assert len(update_docs(tmp_path, check=True)) == len(MODELS)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_modules_load_from_their_bytecode_without_compiling(
+    built_fmus, built_fmus3, tmp_path, fmi
+):
+    # a host extracts the FMU anew in every process: its modules must not be compiled again
+    fmu = str((built_fmus if fmi == 2 else built_fmus3)["PedalSource"])
+    script = f"import fmpy; fmpy.simulate_fmu({fmu!r}, stop_time=0.1)"
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    done = subprocess.run(
+        [sys.executable, "-v", "-c", script], capture_output=True, text=True, env=env, check=True
+    )
+    loaded = re.findall(r"^# code object from '?(\S+?)'?$", done.stderr, flags=re.MULTILINE)
+    from_fmu = [path for path in loaded if "/resources/" in path]
+    assert len(from_fmu) >= 10  # the slave, the vendored package, pythonfmu's helpers
+    assert all(path.endswith(f".{sys.implementation.cache_tag}.pyc") for path in from_fmu), [
+        path for path in from_fmu if path.endswith(".py")
+    ]
