@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from _report import ROOT, Aim, Context, Section, repository_module, table
-from _timing import BenchError, command, interleave, median
+from _timing import BenchError, command, interleave, median, repeated
 
 __all__ = ["TITLE", "run"]
 
@@ -23,6 +23,8 @@ FMPY_SSP_GAP = 0.03
 AIM_CONTAINER = 1.0
 AIM_LIBCOSIM = 1 / 2.5
 AIM_FLOOR = 1.5
+TRANSPORT_CALLS = 20_000
+"""fmi2GetReal calls per timing round of the transport measurement."""
 
 
 def _columns() -> dict[str, tuple[str, str]]:
@@ -271,6 +273,45 @@ def _profile(ssp: Path) -> list[list[str]]:
     return [[name, f"{100 * shares[name] / total:.0f} %"] for name in order if name in shares]
 
 
+def _transport(ctx: Context) -> dict[str, float]:
+    """Measure what FMI itself costs a macro step: calls per step and time per call.
+
+    Calls per step: every call our master makes in one start of the study (counted on
+    ``FmuInstance.call``, as ``tests/cosim/test_master_real_fmus.py`` does) over its macro
+    steps. Time per call: the cheapest call there is, one ``fmi2GetReal`` of the pedal
+    source's one output through the master's prebuilt reader (ctypes -> pythonfmu's C++
+    wrapper -> the adapter's getter -> back), best of the rounds.
+    """
+    from cosim.instance import FmuInstance
+    from cosim.study import find_fmus, run_start
+
+    fmus = find_fmus(ctx.fmu_dir, 2)
+    original, count = FmuInstance.call, [0]
+
+    def counting(self: FmuInstance, *args: object) -> object:
+        count[0] += 1
+        return original(self, *args)
+
+    FmuInstance.call = counting
+    try:
+        steps = len(run_start(fmus, PEDAL).recording) - 1
+    finally:
+        FmuInstance.call = original
+    pedal = FmuInstance.open("pedal", Path(fmus["PedalSource"]))
+    try:
+        pedal.load(0.0)
+        pedal.enter_initialization(0.0)
+        pedal.slave.exitInitializationMode()
+        _, read = pedal.getter(["pedal"])
+        walls = interleave({"get": repeated(read, TRANSPORT_CALLS)}, ctx.rounds, warmup=1)
+    finally:
+        pedal.release()
+    return {
+        "calls per step": count[0] / steps,
+        "us per call": 1e6 * min(walls["get"]) / TRANSPORT_CALLS,
+    }
+
+
 def _spread(values: list[float]) -> str:
     return f"{100 * (max(values) / min(values) - 1):.0f} %"
 
@@ -281,6 +322,7 @@ def run(ctx: Context) -> Section:
     walls_in, gaps_in, checks, recorded = _in_process(ctx, ssp, fmu)
     walls_out, gaps_out, written = _whole_process(ctx, ssp, fmu, checks)
     layers = _profile(ssp)
+    transport = _transport(ctx)
     med_in, med_out = median(walls_in), median(walls_out)
     ours_in, ours_out = med_in["ours, Gauss-Seidel"], med_out["ours"]
     commands = {
@@ -359,6 +401,21 @@ def run(ctx: Context) -> Section:
         )
     )
     n_cols = recorded["ours, Gauss-Seidel"]
+    steps = round(STOP_S / STEP_S)
+    floor_us, ours_us = (1e6 * w / steps for w in (med_in["library floor"], ours_in))
+    budget_us = (AIM_FLOOR - 1) * floor_us
+    calls, per_call_us = transport["calls per step"], transport["us per call"]
+    figures["FMI transport per macro step / the 1.5x budget"] = calls * per_call_us / budget_us
+    cost_rows = [
+        ["the libraries alone (the floor)", f"{floor_us:.1f} us"],
+        ["ours in process", f"{ours_us:.1f} us"],
+        ["what FMI and the master add", f"{ours_us - floor_us:.1f} us"],
+        [f"the aim's budget for that ({AIM_FLOOR:g} x the floor)", f"{budget_us:.1f} us"],
+        [
+            f"FMI calls per macro step ({calls:.2f}) x one fmi2GetReal ({per_call_us:.2f} us)",
+            f"{calls * per_call_us:.1f} us",
+        ],
+    ]
     body = f"""
 One {STOP_S:g} s start at pedal {PEDAL} ({round(STOP_S / STEP_S)} macro steps of
 {1000 * STEP_S:g} ms, the controller at its 60 ms period), the same three FMI 2.0 FMUs,
@@ -410,6 +467,19 @@ Each call extracts its archive or FMU and loads the FMUs again (ours, libcosim, 
 (`PedalProfile` -> `StartController` -> `Plant`, stepped exactly as the master steps the
 FMUs): it records {recorded["library floor"]} signals into Python lists (the plant's and the
 controller's that the study's metrics and tests read), ours all {n_cols} outputs.
+
+### What FMI costs a macro step
+
+{table(["per macro step", "time"], cost_rows)}
+
+The FMI calls per step are counted over one start of the study; the time of one call is that
+of the cheapest there is (one `fmi2GetReal` of the pedal source's one output through the
+master's prebuilt ctypes reader, pythonfmu's C++ wrapper and the adapter's getter; best of
+{ctx.rounds} rounds of {TRANSPORT_CALLS} calls). The FMUs' Python runs behind pythonfmu's
+wrapper, which converts every call's arguments and results between C and Python: that
+transport alone, before any work of the adapters or the master, takes
+{100 * calls * per_call_us / budget_us:.0f} % of what the {AIM_FLOOR:g} x aim leaves for all
+of FMI.
 
 ### Where our time goes (one run of ours in process under cProfile)
 

@@ -648,7 +648,8 @@ def _progress_bar(args: argparse.Namespace) -> bool:
 
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    """Register ``hmcvt sweep [STUDY] [--pedal P ...] [--param NAME=SPEC ...] ...``."""
+    """Register ``hmcvt sweep [STUDY] [--pedal P ...] [--strategy S ...] [--param ...] ...``."""
+    from cosim.study import STRATEGY_PARAMETER, strategies
     from cosim.sweep import METHODS
 
     parser = sub.add_parser(
@@ -666,6 +667,13 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--pedal", type=float, nargs="+", default=None, metavar="P", help="pedal openings"
+    )
+    parser.add_argument(
+        "--strategy",
+        nargs="+",
+        choices=strategies(),
+        default=None,
+        help=f"controller strategies to compare (the dimension {STRATEGY_PARAMETER})",
     )
     _add_param(
         parser,
@@ -698,6 +706,7 @@ def _sweep(args: argparse.Namespace) -> int:
     spec = SweepSpec.from_options(
         args.study,
         pedals=args.pedal,
+        strategies=args.strategy,
         params=args.param,
         samples=args.samples,
         method=args.method,

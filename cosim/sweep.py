@@ -22,7 +22,13 @@ import numpy as np
 
 from cosim.batch import PEDAL, ParameterValue, Scenario, run_scenarios, run_summary
 from cosim.errors import ConfigurationError
-from cosim.study import StudySettings, check_overrides, check_pedals
+from cosim.study import (
+    STRATEGY_PARAMETER,
+    StudySettings,
+    check_overrides,
+    check_pedals,
+    strategy_override,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -30,12 +36,14 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_PEDAL",
     "METHODS",
+    "STRATEGY",
     "Dimension",
     "SweepSpec",
     "check_scenarios",
     "load_study",
     "parse_param",
     "run_sweep",
+    "strategy_dimension",
     "sweep_report",
 ]
 
@@ -139,8 +147,12 @@ def parse_param(text: str) -> Dimension:
     return dim
 
 
+STRATEGY = "strategy"
+"""The study-file key (and option) of the controller strategies, swept by name."""
+
 _TOML_KEYS = {
     PEDAL: "list of pedal openings within [0, 1]",
+    STRATEGY: "list of controller strategies (fuzzy, ramp, pi)",
     "parameters": "table of component.variable = values",
     "samples": "number of Monte Carlo samples",
     "method": f"one of {', '.join(METHODS)}",
@@ -215,6 +227,7 @@ class SweepSpec:
         study: str | Path | None = None,
         *,
         pedals: Sequence[float] | None = None,
+        strategies: Sequence[str] | None = None,
         params: Sequence[str] = (),
         samples: int | None = None,
         method: str | None = None,
@@ -224,7 +237,8 @@ class SweepSpec:
     ) -> SweepSpec:
         """Return the study of a study file and command-line options.
 
-        The options win over the file: ``pedals`` replaces its pedal openings, each
+        The options win over the file: ``pedals`` replaces its pedal openings,
+        ``strategies`` its controller strategies (:func:`strategy_dimension`), each
         ``params`` item (:func:`parse_param`) replaces or adds a dimension, the others
         replace the file's value; None keeps it (or the default).
         """
@@ -232,10 +246,16 @@ class SweepSpec:
         dims = {d.name: d for d in base.dimensions}
         if pedals is not None:
             dims[PEDAL] = Dimension(PEDAL, tuple(pedals))
+        if strategies is not None:
+            dims[STRATEGY_PARAMETER] = strategy_dimension(strategies)
         for item in params:
             dim = parse_param(item)
             if dim.name == PEDAL and pedals is not None:
                 raise ConfigurationError(["give the pedal once: --pedal or --param pedal=..."])
+            if dim.name == STRATEGY_PARAMETER and strategies is not None:
+                raise ConfigurationError(
+                    [f"give the strategy once: --strategy or --param {STRATEGY_PARAMETER}=..."]
+                )
             dims[dim.name] = dim
         given = {"stop_time_s": stop_time_s, "step_size_s": step_size_s}
         settings = dataclasses.replace(
@@ -350,8 +370,9 @@ def _describe(point: Mapping[str, Any]) -> str:
 def load_study(path: str | Path) -> SweepSpec:
     """Return the study of a TOML study file.
 
-    Top-level keys: ``pedal`` (list), ``samples``, ``method``, ``seed``, ``stop_time``
-    [s], ``step`` [s] and the table ``[parameters]``, whose entries are
+    Top-level keys: ``pedal`` (list), ``strategy`` (list of names), ``samples``,
+    ``method``, ``seed``, ``stop_time`` [s], ``step`` [s] and the table ``[parameters]``,
+    whose entries are
     ``"component.variable" = V`` (fixed), ``[A, B, ...]`` (listed values),
     ``{low = LO, high = HI, points = N}`` (grid) or ``{low = LO, high = HI}`` (range).
     docs/sweep.md has an example.
@@ -378,6 +399,12 @@ def load_study(path: str | Path) -> SweepSpec:
     if PEDAL in data:
         pedal = data[PEDAL]
         dims.append(Dimension(PEDAL, tuple(pedal) if isinstance(pedal, list) else (pedal,)))
+    if STRATEGY in data:
+        names = data[STRATEGY]
+        try:
+            dims.append(strategy_dimension(names if isinstance(names, list) else [names]))
+        except ConfigurationError as err:
+            problems += [f"{path}: {STRATEGY}: {p}" for p in err.problems]
     parameters = data.get("parameters", {})
     if not isinstance(parameters, dict):
         problems.append(f"{path}: [parameters] must be a table, got {parameters!r}")
@@ -395,6 +422,23 @@ def load_study(path: str | Path) -> SweepSpec:
         return SweepSpec(tuple(dims), settings=StudySettings.from_options(**settings), **options)
     except ConfigurationError as err:
         raise ConfigurationError([f"{path}: {p}" for p in err.problems]) from err
+
+
+def strategy_dimension(names: Sequence[str]) -> Dimension:
+    """Return the controller strategies ``names`` as the dimension of their FMU parameter.
+
+    The rows hold the parameter's codes (``controller.control_strategy``: 0 fuzzy, 1 ramp,
+    2 pi), as they hold every FMU parameter.
+
+    Raises
+    ------
+    ConfigurationError
+        For an empty list or an unknown name (the known ones are named).
+    """
+    if not names:
+        raise ConfigurationError(["give at least one strategy"])
+    codes = [strategy_override(str(name))[STRATEGY_PARAMETER] for name in names]
+    return Dimension(STRATEGY_PARAMETER, tuple(dict.fromkeys(codes)))
 
 
 def _toml_dimension(name: str, value: object) -> Dimension:

@@ -159,10 +159,34 @@ def test_study_file_gives_the_scenarios_of_the_same_options(tmp_path):
     assert len(mixed.scenarios()) == 3 * 2 * 2
 
 
+def test_strategies_by_name_are_the_dimension_of_the_controller_parameter(tmp_path):
+    by_name = SweepSpec.from_options(pedals=[0.4], strategies=["pi", "fuzzy", "pi"])
+    by_code = SweepSpec.from_options(pedals=[0.4], params=["controller.control_strategy=2,0"])
+    assert by_name.scenarios() == by_code.scenarios()
+    assert [dict(s.overrides) for s in by_name.scenarios()] == [
+        {"controller.control_strategy": 2},
+        {"controller.control_strategy": 0},
+    ]
+    path = tmp_path / "study.toml"
+    path.write_text('pedal = [0.4]\nstrategy = ["pi", "fuzzy"]\n')
+    assert load_study(path).scenarios() == by_name.scenarios()
+    with pytest.raises(ConfigurationError, match="give the strategy once"):
+        SweepSpec.from_options(strategies=["pi"], params=["controller.control_strategy=1"])
+
+
+def test_unknown_strategy_option_exits_2_naming_the_choices(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["sweep", "--strategy", "fuzzy", "bang-bang"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'bang-bang' (choose from 'fuzzy', 'ramp', 'pi')" in err
+
+
 @pytest.mark.parametrize(
     ("text", "match"),
     [
         ("pedal = [0.3\n", "not valid TOML"),
+        ('strategy = ["fuzzy", "bang-bang"]\n', "strategy must be one of fuzzy, ramp, pi"),
         ("pedals = [0.3]\n", "unknown key 'pedals'"),
         ('[parameters]\n"plant.vehicle_mass" = {low = 1}\n', "takes low, high"),
         ('[parameters]\n"plant.vehicle_mass" = []\n', "empty list"),
