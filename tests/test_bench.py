@@ -67,3 +67,27 @@ def test_bench_interleave_takes_turns_starting_with_the_next_contender(runner):
     walls = interleave({n: (lambda n=n: calls.append(n)) for n in "abc"}, 3, warmup=1)
     assert calls == list("abc" + "abc" + "bca" + "cab")
     assert [len(v) for v in walls.values()] == [3, 3, 3]
+
+
+def test_readme_speed_paragraph_quotes_the_recorded_run():
+    """The README's figures are those of BENCHMARKS.md (rerun the bench, then update both)."""
+    figures = dict(
+        re.findall(r"^\| [^|]+ \| ([^|]+?) \| ([-+.e\d]+) \|$", _text("BENCHMARKS.md"), re.M)
+    )
+    readme = " ".join(_text("README.md").split())
+    speed = readme[readme.index("**Speed**") :].split("**", 3)[2]
+
+    def quoted(name: str, template: str = "{:.2f}") -> str:
+        return template.format(float(figures[name]))
+
+    for where in ("whole process", "in process"):
+        for peer in ("FMU Container", "libcosim", "fmpy.ssp"):
+            assert quoted(f"{where}: ours / {peer}") in speed, (where, peer)
+    assert f"study takes {quoted('study wall [s]')} s" in speed
+    assert f"costs {quoted('in process: ours / library floor')} x the libraries" in speed
+    transport = quoted("FMI transport per macro step / the 1.5x budget", "{:.0%}")
+    assert f"takes {transport[:-1]} % of" in speed
+
+
+def _text(name: str) -> str:
+    return (ROOT / name).read_text(encoding="utf-8")

@@ -91,7 +91,11 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(f"wall time {wall:.0f} s with {args.jobs} workers at a time")
     if args.json is not None:
-        rows = [dict(dataclasses.asdict(s), model=m, fmi=f) for (m, f), s in merged.items()]
+        # asdict would rebuild the Counter from its (name, count) pairs: give the counts as such
+        rows = [
+            dict(dataclasses.asdict(s), stats=dict(s.stats), model=m, fmi=f)
+            for (m, f), s in merged.items()
+        ]
         args.json.write_text(json.dumps(rows, indent=1))
     return 1 if bad else 0
 
