@@ -312,6 +312,29 @@ def _transport(ctx: Context) -> dict[str, float]:
     }
 
 
+def _rows(
+    walls: dict[str, list[float]],
+    ours_s: float,
+    described: dict[str, str],
+    columns: dict[str, int],
+    gap: Callable[[str], str],
+) -> list[list[object]]:
+    """Return one table row per contender: name, how it ran, columns, wall, spread, ratio, gap."""
+    medians = median(walls)
+    return [
+        [
+            name,
+            described[name],
+            columns[name],
+            f"{medians[name]:.3f} s",
+            _spread(walls[name]),
+            f"{ours_s / medians[name]:.2f}",
+            gap(name),
+        ]
+        for name in medians
+    ]
+
+
 def _spread(values: list[float]) -> str:
     return f"{100 * (max(values) / min(values) - 1):.0f} %"
 
@@ -332,18 +355,7 @@ def run(ctx: Context) -> Section:
         "FMU Container": "`fmpy simulate HmcvtStart.fmu --stop-time 30 --output-interval 0.005"
         " --output-file OUT.csv`",
     }
-    rows_out = [
-        [
-            name,
-            commands[name],
-            written[name],
-            f"{med_out[name]:.3f} s",
-            _spread(walls_out[name]),
-            f"{ours_out / med_out[name]:.2f}",
-            f"{gaps_out[name]:.1e}",
-        ]
-        for name in med_out
-    ]
+    rows_out = _rows(walls_out, ours_out, commands, written, lambda n: f"{gaps_out[n]:.1e}")
     calls = {
         "ours, Gauss-Seidel": "`cosim.ssp.simulate_ssp(X.ssp)`",
         "ours, Jacobi": '`simulate_ssp(X.ssp, algorithm="jacobi")`',
@@ -352,18 +364,13 @@ def run(ctx: Context) -> Section:
         "FMU Container": "`fmpy.simulate_fmu(HmcvtStart.fmu, output_interval=0.005)`",
         "library floor": "`tests/cosim/library_loop.py::run(held_pedal(0.5))`, no FMI",
     }
-    rows_in = [
-        [
-            name,
-            calls[name],
-            recorded[name],
-            f"{med_in[name]:.3f} s",
-            _spread(walls_in[name]),
-            f"{ours_in / med_in[name]:.2f}",
-            "reference" if name.startswith("ours") else f"{gaps_in[name]:.1e}",
-        ]
-        for name in med_in
-    ]
+    rows_in = _rows(
+        walls_in,
+        ours_in,
+        calls,
+        recorded,
+        lambda n: "reference" if n.startswith("ours") else f"{gaps_in[n]:.1e}",
+    )
     figures = {
         "whole process: ours / libcosim": ours_out / med_out["libcosim"],
         "whole process: ours / fmpy.ssp": ours_out / med_out["fmpy.ssp"],

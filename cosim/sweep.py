@@ -409,6 +409,8 @@ def load_study(path: str | Path) -> SweepSpec:
     if not isinstance(parameters, dict):
         problems.append(f"{path}: [parameters] must be a table, got {parameters!r}")
         parameters = {}
+    if STRATEGY in data and STRATEGY_PARAMETER in parameters:
+        problems.append(f"{path}: give the strategy once: {STRATEGY} or {STRATEGY_PARAMETER}")
     for name, value in parameters.items():
         try:
             dims.append(_toml_dimension(name, value))

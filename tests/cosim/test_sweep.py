@@ -187,6 +187,10 @@ def test_unknown_strategy_option_exits_2_naming_the_choices(capsys):
     [
         ("pedal = [0.3\n", "not valid TOML"),
         ('strategy = ["fuzzy", "bang-bang"]\n', "strategy must be one of fuzzy, ramp, pi"),
+        (
+            'strategy = ["pi"]\n[parameters]\n"controller.control_strategy" = [1]\n',
+            "give the strategy once",
+        ),
         ("pedals = [0.3]\n", "unknown key 'pedals'"),
         ('[parameters]\n"plant.vehicle_mass" = {low = 1}\n', "takes low, high"),
         ('[parameters]\n"plant.vehicle_mass" = []\n', "empty list"),
