@@ -32,6 +32,8 @@ from types import ModuleType
 from _report import ROOT, Context, Section, table
 from _timing import BenchError
 
+from cosim.provenance import cpu_model
+
 __all__ = ["BENCHMARKS", "DISTRIBUTIONS", "SUMMARY_HEADINGS", "main", "modules", "render"]
 
 BENCHMARKS = (
@@ -68,16 +70,6 @@ def modules(names: tuple[str, ...] = BENCHMARKS) -> list[ModuleType]:
     return [importlib.import_module(name) for name in names]
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def _version(name: str) -> str:
     try:
         return version(name)
@@ -89,7 +81,7 @@ def machine() -> str:
     """Return the Markdown lines naming the machine, the versions and the date."""
     versions = ", ".join(f"{name} {_version(name)}" for name in DISTRIBUTIONS)
     return (
-        f"- machine: {_cpu_model()}, {os.cpu_count()} cores, {platform.platform()}\n"
+        f"- machine: {cpu_model()}, {os.cpu_count()} cores, {platform.platform()}\n"
         f"- Python {platform.python_version()}; {versions}\n"
         f"- date: {datetime.date.today().isoformat()}"
     )

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 __all__ = [
     "METRICS",
     "PEDAL",
+    "PROVENANCE_COLUMNS",
     "SETTINGS_COLUMNS",
     "RunStats",
     "Scenario",
@@ -47,12 +48,13 @@ SETTINGS_COLUMNS = ("stop_time_s", "step_size_s", "algorithm")
 
 def _metric_names() -> tuple[str, ...]:
     fields = dataclasses.fields(StartMetrics)
-    required = [f.name for f in fields if f.default is dataclasses.MISSING]
+    missing = dataclasses.MISSING
+    required = [f.name for f in fields if f.default is missing and f.default_factory is missing]
     row = summary_rows([StartMetrics(**dict.fromkeys(required, math.nan))])[0]
     return tuple(
         k
         for k, v in row.items()
-        if k != PEDAL and not k.startswith("paper_") and not isinstance(v, str | list)
+        if k != PEDAL and not k.startswith("paper_") and not isinstance(v, str | list | dict)
     )
 
 
@@ -61,6 +63,19 @@ METRICS = _metric_names()
 (:func:`cosim.study.summary_rows`) without the pedal and the paper's values (so not the
 strategy's name, a parameter of the sweep, nor the list of rules fired); empty when the run
 failed or, for the times, when the start did not complete within the stop time."""
+
+
+def _provenance_columns() -> tuple[str, ...]:
+    from cosim.provenance import provenance_keys
+    from cosim.system import STUDY_INSTANCES
+
+    return tuple(k for k in provenance_keys(STUDY_INSTANCES) if k not in SETTINGS_COLUMNS)
+
+
+PROVENANCE_COLUMNS = _provenance_columns()
+"""What made each row (:func:`cosim.provenance.provenance` of its run, without the settings
+columns): the project's version and commit, the CPU, the Python and numpy versions, the
+FMUs' build key, each instance's step [s]; of the worker that ran it."""
 
 _TAIL = ("wall_time_s", "error")
 
@@ -139,10 +154,10 @@ def table_columns(names: Sequence[str]) -> tuple[str, ...]:
     """Return the columns of a result table for the parameter columns ``names``.
 
     ``scenario``, the parameters, :data:`SETTINGS_COLUMNS`, :data:`METRICS`,
-    ``wall_time_s`` (the run's wall time on its worker [s]) and ``error`` (empty on
-    success).
+    :data:`PROVENANCE_COLUMNS`, ``wall_time_s`` (the run's wall time on its worker [s]) and
+    ``error`` (empty on success).
     """
-    return ("scenario", *names, *SETTINGS_COLUMNS, *METRICS, *_TAIL)
+    return ("scenario", *names, *SETTINGS_COLUMNS, *METRICS, *PROVENANCE_COLUMNS, *_TAIL)
 
 
 def _one_line(err: BaseException) -> str:
@@ -178,23 +193,28 @@ def scenario_row(
             fmus, scenario.pedal, settings, overrides=dict(scenario.overrides), pool=pool
         )
     except Exception as err:  # a failing scenario is a result: recorded, never raised
-        return failed_row(scenario, settings, _one_line(err), time.perf_counter() - start)
+        from cosim.provenance import environment
+
+        failed = failed_row(scenario, settings, _one_line(err), time.perf_counter() - start)
+        return failed | environment()
     summary = summary_rows([result.metrics])[0]
     return {
         **failed_row(scenario, settings, "", time.perf_counter() - start),
         **{k: summary[k] for k in METRICS},
+        **{k: result.provenance[k] for k in PROVENANCE_COLUMNS},
     }
 
 
 def failed_row(
     scenario: Scenario, settings: StudySettings, error: str, wall_time_s: float | None = None
 ) -> dict[str, Any]:
-    """Return the row of a scenario without metrics (a failed run: ``error`` says why)."""
+    """Return the row of a scenario without metrics and provenance (``error`` says why)."""
     return {
         "scenario": scenario.index,
         **scenario.parameters(),
         **{k: getattr(settings, k) for k in SETTINGS_COLUMNS},
         **dict.fromkeys(METRICS),
+        **dict.fromkeys(PROVENANCE_COLUMNS),
         "wall_time_s": wall_time_s,
         "error": error,
     }
@@ -405,13 +425,16 @@ def _typed(table: pd.DataFrame) -> pd.DataFrame:
     """Return the table with the types of its columns, whether read from text or not."""
     from pandas.api.types import is_object_dtype, is_string_dtype
 
-    numeric = [*METRICS, "wall_time_s", "stop_time_s", "step_size_s"]
+    steps = [k for k in PROVENANCE_COLUMNS if k.endswith("_s")]
+    numeric = [*METRICS, *steps, "wall_time_s", "stop_time_s", "step_size_s"]
+    words = [k for k in PROVENANCE_COLUMNS if k not in steps]  # a commit may be all digits
     text = {"": None, "True": 1.0, "False": 0.0}  # start_complete, a flag: 1.0 / 0.0
     table[numeric] = table[numeric].replace(text).astype(float)
     table["scenario"] = table["scenario"].astype(int)
-    table["error"] = table["error"].fillna("").astype(str)
+    for name in ("error", *words):
+        table[name] = table[name].fillna("").astype(str)
     table["algorithm"] = table["algorithm"].astype(str)
-    for name in table.columns.difference([*numeric, "scenario", "error", "algorithm"]):
+    for name in table.columns.difference([*numeric, *words, "scenario", "error", "algorithm"]):
         column = table[name]
         if is_object_dtype(column) or is_string_dtype(column):
             table[name] = _parsed(column)

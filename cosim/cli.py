@@ -44,20 +44,29 @@ _SUBCOMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
 def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
-    """Register ``hmcvt build-fmus [--fmi {2,3}] [--out DIR] [--update-reference]``."""
+    """Register ``hmcvt build-fmus [--fmi {2,3} ...] [--out DIR] [--update-reference]``."""
     parser = sub.add_parser(
         "build-fmus",
         help="build HmcvtPlant, FuzzyStartController and PedalSource FMUs",
         description=(
-            "Build the three co-simulation FMUs: FMI 2.0 with pythonfmu (default) or "
-            "FMI 3.0 with pythonfmu3, from the same declarations (docs/fmus.md)."
+            "Build the three co-simulation FMUs: FMI 2.0 with pythonfmu (default) into "
+            "--out, FMI 3.0 with pythonfmu3 into --out/fmi3/, from the same declarations "
+            "(docs/fmus.md)."
         ),
     )
     parser.add_argument(
-        "--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default: 2)"
+        "--fmi",
+        type=int,
+        nargs="+",
+        choices=(2, 3),
+        default=[2],
+        help="FMI versions, e.g. --fmi 2 3 for both (default: 2)",
     )
     parser.add_argument(
-        "--out", type=Path, default=Path("fmus"), help="output folder (default: fmus/)"
+        "--out",
+        type=Path,
+        default=Path("fmus"),
+        help="output folder: FMI 2.0 FMUs in it, FMI 3.0 in its fmi3/ (default: fmus/)",
     )
     parser.add_argument(
         "--update-reference",
@@ -68,11 +77,13 @@ def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
 
 
 def _build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_all
+    from fmus.build import build_all, version_folder
 
-    built = build_all(args.out, update_reference=args.update_reference, fmi=args.fmi)
-    for name, path in built.items():
-        print(f"{name}: {path}")
+    for k, fmi in enumerate(sorted(set(args.fmi))):
+        folder = version_folder(args.out, fmi)
+        built = build_all(folder, update_reference=args.update_reference and k == 0, fmi=fmi)
+        for name, path in built.items():
+            print(f"{name} (FMI {fmi}.0): {path}")
     return 0
 
 
@@ -131,8 +142,8 @@ def _add_fmu_dir(parser: argparse.ArgumentParser) -> None:
         "--fmu-dir",
         type=Path,
         default=None,
-        help="folder with the three FMUs from `hmcvt build-fmus` (default: fmus/ if it holds "
-        "them, else built once into the user cache)",
+        help="the folder of `hmcvt build-fmus --out DIR`: the FMI 2.0 FMUs in it, FMI 3.0 in "
+        "DIR/fmi3/ (default: fmus/ if it holds them, else built once into the user cache)",
     )
 
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -257,6 +258,11 @@ class StartMetrics:
         for the fuzzy strategy.
     strategy : str
         The controller's strategy (``fuzzy``, ``ramp``, ``pi``), "" if not known.
+    pedal_profile : str
+        The pedal source's profile (``step``, ``ramp``, ``pwl``, ``tipin``:
+        ``hmcvt_plant.driver.PROFILE_NAMES``), "" if not known.
+    pedal_profile_parameters : mapping
+        The parameters that profile uses (``hmcvt_plant.driver.profile_parameters``).
     """
 
     pedal: float
@@ -274,6 +280,8 @@ class StartMetrics:
     deviation_max: float = math.nan
     rules_fired: tuple[int, ...] = ()
     strategy: str = ""
+    pedal_profile: str = ""
+    pedal_profile_parameters: Mapping[str, float | int | list[float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, float]:
         """Return the fields as a plain dict (SI units)."""
@@ -287,7 +295,8 @@ class StartMetrics:
     def display(self) -> dict[str, float | bool | None]:
         """Return the metrics in display units; the one conversion for tables and JSON.
 
-        Keys: ``pedal`` [1], ``strategy``, ``start_complete``, ``start_time_s``,
+        Keys: ``pedal`` [1], ``pedal_profile``, ``pedal_profile_parameters`` (a dict),
+        ``strategy``, ``start_complete``, ``start_time_s``,
         ``engine_speed_drop_rpm``, ``max_jerk_mps3``, ``engine_speed_before_rpm``,
         ``min_engine_speed_rpm``, ``min_engine_speed_time_s``, ``engine_speed_recovery_rpm``,
         ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
@@ -296,6 +305,8 @@ class StartMetrics:
         """
         row = {
             "pedal": self.pedal,
+            "pedal_profile": self.pedal_profile,
+            "pedal_profile_parameters": dict(self.pedal_profile_parameters),
             "strategy": self.strategy,
             "start_complete": self.start_complete,
             "start_time_s": self.start_time_s,
@@ -330,7 +341,13 @@ class StartMetrics:
 
 
 def start_metrics(
-    recording: np.ndarray, pedal: float, pedal_step_time_s: float, strategy: str = ""
+    recording: np.ndarray,
+    pedal: float,
+    pedal_step_time_s: float,
+    strategy: str = "",
+    *,
+    pedal_profile: str = "",
+    pedal_profile_parameters: Mapping[str, float | int | list[float]] | None = None,
 ) -> StartMetrics:
     """Compute :class:`StartMetrics` from a study recording.
 
@@ -350,6 +367,10 @@ def start_metrics(
         Instant of the pedal step [s].
     strategy : str
         The controller's strategy, reported as is.
+    pedal_profile : str
+        The pedal's profile, reported as is.
+    pedal_profile_parameters : mapping or None
+        The parameters of that profile, reported as is.
 
     Returns
     -------
@@ -390,4 +411,6 @@ def start_metrics(
         deviation_max=float(np.max(deviation)) if deviation.size else math.nan,
         rules_fired=tuple(int(k) for k in fired),
         strategy=strategy,
+        pedal_profile=pedal_profile,
+        pedal_profile_parameters=dict(pedal_profile_parameters or {}),
     )

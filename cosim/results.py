@@ -10,8 +10,10 @@ column's unit, display unit (with its factor) and meaning, from the FMUs' modelD
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import secrets
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -22,7 +24,14 @@ import numpy as np
 from cosim.errors import ConfigurationError
 from cosim.recorder import write_csv
 
-__all__ = ["MANIFEST", "ResultsFolder", "column_units", "replace_atomically", "report_archive"]
+__all__ = [
+    "MANIFEST",
+    "ResultsFolder",
+    "column_units",
+    "new_temporary",
+    "replace_atomically",
+    "report_archive",
+]
 
 MANIFEST = "manifest.json"
 """The list of files the last run wrote into a results folder."""
@@ -73,17 +82,37 @@ def column_units(fmus: Mapping[str, Path], names: Sequence[str]) -> dict[str, di
     return info
 
 
+def new_temporary(folder: Path, prefix: str, suffix: str = "", *, directory: bool = False) -> Path:
+    """Create an empty file (or folder) of a new unique name in ``folder``; return its path.
+
+    Unlike ``tempfile.mkstemp`` / ``mkdtemp`` (mode 0600 / 0700 whatever the umask), it is
+    created with mode 0666 / 0777 less the user's umask, as ``open`` and ``mkdir`` create
+    files, so a file renamed into place from it has the mode the user expects (0644 / 0755
+    under the usual umask 022).
+    """
+    for _ in range(100):
+        path = folder / f"{prefix}{secrets.token_hex(6)}{suffix}"
+        try:
+            if directory:
+                path.mkdir(0o777)
+            else:
+                os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(errno.EEXIST, "no free temporary name", str(folder / prefix))
+
+
 def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
     """Write ``path`` through ``write(temporary path)`` and rename it into place.
 
-    The temporary file is in the same folder (so the rename is atomic) and is removed if
-    ``write`` fails; ``path`` is then untouched.
+    The temporary file (:func:`new_temporary`: the umask's mode) is in the same folder (so
+    the rename is atomic) and is removed if ``write`` fails; ``path`` is then untouched.
     """
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+        tmp = new_temporary(path.parent, f".{path.name}.", path.suffix)
     except OSError as err:  # name the file asked for, not the temporary one
         raise OSError(err.errno, err.strerror, str(path)) from err
-    os.close(fd)
     try:
         write(Path(tmp))
         os.replace(tmp, path)
@@ -196,14 +225,17 @@ def report_archive(
     from dataclasses import replace
 
     from cosim.master import simulate
+    from cosim.provenance import provenance
     from cosim.ssp import open_system
     from cosim.study import (
+        JSON_SCHEMA_VERSION,
         StudySettings,
         archive_pedal,
         check_overrides,
         comparison_table,
+        json_rows,
+        pedal_profile,
         strategy_name,
-        summary_rows,
     )
     from cosim.system import CONTROLLER
 
@@ -218,6 +250,7 @@ def report_archive(
         recording = simulate(system, algorithm=algorithm)
         fmus = {c.name: Path(c.fmu) for c in system.components}
         units = column_units(fmus, recording.dtype.names[1:])
+        made = provenance(system)  # the FMUs' build keys: read while they are extracted
         study = archive_pedal(system)
         if study is not None:
             controller = system.component(CONTROLLER).parameters
@@ -226,13 +259,24 @@ def report_archive(
             )
     folder = ResultsFolder(out_dir)
     csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
-    info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
+    folder.write_json("provenance.json", made)
+    info = {"schema_version": JSON_SCHEMA_VERSION, "csv": str(csv), "rows": len(recording)}
+    info |= {"columns": list(recording.dtype.names), "provenance": made}
     if study is None:
         return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
     from cosim.metrics import start_metrics
 
-    metrics = [start_metrics(recording, *study, strategy)]
-    rows = summary_rows(metrics)
+    profile, parameters = pedal_profile(system)
+    metrics = [
+        start_metrics(
+            recording,
+            *study,
+            strategy,
+            pedal_profile=profile,
+            pedal_profile_parameters=parameters,
+        )
+    ]
+    rows = json_rows(metrics, [made])
     folder.write_json("metrics.json", rows)
     if plots:
         from cosim.plots import study_figures

@@ -34,11 +34,13 @@ from fmus.build import FMI_VERSIONS
 
 if TYPE_CHECKING:
     from cosim.pool import InstancePool
+    from hmcvt_plant.driver import PedalParams
 
 __all__ = [
     "CLOSED_LOOP_PEDAL",
     "CONTROLLER_PERIOD_PARAMETER",
     "EXPORT_PEDAL",
+    "JSON_SCHEMA_VERSION",
     "PAPER_PEDALS",
     "PAPER_RESULTS",
     "PEDAL_STEP_TIME_S",
@@ -53,6 +55,9 @@ __all__ = [
     "default_label",
     "export_study_ssp",
     "find_fmus",
+    "json_rows",
+    "pedal_profile",
+    "profile_tag",
     "read_overrides",
     "run_file_name",
     "run_start",
@@ -156,6 +161,8 @@ class StudyResult:
         Name of the run in tables and plots.
     overrides : mapping
         The FMU parameter values it changed, by ``"component.variable"``.
+    provenance : mapping
+        What made it (:func:`cosim.provenance.provenance`).
     """
 
     pedal: float
@@ -163,6 +170,7 @@ class StudyResult:
     metrics: StartMetrics
     label: str = ""
     overrides: Mapping[str, float | int | bool] = field(default_factory=dict)
+    provenance: Mapping[str, object] = field(default_factory=dict)
 
 
 Overrides = Mapping[str, float | int | bool | str]
@@ -382,10 +390,12 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
     Parameters
     ----------
     fmu_dir : path or None
-        Folder holding ``HmcvtPlant.fmu``, ``FuzzyStartController.fmu`` and
-        ``PedalSource.fmu``. None: ``fmus/`` in the working directory if it holds them
-        for FMI version `fmi` (all three), else the user cache
-        (:func:`fmus.cache.cached_fmus`), built once on first use.
+        Folder written by ``hmcvt build-fmus --out DIR``: ``HmcvtPlant.fmu``,
+        ``FuzzyStartController.fmu`` and ``PedalSource.fmu`` of FMI 2.0 in it, of FMI 3.0
+        in its ``fmi3/`` (:func:`fmus.build.version_folder`), or in it if its ``fmi3/``
+        holds none (e.g. ``fmus/fmi3`` itself). None: that folder of ``fmus/`` in the
+        working directory if it holds FMUs of version `fmi` only (then all three), else
+        the user cache (:func:`fmus.cache.cached_fmus`), built once on first use.
     fmi : {2, 3} or None
         FMI version. None: FMI 2.0 when searching; any version (even mixed) in `fmu_dir`.
 
@@ -394,24 +404,33 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
     ConfigurationError
         Naming every missing file and how to build it, or an FMU of another FMI version.
     """
+    from fmus.build import version_folder
+
+    models = STUDY_INSTANCES.values()
     if fmu_dir is None:
         wanted = 2 if fmi is None else fmi
-        local = {m: Path("fmus") / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
-        present = [p for p in local.values() if p.is_file()]
+        local = [version_folder("fmus", wanted) / f"{m}.fmu" for m in models]
+        present = [p for p in local if p.is_file()]
         if not present or {_fmi_version(p) for p in present} != {wanted}:
             from fmus.cache import cached_fmus
 
             return cached_fmus(fmi=wanted)
         fmu_dir = Path("fmus")
         fmi = wanted
-    fmu_dir = Path(fmu_dir)
-    found = {m: fmu_dir / f"{m}.fmu" for m in STUDY_INSTANCES.values()}
+    root = folder = Path(fmu_dir)
+    if fmi is not None:
+        nested = version_folder(root, fmi)
+        if any((nested / f"{m}.fmu").is_file() for m in models) or not any(
+            (root / f"{m}.fmu").is_file() for m in models
+        ):
+            folder = nested
+    found = {m: folder / f"{m}.fmu" for m in models}
     missing = [str(p) for p in found.values() if not p.is_file()]
     option = "" if fmi in (None, 2) else f" --fmi {fmi}"
     if missing:
         raise ConfigurationError(
             [f"FMU not found: {p}" for p in missing]
-            + [f"build them with `hmcvt build-fmus{option} --out {fmu_dir}`"]
+            + [f"build them with `hmcvt build-fmus{option} --out {root}`"]
         )
     if fmi is not None:
         other = [
@@ -476,6 +495,77 @@ def _controller_period_s(controller_fmu: Path) -> float:
     )
 
 
+def _study_step(pedal: float) -> PedalParams:
+    """Return the study's pedal: a step from 0 to `pedal` at :data:`PEDAL_STEP_TIME_S`."""
+    from hmcvt_plant.driver import STEP, default_pedal_params
+
+    return replace(
+        default_pedal_params(),
+        profile=STEP,
+        initial_opening=0.0,
+        step_opening=pedal,
+        step_time=PEDAL_STEP_TIME_S,
+    )
+
+
+def _pedal_profile(
+    base: PedalParams, changes: Mapping[str, object]
+) -> tuple[str, dict[str, float | int | list[float]]]:
+    """Return the name and the parameters of the profile `base` changed by flat `changes`."""
+    from hmcvt_plant.driver import (
+        PROFILE_NAMES,
+        pedal_params_from_flat,
+        pedal_params_to_flat,
+        profile_parameters,
+    )
+
+    flat = pedal_params_to_flat(base)
+    params = pedal_params_from_flat(flat | {k: v for k, v in changes.items() if k in flat})
+    return PROFILE_NAMES[params.profile], profile_parameters(params)
+
+
+def pedal_profile(system: System) -> tuple[str, dict[str, float | int | list[float]]]:
+    """Return the name and the parameters of the pedal profile a study system plays.
+
+    The name is one of ``hmcvt_plant.driver.PROFILE_NAMES`` (``step``, ``ramp``, ``pwl``,
+    ``tipin``), the parameters those it uses (``hmcvt_plant.driver.profile_parameters``):
+    the PedalSource defaults changed by the ``pedal`` component's start values.
+    """
+    from hmcvt_plant.driver import default_pedal_params
+
+    return _pedal_profile(default_pedal_params(), system.component(PEDAL).parameters)
+
+
+def profile_tag(pedal: float, profile: str, parameters: Mapping[str, object]) -> str:
+    """Return how a run's pedal profile is named in tables and file names.
+
+    "" for the study's step from 0 to `pedal` at t = 0 (or an unknown profile, "");
+    otherwise the profile's name (``hmcvt_plant.driver.PROFILE_NAMES``) and the openings
+    it passes through [%] joined by "to": ``ramp0to60`` for a ramp from 0 to 0.6,
+    ``tipin0to80to50``, ``step0to60`` for a step of another opening or time than the
+    study's.
+
+    Parameters
+    ----------
+    pedal : float
+        The run's pedal opening (``--pedal``) [1].
+    profile : str
+        The profile's name (:class:`cosim.metrics.StartMetrics` ``pedal_profile``).
+    parameters : mapping
+        Its parameters (``hmcvt_plant.driver.profile_parameters``).
+    """
+    from hmcvt_plant.driver import PROFILE_NAMES, STEP, profile_parameters
+
+    if not profile or (
+        profile == PROFILE_NAMES[STEP]
+        and dict(parameters) == profile_parameters(_study_step(pedal))
+    ):
+        return ""
+    openings = [v for k, v in parameters.items() if k.endswith("opening")]
+    flat = [x for v in openings for x in (v if isinstance(v, list) else [v])]
+    return profile + "to".join(f"{100 * x:.10g}" for x in flat)
+
+
 def scenario_system(
     fmus: Mapping[str, Path],
     pedal: float,
@@ -516,17 +606,11 @@ def _scenario_system(
     settings: StudySettings,
     overrides: Mapping[str, Mapping[str, float | int | bool]],
 ) -> System:
-    from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
+    from hmcvt_plant.driver import default_pedal_params, pedal_params_to_flat
     from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
     pedal_default = default_pedal_params()
-    pedal_params = replace(
-        pedal_default,
-        profile=STEP,
-        initial_opening=0.0,
-        step_opening=pedal,
-        step_time=PEDAL_STEP_TIME_S,
-    )
+    pedal_params = _study_step(pedal)
     plant_default = default_params()
     plant_params = replace(plant_default, initial=InitialParams(pedal=pedal))
     parameters = {
@@ -592,16 +676,28 @@ def _run_start(
     label: str | None,
     pool: InstancePool | None = None,
 ) -> StudyResult:
+    from cosim.provenance import provenance
+
     system = _scenario_system(fmus, pedal, settings, overrides)
     run = simulate if pool is None else pool.simulate
     recording = run(system, algorithm=settings.algorithm)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
+    profile, parameters = pedal_profile(system)
+    metrics = start_metrics(
+        recording,
+        pedal,
+        PEDAL_STEP_TIME_S,
+        strategy_name(overrides),
+        pedal_profile=profile,
+        pedal_profile_parameters=parameters,
+    )
     return StudyResult(
         pedal,
         recording,
-        start_metrics(recording, pedal, PEDAL_STEP_TIME_S, strategy_name(overrides)),
+        metrics,
         label if label is not None else default_label(pedal, flat),
         flat,
+        provenance(system),
     )
 
 
@@ -689,11 +785,32 @@ def summary_rows(metrics: Sequence[StartMetrics]) -> list[dict[str, float | bool
     """
     rows = []
     for m in metrics:
-        paper = PAPER_RESULTS.get(round(m.pedal, 6), (None, None))
+        paper = (None, None)
+        if not profile_tag(m.pedal, m.pedal_profile, m.pedal_profile_parameters):
+            paper = PAPER_RESULTS.get(round(m.pedal, 6), paper)  # the paper's starts: steps
         rows.append(
             m.display() | {"paper_start_time_s": paper[0], "paper_engine_speed_drop_rpm": paper[1]}
         )
     return rows
+
+
+JSON_SCHEMA_VERSION = 1
+"""Version of the rows of ``hmcvt simulate --json`` and ``metrics.json`` (their keys:
+docs/cosim.md); raised when a key changes its meaning or is removed."""
+
+
+def json_rows(
+    metrics: Sequence[StartMetrics], provenances: Sequence[Mapping[str, object]]
+) -> list[dict[str, object]]:
+    """Return the rows of ``hmcvt simulate --json`` and ``metrics.json``, one per run.
+
+    ``schema_version`` (:data:`JSON_SCHEMA_VERSION`), the keys of :func:`summary_rows` and
+    ``provenance`` (the run's :func:`cosim.provenance.provenance`).
+    """
+    return [
+        {"schema_version": JSON_SCHEMA_VERSION, **row, "provenance": dict(made)}
+        for row, made in zip(summary_rows(metrics), provenances, strict=True)
+    ]
 
 
 def _fmt(value: float | None, spec: str) -> str:
@@ -713,7 +830,7 @@ def _err(row: dict, sim: str, paper: str) -> str:
 
 # (header, unit, width, cell from a summary row)
 _COLUMNS = (
-    ("pedal", "[%]", 5, lambda r: f"{100 * r['pedal']:g}"),
+    ("pedal", "[%]", 5, lambda r: _pedal_cell(r)),
     ("start", "paper [s]", 9, lambda r: _fmt(r["paper_start_time_s"], ".1f")),
     (
         "start",
@@ -734,6 +851,11 @@ _COLUMNS = (
 )
 
 
+def _pedal_cell(row: Mapping[str, object]) -> str:
+    tag = profile_tag(row["pedal"], row["pedal_profile"], row["pedal_profile_parameters"])
+    return f"{100 * row['pedal']:g}" + (f" {tag}" if tag else "")
+
+
 def _span(low: float | None, high: float | None) -> str:
     return "-" if low is None or high is None else f"{low:+.2f}..{high:+.2f}"
 
@@ -741,18 +863,20 @@ def _span(low: float | None, high: float | None) -> str:
 def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     """Return the paper-vs-simulation table as aligned text.
 
-    Columns: pedal [%]; start time paper / simulation / error [s]; engine speed drop
-    paper / simulation / error [r/min]; peak jerk [m/s^3]; peak dp [MPa]; time to the
-    HM0 end (c0 release) [s]; minimum engine speed [r/min]; the range of the controller's
-    deviation E; the number of Table 1 rules fired.
+    Columns: pedal [%] (with the :func:`profile_tag` of a profile other than the study's
+    step, ``50 ramp0to60``: the paper's values are for its steps only); start time paper /
+    simulation / error [s]; engine speed drop paper / simulation / error [r/min]; peak jerk
+    [m/s^3]; peak dp [MPa]; time to the HM0 end (c0 release) [s]; minimum engine speed
+    [r/min]; the range of the controller's deviation E; the number of Table 1 rules fired.
     """
-    lines = [
-        "  ".join(h.rjust(w) for h, _, w, _ in _COLUMNS),
-        "  ".join(u.rjust(w) for _, u, w, _ in _COLUMNS),
-    ]
     rows = summary_rows(metrics)
-    for row in rows:
-        lines.append("  ".join(cell(row).rjust(w) for _, _, w, cell in _COLUMNS))
+    cells = [[cell(row) for *_, cell in _COLUMNS] for row in rows]
+    widths = [max([w, *(len(c[k]) for c in cells)]) for k, (_, _, w, _) in enumerate(_COLUMNS)]
+    lines = [
+        "  ".join(h.rjust(w) for (h, *_), w in zip(_COLUMNS, widths, strict=True)),
+        "  ".join(u.rjust(w) for (_, u, *_), w in zip(_COLUMNS, widths, strict=True)),
+        *("  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells),
+    ]
     if not all(r["start_complete"] for r in rows):
         lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
     return "\n".join(lines)
@@ -790,9 +914,13 @@ def write_closed_loop_reference(fmus: Mapping[str, Path], folder: str | Path) ->
     return path
 
 
-def run_file_name(pedal: float) -> str:
-    """Return the CSV name of a run: ``start_pedal25.csv``, ``start_pedal33.1.csv``, ..."""
-    return f"start_pedal{100 * pedal:.10g}.csv"
+def run_file_name(pedal: float, tag: str = "") -> str:
+    """Return the CSV name of a run: ``start_pedal25.csv``, ``start_pedal33.1.csv``, ...
+
+    A run whose pedal profile is not the study's step has its :func:`profile_tag` after
+    the pedal: ``start_pedal50_ramp0to60.csv``.
+    """
+    return f"start_pedal{100 * pedal:.10g}{f'_{tag}' if tag else ''}.csv"
 
 
 def simulate_study(
@@ -834,7 +962,8 @@ def simulate_study(
     list of StudyResult
     """
     checked, changes = check_pedals(pedals), check_overrides(overrides)
-    names = [run_file_name(p) for p in checked]
+    profiles = [_pedal_profile(_study_step(p), changes.get(PEDAL, {})) for p in checked]
+    names = [run_file_name(p, profile_tag(p, *f)) for p, f in zip(checked, profiles, strict=True)]
     doubles = sorted({n for n in names if names.count(n) > 1})
     if doubles:
         raise ConfigurationError([f"each pedal opening once: {', '.join(doubles)} twice"])
@@ -852,7 +981,9 @@ def simulate_study(
     units = column_units(instances, results[0].recording.dtype.names[1:])
     for name, res in zip(names, results, strict=True):
         folder.write_csv(name, res.recording, units)
-    folder.write_json("metrics.json", summary_rows([r.metrics for r in results]))
+    rows = json_rows([r.metrics for r in results], [r.provenance for r in results])
+    folder.write_json("metrics.json", rows)
+    folder.write_json("provenance.json", results[0].provenance)
     if plots:
         from cosim.plots import study_figures
 
@@ -907,7 +1038,7 @@ def study_report(
     )
     metrics = [r.metrics for r in results]
     if as_json:
-        return json.dumps(summary_rows(metrics), indent=2)
+        return json.dumps(json_rows(metrics, [r.provenance for r in results]), indent=2)
     written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
     return f"{comparison_table(metrics)}\n({written} in {out_dir})"
 

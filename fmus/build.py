@@ -5,6 +5,7 @@ import functools
 import hashlib
 import importlib
 import importlib.util
+import json
 import py_compile
 import shutil
 import sys
@@ -19,6 +20,7 @@ import numpy as np
 from fmus.errors import FmuBuildError
 
 __all__ = [
+    "BUILD_INFO_ARCNAME",
     "FMI_VERSIONS",
     "MODELS",
     "REFERENCE_DIR",
@@ -28,10 +30,12 @@ __all__ = [
     "build_all",
     "build_digest",
     "build_fmu",
+    "build_key",
     "check_fmi",
     "reference_inputs",
     "rewrite_imports",
     "vendor_name",
+    "version_folder",
     "write_reference",
 ]
 
@@ -40,6 +44,9 @@ REFERENCE_DIR = Path(__file__).resolve().parent / "reference"
 
 #: Where build_fmu stores the reference files inside the FMU.
 REFERENCE_ARCDIR = "extra/org.fmi-standard.fmi-ls-ref"
+
+BUILD_INFO_ARCNAME = "extra/hmcvt-cosim/build.json"
+"""The FMU's build record: ``{"build_key": fmus.cache.source_key(fmi), "fmi_version": fmi}``."""
 
 _PROJECT = ("hmcvt_ports", "hmcvt_plant", "fuzzy_ctrl", "fmus", "cosim")
 _RUNTIME = frozenset(sys.stdlib_module_names) | {"numpy", "pythonfmu", "pythonfmu3"}
@@ -110,6 +117,18 @@ def _project_imports(module: str, path: Path) -> set[str]:
 
 def _is_module(name: str) -> bool:
     return name.split(".")[0] in _PROJECT and _module_file(name) is not None
+
+
+def version_folder(root: str | Path, fmi: int) -> Path:
+    """Return where the FMUs of FMI version `fmi` go under `root`.
+
+    FMI 2.0: `root` itself (``fmus/HmcvtPlant.fmu``); FMI 3.0: ``root/fmi3``
+    (``fmus/fmi3/HmcvtPlant.fmu``). The two variants keep the file name of their
+    modelIdentifier, in a folder per version as the Reference-FMUs ship theirs, so they
+    never overwrite each other (``hmcvt build-fmus --out ROOT``, ``--fmu-dir ROOT``).
+    """
+    fmi = check_fmi(fmi)
+    return Path(root) if fmi == 2 else Path(root) / f"fmi{fmi}"
 
 
 def check_fmi(fmi: object) -> int:
@@ -306,7 +325,8 @@ def build_fmu(
     fmi : {2, 3}
         FMI version.
     embed_reference : bool
-        Copy ``fmus/reference/<name>/`` into the FMU (it must be complete).
+        Copy ``fmus/reference/<name>/`` into the FMU (it must be complete), and the build
+        record :data:`BUILD_INFO_ARCNAME` (:func:`build_key`).
     """
     from fmus.wrapper_patch import patch_fmu
 
@@ -330,6 +350,8 @@ def build_fmu(
         with zipfile.ZipFile(fmu, "a") as archive:
             for arcname, path in reference.items():
                 archive.write(path, f"{REFERENCE_ARCDIR}/{arcname}")
+            if embed_reference:  # the build key covers the reference files
+                archive.writestr(BUILD_INFO_ARCNAME, _build_info(fmi))
         add_bytecode(fmu, Path(tmp) / "bytecode")
         patch_fmu(fmu)
         # complete in the temporary folder, then renamed into place: never a partial FMU
@@ -338,6 +360,26 @@ def build_fmu(
         target = out_dir / f"{name}.fmu"
         replace_atomically(target, lambda path: shutil.copyfile(fmu, path))
     return target
+
+
+def _build_info(fmi: int) -> str:
+    from fmus.cache import source_key
+
+    return json.dumps({"build_key": source_key(fmi), "fmi_version": fmi}, indent=1) + "\n"
+
+
+def build_key(fmu: str | Path) -> str | None:
+    """Return the build key an FMU of this project carries (:data:`BUILD_INFO_ARCNAME`).
+
+    None for an FMU without one (not built by :func:`build_fmu`, or by an older version)
+    or one that cannot be read.
+    """
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            key = json.loads(archive.read(BUILD_INFO_ARCNAME)).get("build_key")
+    except (OSError, KeyError, ValueError, AttributeError, zipfile.BadZipFile):
+        return None
+    return key if isinstance(key, str) else None
 
 
 def add_bytecode(fmu: Path, work: Path) -> None:
@@ -427,7 +469,8 @@ def build_all(
     Parameters
     ----------
     out_dir : path
-        Folder that receives the ``.fmu`` files.
+        Folder that receives the ``.fmu`` files, for either version (``hmcvt build-fmus``
+        passes :func:`version_folder`).
     names : iterable of str, optional
         Keys of `MODELS` (default: all three).
     update_reference : bool
@@ -453,12 +496,10 @@ def build_all(
         problems = update_docs(DOCS_DIR)
         if problems:
             raise FmuBuildError("; ".join(problems))
-    built = {}
-    for name in selected:
-        if update_reference:
+        for name in selected:  # all first: each FMU's build key covers the new references
             with tempfile.TemporaryDirectory(prefix="hmcvt_ref_") as tmp:
                 write_reference(name, build_fmu(name, tmp, embed_reference=False))
-        built[name] = build_fmu(name, out_dir, fmi=fmi)
+    built = {name: build_fmu(name, out_dir, fmi=fmi) for name in selected}
     if update_reference and set(built) == set(MODELS):
         from cosim.study import write_closed_loop_reference  # the study wires the three
 

@@ -3,18 +3,18 @@
 import importlib.metadata
 import shutil
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 from fmus.build import MODELS, build_all, build_digest, check_fmi
 
-__all__ = ["cache_dir", "cached_fmus", "source_key"]
+__all__ = ["cache_dir", "cached_fmus", "project_version", "source_key"]
 
 _PREFIX = "fmus-"
 
 
-def _version() -> str:
+def project_version() -> str:
+    """Return the installed version of hmcvt-cosim (``0+source`` from a source tree)."""
     try:
         return importlib.metadata.version("hmcvt-cosim")
     except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
@@ -38,7 +38,7 @@ def source_key(fmi: int = 2) -> str:
     fmi = check_fmi(fmi)
     python = f"py{sys.version_info.major}{sys.version_info.minor}"
     builder = f"{_BUILDER[fmi]}{importlib.metadata.version(_BUILDER[fmi])}"
-    return f"{_version()}-{python}-{builder}-{build_digest(fmi)[:12]}"
+    return f"{project_version()}-{python}-{builder}-{build_digest(fmi)[:12]}"
 
 
 def cache_dir() -> Path:
@@ -77,7 +77,9 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     say = notify or (lambda line: print(line, file=sys.stderr, flush=True))
     say(f"building the FMI {fmi}.0 FMUs once into {folder} (reused by later runs)")
     root.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
+    from cosim.results import new_temporary  # the umask's mode, not mkdtemp's 0700
+
+    staging = new_temporary(root, ".build-", directory=True)
     try:
         build_all(staging, fmi=fmi)
         try:

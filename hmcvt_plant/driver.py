@@ -14,6 +14,7 @@ from hmcvt_ports import Port, Ports
 __all__ = [
     "PIECEWISE_LINEAR",
     "PORTS",
+    "PROFILE_NAMES",
     "PWL_MAX_POINTS",
     "RAMP",
     "STEP",
@@ -23,12 +24,17 @@ __all__ = [
     "default_pedal_params",
     "pedal_params_from_flat",
     "pedal_params_to_flat",
+    "profile_openings",
+    "profile_parameters",
 ]
 
 #: Number of breakpoints of the piecewise-linear profile (FMI 2.0 has no arrays).
 PWL_MAX_POINTS = 8
 
 STEP, RAMP, PIECEWISE_LINEAR, TIP_IN = 0, 1, 2, 3
+
+PROFILE_NAMES = {STEP: "step", RAMP: "ramp", PIECEWISE_LINEAR: "pwl", TIP_IN: "tipin"}
+"""The name of each profile code: the prefix of the parameters it uses."""
 
 #: The output of :class:`PedalProfile`; the only place that names it.
 PORTS = Ports(Port("pedal", "output", "Accelerator pedal opening", min=0.0, max=1.0))
@@ -140,6 +146,35 @@ def _blend(y0: float, y1: float, frac: float) -> float:
     if frac >= 1.0:
         return float(y1)
     return float(y0) if frac <= 0.0 else y0 + (y1 - y0) * frac
+
+
+def profile_parameters(p: PedalParams) -> dict[str, float | int | list[float]]:
+    """Return the parameters the selected profile uses, by field name.
+
+    ``initial_opening`` (except for the table, which starts at its first point) and the
+    fields named after the profile (:data:`PROFILE_NAMES`); the table's breakpoints as
+    lists of its ``pwl_points`` used points.
+    """
+    name = PROFILE_NAMES[p.profile]
+    found: dict[str, float | int | list[float]] = {}
+    if p.profile != PIECEWISE_LINEAR:
+        found["initial_opening"] = p.initial_opening
+    for f in fields(p):
+        if f.name.startswith(f"{name}_"):
+            value = getattr(p, f.name)
+            found[f.name] = list(value[: p.pwl_points]) if isinstance(value, tuple) else value
+    return found
+
+
+def profile_openings(p: PedalParams) -> tuple[float, ...]:
+    """Return the openings the selected profile passes through, in order [1]."""
+    if p.profile == STEP:
+        return (p.initial_opening, p.step_opening)
+    if p.profile == RAMP:
+        return (p.initial_opening, p.ramp_opening)
+    if p.profile == PIECEWISE_LINEAR:
+        return p.pwl_opening[: p.pwl_points]
+    return (p.initial_opening, p.tipin_opening, p.tipin_release_opening)
 
 
 def default_pedal_params() -> PedalParams:
