@@ -24,7 +24,6 @@ __all__ = [
     "default_pedal_params",
     "pedal_params_from_flat",
     "pedal_params_to_flat",
-    "profile_openings",
     "profile_parameters",
 ]
 
@@ -164,17 +163,6 @@ def profile_parameters(p: PedalParams) -> dict[str, float | int | list[float]]:
             value = getattr(p, f.name)
             found[f.name] = list(value[: p.pwl_points]) if isinstance(value, tuple) else value
     return found
-
-
-def profile_openings(p: PedalParams) -> tuple[float, ...]:
-    """Return the openings the selected profile passes through, in order [1]."""
-    if p.profile == STEP:
-        return (p.initial_opening, p.step_opening)
-    if p.profile == RAMP:
-        return (p.initial_opening, p.ramp_opening)
-    if p.profile == PIECEWISE_LINEAR:
-        return p.pwl_opening[: p.pwl_points]
-    return (p.initial_opening, p.tipin_opening, p.tipin_release_opening)
 
 
 def default_pedal_params() -> PedalParams:

@@ -52,6 +52,7 @@ def test_each_pedal_gets_its_own_file_and_a_rerun_replaces_the_last(capsys, fmu_
         MANIFEST,
         "metrics.json",
         "notes.txt",
+        "provenance.json",
         "start_pedal50.csv",
         "start_pedal50.units.json",
     ]

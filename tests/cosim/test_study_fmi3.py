@@ -65,7 +65,36 @@ def test_cli_simulate_fmi3_prints_what_fmi2_prints(built_fmus, built_fmus3, tmp_
         argv = [*common, "--fmi", fmi, "--fmu-dir", str(_folder(built)), "--out", str(tmp_path)]
         assert main(argv) == 0
         rows.append(json.loads(capsys.readouterr().out))
+    made = [[row.pop("provenance") for row in version] for version in rows]
     assert rows[0] == rows[1]
+    assert made[0][0]["fmu_build_key"] != made[1][0]["fmu_build_key"]  # pythonfmu, pythonfmu3
+    assert {**made[0][0], "fmu_build_key": None} == {**made[1][0], "fmu_build_key": None}
+
+
+def test_fmus_of_both_versions_are_found_in_the_layout_of_build_fmus(
+    built_fmus, built_fmus3, tmp_path, monkeypatch
+):
+    import shutil
+
+    root = tmp_path / "fmus"  # as `hmcvt build-fmus --fmi 2 3` writes it
+    (root / "fmi3").mkdir(parents=True)
+    for built, folder in ((built_fmus, root), (built_fmus3, root / "fmi3")):
+        for name, path in built.items():
+            shutil.copyfile(path, folder / f"{name}.fmu")
+    in_root = {name: root / f"{name}.fmu" for name in built_fmus}
+    in_fmi3 = {name: root / "fmi3" / f"{name}.fmu" for name in built_fmus}
+    assert find_fmus(root, 2) == find_fmus(root) == in_root
+    assert find_fmus(root, 3) == find_fmus(root / "fmi3", 3) == in_fmi3
+    monkeypatch.chdir(tmp_path)  # without a folder: ./fmus for FMI 2.0, ./fmus/fmi3 for 3.0
+    relative = {name: path.relative_to(tmp_path) for name, path in in_fmi3.items()}
+    assert find_fmus(fmi=3) == relative
+    (root / "fmi3" / "PedalSource.fmu").unlink()
+    with pytest.raises(ConfigurationError) as info:
+        find_fmus(root, 3)
+    assert info.value.problems == [
+        f"FMU not found: {root / 'fmi3' / 'PedalSource.fmu'}",
+        f"build them with `hmcvt build-fmus --fmi 3 --out {root}`",
+    ]
 
 
 def test_fmi_version_mismatch_is_a_clear_error(built_fmus, tmp_path, capsys):

@@ -2,6 +2,7 @@
 
 import os
 import re
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -45,18 +46,73 @@ def test_rewrite_imports_refuses_non_runtime_imports(line):
         rewrite_imports(line + "\n", "v_1", "x.py")
 
 
-@pytest.mark.integration
-@pytest.mark.parametrize(("argv", "version"), [([], "2.0"), (["--fmi", "3"], "3.0")])
-def test_cli_build_fmus_writes_the_three_fmus(tmp_path, capsys, argv, version):
+def _fmus_in(folder: Path) -> dict[str, tuple[str, str, int]]:
+    """File name -> (FMI version, modelIdentifier, mode) of the FMUs in `folder`."""
     from fmpy import read_model_description
 
-    assert main(["build-fmus", *argv, "--out", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == sorted(f"{n}.fmu" for n in MODELS)
-    assert {read_model_description(str(p)).fmiVersion for p in tmp_path.glob("*.fmu")} == {version}
-    assert "PedalSource" in capsys.readouterr().out
+    found = {}
+    for path in sorted(folder.glob("*.fmu")):
+        md = read_model_description(str(path))
+        found[path.name] = (md.fmiVersion, md.coSimulation.modelIdentifier, path.stat().st_mode)
+    return found
+
+
+def _expected(version: str, mode: int) -> dict[str, tuple[str, str, int]]:
+    return {f"{n}.fmu": (version, n, stat.S_IFREG | mode) for n in MODELS}
+
+
+@pytest.mark.integration
+def test_cli_build_fmus_keeps_fmi2_and_fmi3_apart_and_builds_both_in_one_call(
+    tmp_path, capsys, umask
+):
+    from fmus.build import build_key
+    from fmus.cache import source_key
+
+    umask(0o022)
+    one = tmp_path / "one"
+    assert main(["build-fmus", "--out", str(one)]) == 0  # the default: FMI 2.0
+    assert _fmus_in(one) == _expected("2.0", 0o644)
+    before = {p.name: p.read_bytes() for p in one.glob("*.fmu")}
+    assert main(["build-fmus", "--fmi", "3", "--out", str(one)]) == 0
+    assert {p.name: p.read_bytes() for p in one.glob("*.fmu")} == before  # untouched
+    assert _fmus_in(one / "fmi3") == _expected("3.0", 0o644)
+    capsys.readouterr()
+    both = tmp_path / "both"
+    assert main(["build-fmus", "--fmi", "3", "2", "--out", str(both)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == [
+        *(f"{n} (FMI 2.0): {both / f'{n}.fmu'}" for n in MODELS),
+        *(f"{n} (FMI 3.0): {both / 'fmi3' / f'{n}.fmu'}" for n in MODELS),
+    ]
+    assert _fmus_in(both) == _expected("2.0", 0o644)
+    assert _fmus_in(both / "fmi3") == _expected("3.0", 0o644)
+    assert sorted(p.name for p in both.iterdir()) == sorted([*before, "fmi3"])  # no leftovers
+    for fmi, folder in ((2, both), (3, both / "fmi3")):
+        assert {build_key(p) for p in folder.glob("*.fmu")} == {source_key(fmi)}
     with pytest.raises(SystemExit) as info:  # argparse: usage line, exit status 2
-        main(["build-fmus", "--fmi", "4", "--out", str(tmp_path)])
+        main(["build-fmus", "--fmi", "2", "4", "--out", str(tmp_path)])
     assert info.value.code == 2 and "invalid choice: 4" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_build_fmu_honours_a_private_umask(tmp_path, umask):
+    from fmus.build import build_fmu
+
+    umask(0o077)
+    fmu = build_fmu("PedalSource", tmp_path)
+    assert stat.S_IMODE(fmu.stat().st_mode) == 0o600  # what the user asked for
+
+
+def test_build_key_of_a_file_that_is_no_fmu_of_ours_is_none(tmp_path):
+    import zipfile
+
+    from fmus.build import build_key
+
+    (tmp_path / "text.fmu").write_text("not a zip")
+    with zipfile.ZipFile(tmp_path / "foreign.fmu", "w") as archive:
+        archive.writestr("modelDescription.xml", "<fmiModelDescription/>")
+    for name in ("text.fmu", "foreign.fmu", "missing.fmu"):
+        assert build_key(tmp_path / name) is None
 
 
 @pytest.mark.integration

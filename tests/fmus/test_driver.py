@@ -3,6 +3,7 @@
 import pytest
 
 from hmcvt_plant.driver import (
+    PROFILE_NAMES,
     PWL_MAX_POINTS,
     TIP_IN,
     PedalParams,
@@ -10,6 +11,7 @@ from hmcvt_plant.driver import (
     default_pedal_params,
     pedal_params_from_flat,
     pedal_params_to_flat,
+    profile_parameters,
 )
 from hmcvt_plant.errors import ParameterError
 
@@ -120,3 +122,33 @@ def test_pedal_profile_rejects_inputs_and_bad_times():
     with pytest.raises(ParameterError, match="params must be PedalParams"):
         PedalProfile({"profile": 1})
     assert type(profile.value(0.5)) is float
+
+
+def _changed(params: PedalParams, name: str) -> PedalParams:
+    """`params` with field `name` moved a little, still valid."""
+    from dataclasses import replace
+
+    value = getattr(params, name)
+    if name == "pwl_points":
+        return replace(params, pwl_points=value + 1)
+    step = 0.05 if name.endswith("opening") else 0.25
+    if isinstance(value, tuple):
+        return replace(params, **{name: tuple(v + step for v in value)})
+    return replace(params, **{name: value + step})
+
+
+@pytest.mark.parametrize("code", sorted(PROFILE_NAMES))
+def test_profile_parameters_are_exactly_those_that_shape_the_profile(code):
+    from dataclasses import fields
+
+    params = PedalParams(profile=code)
+    listed = profile_parameters(params)
+    times = [k * 0.01 for k in range(1500)]
+    shape = values(PedalProfile(params), times)
+    for f in fields(PedalParams):
+        if f.name == "profile":
+            continue
+        moved = values(PedalProfile(_changed(params, f.name)), times) != shape
+        assert moved == (f.name in listed), f"{PROFILE_NAMES[code]}: {f.name}"
+    table = profile_parameters(PedalParams(profile=2, pwl_points=3))
+    assert table["pwl_time"] == [0.0, 1.0, 3.0] and table["pwl_opening"] == [0.0, 0.0, 0.5]
