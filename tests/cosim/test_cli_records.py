@@ -255,3 +255,12 @@ def test_results_json_and_metrics_carry_schema_version_and_provenance(
     (archived,) = json.loads(capsys.readouterr().out)
     assert archived["provenance"] == made  # the FMUs inside the archive are the same build
     assert archived["pedal_profile"] == "step" and archived["paper_start_time_s"] == 11.0
+
+
+@pytest.mark.integration
+def test_export_fmu_writes_the_container_with_the_users_mode(fmu_dir, tmp_path, capsys, umask):
+    umask(0o027)
+    path = tmp_path / "HmcvtStart.fmu"
+    assert main(["export-fmu", "--out", str(path), "--fmu-dir", str(fmu_dir)]) == 0
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["HmcvtStart.fmu"]
