@@ -264,3 +264,49 @@ def test_export_fmu_writes_the_container_with_the_users_mode(fmu_dir, tmp_path, 
     assert main(["export-fmu", "--out", str(path), "--fmu-dir", str(fmu_dir)]) == 0
     assert stat.S_IMODE(path.stat().st_mode) == 0o640
     assert sorted(p.name for p in tmp_path.iterdir()) == ["HmcvtStart.fmu"]
+
+
+@pytest.mark.integration
+def test_sweep_rows_carry_the_provenance_of_their_run(built_fmus, fmu_dir, dask_cluster, tmp_path):
+    from cosim.batch import PROVENANCE_COLUMNS, read_table
+    from cosim.study import StudySettings, run_start
+    from cosim.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec.from_options(pedals=[0.5], stop_time_s=2.0)
+    out = tmp_path / "sweep.csv"
+    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
+    ran = run_start(built_fmus, 0.5, StudySettings(stop_time_s=2.0)).provenance
+    assert list(table["error"]) == [""]
+    assert {k: table.loc[0, k] for k in PROVENANCE_COLUMNS} == {
+        k: "" if ran[k] is None else ran[k] for k in PROVENANCE_COLUMNS
+    }
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(read_table(out), table)
+
+
+def test_a_failed_sweep_row_names_the_machine_that_ran_it(tmp_path):
+    from cosim.batch import PROVENANCE_COLUMNS, Scenario, scenario_row
+    from cosim.study import StudySettings
+
+    missing = {model: tmp_path / f"{model}.fmu" for model in STUDY_INSTANCES.values()}
+    row = scenario_row(Scenario(0, 0.5), StudySettings(stop_time_s=2.0), missing)
+    assert row["error"] and row["start_time_s"] is None
+    known = {k: row[k] for k in PROVENANCE_COLUMNS if row[k] is not None}
+    assert known == {k: v for k, v in environment().items() if v is not None}
+
+
+def test_a_commit_of_digits_stays_text_in_a_sweep_table(tmp_path):
+    from cosim.batch import PROVENANCE_COLUMNS, read_table, table_columns
+    from cosim.journal import Journal
+
+    columns = table_columns(["pedal"])
+    row = {"scenario": 0, "pedal": 0.5, "stop_time_s": 2.0, "step_size_s": 0.005}
+    row |= {"algorithm": "gauss-seidel", "error": "", "wall_time_s": 1.0}
+    row |= dict.fromkeys(PROVENANCE_COLUMNS, "0012345") | {"controller_step_size_s": 0.06}
+    journal, _ = Journal.open(tmp_path / "s.csv", columns)
+    with journal:
+        journal.write(row)
+    table = read_table(tmp_path / "s.csv")
+    assert table.loc[0, "commit"] == "0012345" and table.loc[0, "cpu"] == "0012345"
+    assert table.loc[0, "controller_step_size_s"] == 0.06

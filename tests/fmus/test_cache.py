@@ -64,15 +64,18 @@ def test_a_stale_cache_is_rebuilt_and_removed(tmp_path, monkeypatch):
     assert cached_fmus(notify=lines.append) == fmus and len(lines) == 1
 
 
-def test_fmi3_fmus_are_cached_in_their_own_folder(tmp_path, monkeypatch):
+def test_fmi3_fmus_are_cached_in_their_own_folder(tmp_path, monkeypatch, umask):
     from fmpy import read_model_description
 
     from fmus.cache import cached_fmus
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    umask(0o022)
     lines = []
     fmus = cached_fmus(notify=lines.append, fmi=3)
     folder = cache_dir() / f"fmus-fmi3-{source_key(3)}"
     assert lines == [f"building the FMI 3.0 FMUs once into {folder} (reused by later runs)"]
+    assert oct(folder.stat().st_mode & 0o777) == "0o755"  # the umask's, not mkdtemp's 0700
+    assert {oct(p.stat().st_mode & 0o777) for p in fmus.values()} == {"0o644"}
     assert {read_model_description(str(p)).fmiVersion for p in fmus.values()} == {"3.0"}
     assert cached_fmus(notify=lines.append, fmi=3) == fmus and len(lines) == 1
