@@ -828,9 +828,14 @@ def _err(row: dict, sim: str, paper: str) -> str:
     return f"{100.0 * (row[sim] - row[paper]) / row[paper]:+.1f}%"
 
 
+def _pedal_cell(row: Mapping[str, object]) -> str:
+    tag = profile_tag(row["pedal"], row["pedal_profile"], row["pedal_profile_parameters"])
+    return f"{100 * row['pedal']:g}" + (f" {tag}" if tag else "")
+
+
 # (header, unit, width, cell from a summary row)
 _COLUMNS = (
-    ("pedal", "[%]", 5, lambda r: _pedal_cell(r)),
+    ("pedal", "[%]", 5, _pedal_cell),
     ("start", "paper [s]", 9, lambda r: _fmt(r["paper_start_time_s"], ".1f")),
     (
         "start",
@@ -849,11 +854,6 @@ _COLUMNS = (
     ("E range", "[-5..5]", 12, lambda r: _span(r["deviation_min"], r["deviation_max"])),
     ("rules", "fired", 5, lambda r: str(len(r["rules_fired"]))),
 )
-
-
-def _pedal_cell(row: Mapping[str, object]) -> str:
-    tag = profile_tag(row["pedal"], row["pedal_profile"], row["pedal_profile_parameters"])
-    return f"{100 * row['pedal']:g}" + (f" {tag}" if tag else "")
 
 
 def _span(low: float | None, high: float | None) -> str:
@@ -937,9 +937,10 @@ def simulate_study(
 
     Writes into ``out_dir`` (a :class:`cosim.results.ResultsFolder`: each run's files
     replace the last run's, written atomically): per pedal :func:`run_file_name` (FMPy
-    CSV, every output in SI units) with its ``.units.json`` sidecar, ``metrics.json``
-    (:func:`summary_rows`), and with ``plots`` the figures of :func:`cosim.plots.study_figures`
-    as ``<stem>.png``.
+    CSV, every output in SI units; a pedal profile other than the study's step named by
+    its :func:`profile_tag`) with its ``.units.json`` sidecar, ``metrics.json``
+    (:func:`json_rows`), ``provenance.json`` (their ``provenance``), and with ``plots``
+    the figures of :func:`cosim.plots.study_figures` as ``<stem>.png``.
 
     Parameters
     ----------
@@ -1016,7 +1017,7 @@ def study_report(
     plots : bool
         Also write the figures.
     as_json : bool
-        Return a JSON list (one object per pedal, :func:`summary_rows`) instead of the
+        Return a JSON list (one object per pedal, :func:`json_rows`) instead of the
         paper-vs-simulation table.
     overrides : mapping or None
         FMU parameter values for every run (see :func:`run_start`).
