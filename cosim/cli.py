@@ -539,6 +539,33 @@ def _export_fmu(args: argparse.Namespace) -> int:
 _SUBCOMMANDS.append(_add_export_fmu)
 
 
+def _add_host_env(sub: argparse._SubParsersAction) -> None:
+    """Register ``hmcvt host-env``."""
+    parser = sub.add_parser(
+        "host-env",
+        help="print the environment a C host (fmusim, a C program) needs for the FMUs",
+        description=(
+            "Print LD_PRELOAD (this Python's shared libpython, full path), PYTHONHOME and "
+            "PYTHONPATH (the folder holding numpy) as NAME=VALUE lines, for a non-Python "
+            "host of the FMUs, e.g. `env $(hmcvt host-env) fmusim ...` (docs/fmus.md)."
+        ),
+    )
+    parser.set_defaults(handler=_host_env)
+
+
+def _host_env(args: argparse.Namespace) -> int:
+    import shlex
+
+    from fmus.host_env import host_environment
+
+    for name, value in host_environment().items():
+        print(f"{name}={shlex.quote(value)}")
+    return 0
+
+
+_SUBCOMMANDS.append(_add_host_env)
+
+
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
     from cosim.compare import DRAWBAR_FACTORS, MASS_FACTORS

@@ -5,8 +5,10 @@ that any FMI 2.0 host (Simulink, OpenModelica, Dymola, a plain C program) runs a
 block. The container's description is generated from the study's :class:`System`
 (:func:`container_description`): the embedded FMUs in the master's step order, stepped
 sequentially at the macro step (our Gauss-Seidel), the system's connections as links,
-its parameter values as start values, and a few parameters and the study's signals
-exposed. Needs the optional extra ``hmcvt-cosim[export]`` (docs/fmus.md).
+and a few parameters and the study's signals exposed. The system's parameter values are
+the embedded copies' own start values (:func:`embedded_start_values`), not the
+container's: its C master would set those in ``fmi2SetupExperiment``, over what a host
+set before. Needs the optional extra ``hmcvt-cosim[export]`` (docs/fmus.md).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import logging
 import shutil
 import tempfile
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 from xml.etree import ElementTree as ET
@@ -35,6 +38,7 @@ __all__ = [
     "EXPORT_EXTRA",
     "ContainerParameter",
     "container_description",
+    "embedded_start_values",
     "export_study_fmu",
     "write_container",
 ]
@@ -121,7 +125,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
     dict
         The JSON description: the embedded FMUs named by instance in the master's step
         order, ``sequential`` at the macro step, links, exposed parameters and outputs,
-        and every parameter value of the system as a start value.
+        and no start values (:func:`embedded_start_values`).
 
     Raises
     ------
@@ -129,6 +133,55 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
         If the system is inconsistent, has no component that an exposed parameter or
         output names, or holds an FMU that is not FMI 2.0.
     """
+    order, _ = _plan(system)
+    return {
+        "name": name,
+        "step_size": system.experiment.step_size_s,
+        "mt": False,
+        "profiling": False,
+        "sequential": True,
+        "auto_link": False,
+        "auto_input": False,
+        "auto_output": False,
+        "auto_parameter": False,
+        "auto_local": False,
+        "fmu": list(order),
+        "path": {c.name: Path(c.fmu).name for c in system.components},
+        "link": [
+            [c.start_component, c.start_variable, c.end_component, c.end_variable]
+            for c in system.connections
+        ],
+        "input": [
+            [exposed, instance, parameter]
+            for exposed, (targets, _) in CONTAINER_PARAMETERS.items()
+            for instance, parameter in targets
+        ],
+        "output": [[instance, output, output] for instance, output in CONTAINER_OUTPUTS],
+    }
+
+
+def embedded_start_values(system: System) -> dict[str, dict[str, float | int | bool]]:
+    """Return the start values of each embedded FMU copy, by instance and variable.
+
+    Every parameter value of the system, and each exposed parameter's targets at the
+    system's value of its first target. :func:`write_container` makes them the copies'
+    own start values (their modelDescription and ``resources/start_values.json``), so a
+    value that a host sets on the container at any time before initialization stays.
+
+    Raises
+    ------
+    ConfigurationError
+        As :func:`container_description`.
+    """
+    _, start = _plan(system)
+    values: dict[str, dict[str, float | int | bool]] = {c.name: {} for c in system.components}
+    for (instance, parameter), value in start.items():
+        values[instance][parameter] = value
+    return values
+
+
+def _plan(system: System) -> tuple[tuple[str, ...], dict[tuple[str, str], float | int | bool]]:
+    """Return the master's step order and the embedded start values, or raise."""
     order = Master(system, record=[f"{i}.{v}" for i, v in CONTAINER_OUTPUTS]).order
     instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
     problems = [
@@ -153,31 +206,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
     for comp in system.components:
         for parameter, value in comp.parameters.items():
             start.setdefault((comp.name, parameter), value)
-    return {
-        "name": name,
-        "step_size": system.experiment.step_size_s,
-        "mt": False,
-        "profiling": False,
-        "sequential": True,
-        "auto_link": False,
-        "auto_input": False,
-        "auto_output": False,
-        "auto_parameter": False,
-        "auto_local": False,
-        "fmu": list(order),
-        "path": {c.name: Path(c.fmu).name for c in system.components},
-        "link": [
-            [c.start_component, c.start_variable, c.end_component, c.end_variable]
-            for c in system.connections
-        ],
-        "input": [
-            [exposed, instance, parameter]
-            for exposed, (targets, _) in CONTAINER_PARAMETERS.items()
-            for instance, parameter in targets
-        ],
-        "output": [[instance, output, output] for instance, output in CONTAINER_OUTPUTS],
-        "start": [[instance, parameter, value] for (instance, parameter), value in start.items()],
-    }
+    return tuple(order), start
 
 
 def _start_value(instance: FmuInstance, name: str) -> float | int | bool:
@@ -205,8 +234,8 @@ def write_container(system: System, out_path: str | Path) -> Path:
     """Build the FMU Container of `system` into `out_path` (``.fmu``) and return it.
 
     The embedded FMUs are copies of the system's, their wrapper binaries patched
-    (:func:`fmus.wrapper_patch.patch_fmu`); the container's DefaultExperiment is the
-    system's experiment.
+    (:func:`fmus.wrapper_patch.patch_fmu`) and :func:`embedded_start_values` made their
+    own start values; the container's DefaultExperiment is the system's experiment.
 
     Raises
     ------
@@ -225,12 +254,14 @@ def write_container(system: System, out_path: str | Path) -> Path:
         raise ConfigurationError([f"output folder does not exist: {out_path.parent}"])
     assembly, toolbox_errors = _toolbox()
     description = container_description(system, out_path.name)
+    start = embedded_start_values(system)
     with tempfile.TemporaryDirectory(prefix="hmcvt_container_") as tmp:
         folder = Path(tmp)
         for comp in system.components:
             copy = folder / Path(comp.fmu).name
             shutil.copyfile(comp.fmu, copy)
             patch_fmu(copy)
+            _rewrite(copy, partial(_embed_start, values=start[comp.name]))
         spec = folder / "container.json"
         spec.write_text(json.dumps(description, indent=1) + "\n")
         log = logging.getLogger("fmu_manipulation_toolbox")
@@ -250,6 +281,34 @@ def write_container(system: System, out_path: str | Path) -> Path:
     return out_path
 
 
+def _rewrite(fmu: Path, edit: Callable[[dict[str, bytes]], None]) -> None:
+    """Rewrite the archive `fmu` with its members {name: data} as `edit` changed them."""
+    with zipfile.ZipFile(fmu) as archive:
+        items = {item.filename: archive.read(item) for item in archive.infolist()}
+    edit(items)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in items.items():
+            archive.writestr(name, data)
+
+
+def _embed_start(items: dict[str, bytes], values: Mapping[str, float | int | bool]) -> None:
+    """Make `values` an FMU's own start values: modelDescription and resources file."""
+    from fmus._core import START_VALUES_FILE
+
+    root = ET.fromstring(items["modelDescription.xml"])
+    for sv in root.iter("ScalarVariable"):
+        if sv.get("name") in values:
+            typed, value = sv[0], values[sv.get("name")]  # Real, Integer or Boolean
+            if typed.tag == "Real":
+                typed.set("start", repr(float(value)))
+            else:
+                typed.set(
+                    "start", str(int(value)) if typed.tag == "Integer" else str(bool(value)).lower()
+                )
+    items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+    items[f"resources/{START_VALUES_FILE}"] = (json.dumps(dict(values), indent=1) + "\n").encode()
+
+
 def _complete_model_description(fmu: Path, system: System) -> None:
     """Set the container's DefaultExperiment and its parameters' descriptions.
 
@@ -257,24 +316,23 @@ def _complete_model_description(fmu: Path, system: System) -> None:
     description; the container's C master reads neither.
     """
     exp = system.experiment
-    with zipfile.ZipFile(fmu) as archive:
-        items = {item.filename: archive.read(item) for item in archive.infolist()}
-    root = ET.fromstring(items["modelDescription.xml"])
-    for sv in root.iter("ScalarVariable"):
-        if sv.get("name") in CONTAINER_PARAMETERS:
-            sv.set("description", CONTAINER_PARAMETERS[sv.get("name")].description)
-    default = root.find("DefaultExperiment")
-    if default is None:
-        default = ET.SubElement(root, "DefaultExperiment")
-    default.attrib = {
-        "startTime": repr(float(exp.start_time_s)),
-        "stopTime": repr(float(exp.stop_time_s)),
-        "stepSize": repr(float(exp.step_size_s)),
-    }
-    items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in items.items():
-            archive.writestr(name, data)
+
+    def edit(items: dict[str, bytes]) -> None:
+        root = ET.fromstring(items["modelDescription.xml"])
+        for sv in root.iter("ScalarVariable"):
+            if sv.get("name") in CONTAINER_PARAMETERS:
+                sv.set("description", CONTAINER_PARAMETERS[sv.get("name")].description)
+        default = root.find("DefaultExperiment")
+        if default is None:
+            default = ET.SubElement(root, "DefaultExperiment")
+        default.attrib = {
+            "startTime": repr(float(exp.start_time_s)),
+            "stopTime": repr(float(exp.stop_time_s)),
+            "stepSize": repr(float(exp.step_size_s)),
+        }
+        items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+    _rewrite(fmu, edit)
 
 
 def export_study_fmu(

@@ -14,15 +14,26 @@ import json
 import math
 from abc import abstractmethod
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 from xml.etree.ElementTree import Element, SubElement
 
 from hmcvt_ports import UNITS, Port, Ports
 
-__all__ = ["STATE_FORMAT", "DefaultExperiment", "HmcvtModel", "unit_definitions"]
+__all__ = [
+    "START_VALUES_FILE",
+    "STATE_FORMAT",
+    "DefaultExperiment",
+    "HmcvtModel",
+    "unit_definitions",
+]
 
 #: Tag of the serialized FMU state; a state with another tag is refused.
 STATE_FORMAT = "hmcvt-fmu-state/2"
+
+#: A JSON object {variable: value} under ``resources/``; when present, its values replace
+#: the declared start values at instantiation (the FMU Container's embedded copies).
+START_VALUES_FILE = "start_values.json"
 
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -146,6 +157,34 @@ class HmcvtModel:
         self._reads: dict[tuple, tuple[tuple[str, ...], bool]] = {}  # (label, *vrs) -> names
         self._writes: dict[tuple, tuple[str, ...]] = {}
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
+        self._apply_start_values_file()
+
+    def _apply_start_values_file(self) -> None:
+        """Set the values of ``resources/start_values.json``, if the FMU has one.
+
+        They are set as a host sets start values, so a refused one is logged and leaves
+        a fault (the steps are discarded); so is an unreadable file.
+        """
+        resources = getattr(self, "resources", None)  # the FMI library's resources folder
+        path = Path(resources) / START_VALUES_FILE if resources else None
+        if path is None or not path.is_file():
+            return
+        try:
+            values = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(values, dict):
+                raise ValueError("not a JSON object")
+        except (OSError, ValueError) as err:
+            self._faults[START_VALUES_FILE] = f"{START_VALUES_FILE} unreadable: {err}"
+            self._report(self._faults[START_VALUES_FILE])
+            return
+        for name, value in values.items():
+            try:
+                if name not in self._ports:
+                    raise ValueError("no such variable")
+                self._set(name, value)
+            except Exception as err:  # an escaping exception is fatal for the wrapper
+                self._faults[name] = f"{START_VALUES_FILE}: {name}: {err}"
+                self._report(self._faults[name])
 
     # -- shell hooks -------------------------------------------------------------------------
     @abstractmethod

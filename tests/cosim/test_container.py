@@ -1,7 +1,10 @@
 """`hmcvt export-fmu`: the closed loop as one FMU Container, against our master."""
 
+import json
 import sys
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -16,10 +19,12 @@ from cosim.container import (  # noqa: E402
     CONTAINER_PARAMETERS,
     EXPORT_EXTRA,
     container_description,
+    embedded_start_values,
 )
 from cosim.errors import ConfigurationError  # noqa: E402
 from cosim.master import simulate  # noqa: E402
 from cosim.study import StudySettings, scenario_system  # noqa: E402
+from cosim.system import Component, Experiment, System  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
@@ -71,10 +76,12 @@ def test_container_description_is_the_study_system(built_fmus):
         (c.start_component, c.start_variable, c.end_component, c.end_variable)
         for c in system.connections
     ]
-    start = {(i, p): v for i, p, v in description["start"]}
+    assert "start" not in description  # its C master would set them over a host's values
+    start = embedded_start_values(system)
     for comp in system.components:  # every value the study sets
-        assert all(start[comp.name, k] == v for k, v in comp.parameters.items())
-    assert start["pedal", "step_opening"] == start["plant", "initial_pedal"] == 0.5
+        assert all(start[comp.name][k] == v for k, v in comp.parameters.items())
+    assert start["pedal"]["step_opening"] == start["plant"]["initial_pedal"] == 0.5
+    assert start["pedal"]["ramp_opening"] == 0.5  # every target of pedal_opening
     exposed = {e for e, _, _ in description["input"]}
     assert exposed == set(CONTAINER_PARAMETERS)
     missing = {**built_fmus, "HmcvtPlant": Path("missing.fmu")}
@@ -120,6 +127,42 @@ def test_container_parameters_take_effect(built_fmus, container):
     assert _max_relative_difference(result, expected) <= 1e-9
     default = simulate(scenario_system(built_fmus, 0.5, StudySettings(stop_time_s=10.0)))
     assert not np.array_equal(expected["plant.vehicle_speed"], default["plant.vehicle_speed"])
+
+
+def test_embedded_copies_start_at_the_system_values(built_fmus, container):
+    # the modelDescription and resources/start_values.json of each copy inside the container
+    expected = embedded_start_values(scenario_system(built_fmus, 0.5))
+    with zipfile.ZipFile(container) as archive:
+        for index, instance in enumerate(["pedal", "controller", "plant"]):
+            folder = f"resources/{index:02x}"
+            values = json.loads(archive.read(f"{folder}/resources/start_values.json"))
+            assert values == expected[instance]
+            root = ET.fromstring(archive.read(f"{folder}/modelDescription.xml"))
+            starts = {sv.get("name"): sv[0].get("start") for sv in root.iter("ScalarVariable")}
+            for name, value in values.items():
+                assert starts[name] == (
+                    repr(float(value)) if isinstance(value, float) else str(value)
+                )
+        lines = archive.read("resources/container.txt").decode().splitlines()
+    counts = [lines[i + 1] for i, line in enumerate(lines) if line.startswith("# Start values")]
+    assert counts and set(counts) == {"0 0"}  # the container's C master sets none
+
+
+def test_our_master_sets_container_parameters_before_setup_and_they_hold(built_fmus, container):
+    # our master sets parameters before fmi2SetupExperiment (fmusim's order, not fmpy's)
+    stop = 10.0
+    record = [f"start.{output}" for output in OUTPUTS]
+    for pedal in (0.25, 0.75):
+        values = {"pedal_opening": pedal, "vehicle_mass": 5500.0}
+        one = System("one", (Component("start", container, values),), (), Experiment(stop, H))
+        result = simulate(one, record=record)
+        result.dtype.names = ("time", *OUTPUTS)
+        overrides = {"plant.vehicle_mass": 5500.0}
+        settings = StudySettings(stop_time_s=stop)
+        expected = simulate(
+            scenario_system(built_fmus, pedal, settings, overrides=overrides), record=RECORD
+        )
+        assert _max_relative_difference(result, expected) <= 1e-9
 
 
 def test_export_fmu_without_the_extra_names_it(monkeypatch, tmp_path, capsys):

@@ -1,13 +1,18 @@
 /* Minimal FMI 2.0 co-simulation host for tests/fmus/test_c_host.py.
  *
- * usage: c_host SO RESOURCES_URI GUID H STEPS IN_VRS OUT_VRS NAN_VR < inputs
+ * usage: c_host SO RESOURCES_URI GUID H STEPS IN_VRS OUT_VRS NAN_VR [STARTS WHEN] < inputs
  *   IN_VRS, OUT_VRS: comma-separated Real value references, or "-" for none
  *   inputs (stdin):  STEPS rows of one value per IN_VRS entry, set before each step
  *   NAN_VR:          Real input set to NaN after the run, or "-" for none
+ *   STARTS:          comma-separated VR=VALUE Real start values, set in one fmi2SetReal
+ *   WHEN:            "before" fmi2SetupExperiment (right after fmi2Instantiate, the order of
+ *                    the Reference FMUs' fmusim) or "after" it (fmpy's order)
  * prints "call <function> <status>" for every FMI call, "log <status> <category> <message>"
  * for every logger callback, "out <vr> <value>" for the outputs after STEPS steps and "freed"
  * after fmi2FreeInstance, then returns normally from main (the C exit handlers run; the
  * wrapper binary is patched against pythonfmu 0.7.0's double release at exit, docs/fmus.md).
+ * With STARTS it also prints "row <time> <value>..." of OUT_VRS after the initialization and
+ * after every step.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -56,17 +61,49 @@ static void *sym(void *lib, const char *name) {
     return f;
 }
 
+static size_t parse_starts(char *list, VR *vrs, double *values, size_t max) {
+    size_t n = 0;
+    for (char *tok = strtok(list, ","); tok && n < max; tok = strtok(NULL, ",")) {
+        char *eq = strchr(tok, '=');
+        if (!eq) return 0;
+        vrs[n] = (VR)strtoul(tok, NULL, 10);
+        values[n++] = strtod(eq + 1, NULL);
+    }
+    return n;
+}
+
+typedef int (*GetReal)(Comp, const VR *, size_t, double *);
+
+static void print_row(GetReal get_real, Comp c, double t, const VR *out, size_t n_out) {
+    double y[64];
+    int status = get_real(c, out, n_out, y);
+    if (status != 0) printf("call fmi2GetReal(row) %d\n", status);
+    printf("row %.17g", t);
+    for (size_t i = 0; i < n_out; i++) printf(" %.17g", y[i]);
+    printf("\n");
+}
+
 int main(int argc, char **argv) {
     enum { MAX_VRS = 64 };
-    VR in[MAX_VRS], out[MAX_VRS];
-    double u[MAX_VRS], y[MAX_VRS];
-    if (argc != 9) {
-        printf("usage: %s SO URI GUID H STEPS IN_VRS OUT_VRS NAN_VR\n", argv[0]);
+    VR in[MAX_VRS], out[MAX_VRS], start_vrs[MAX_VRS];
+    double u[MAX_VRS], y[MAX_VRS], start_values[MAX_VRS];
+    if (argc != 9 && argc != 11) {
+        printf("usage: %s SO URI GUID H STEPS IN_VRS OUT_VRS NAN_VR [STARTS WHEN]\n", argv[0]);
         return 1;
     }
     double h = strtod(argv[4], NULL);
     long steps = strtol(argv[5], NULL, 10);
     size_t n_in = parse_vrs(argv[6], in, MAX_VRS), n_out = parse_vrs(argv[7], out, MAX_VRS);
+    size_t n_start = 0;
+    int before = 0;
+    if (argc == 11) {
+        n_start = parse_starts(argv[9], start_vrs, start_values, MAX_VRS);
+        before = strcmp(argv[10], "before") == 0;
+        if (n_start == 0 || (!before && strcmp(argv[10], "after") != 0)) {
+            printf("STARTS must be VR=VALUE,... and WHEN before or after\n");
+            return 1;
+        }
+    }
     void *lib = dlopen(argv[1], RTLD_NOW);
     if (!lib) {
         printf("dlopen: %s\n", dlerror());
@@ -78,7 +115,7 @@ int main(int argc, char **argv) {
     int (*enter)(Comp) = sym(lib, "fmi2EnterInitializationMode");
     int (*leave)(Comp) = sym(lib, "fmi2ExitInitializationMode");
     int (*do_step)(Comp, double, double, int) = sym(lib, "fmi2DoStep");
-    int (*get_real)(Comp, const VR *, size_t, double *) = sym(lib, "fmi2GetReal");
+    GetReal get_real = sym(lib, "fmi2GetReal");
     int (*set_real)(Comp, const VR *, size_t, const double *) = sym(lib, "fmi2SetReal");
     int (*terminate)(Comp) = sym(lib, "fmi2Terminate");
     void (*free_instance)(Comp) = sym(lib, "fmi2FreeInstance");
@@ -89,9 +126,14 @@ int main(int argc, char **argv) {
         printf("fmi2Instantiate failed\n");
         return 1;
     }
+    if (n_start && before)
+        printf("call fmi2SetReal(start) %d\n", set_real(c, start_vrs, n_start, start_values));
     printf("call fmi2SetupExperiment %d\n", setup(c, 0, 0.0, 0.0, 0, 0.0));
+    if (n_start && !before)
+        printf("call fmi2SetReal(start) %d\n", set_real(c, start_vrs, n_start, start_values));
     printf("call fmi2EnterInitializationMode %d\n", enter(c));
     printf("call fmi2ExitInitializationMode %d\n", leave(c));
+    if (n_start) print_row(get_real, c, 0.0, out, n_out);
     for (long k = 0; k < steps; k++) {
         for (size_t i = 0; i < n_in; i++)
             if (scanf("%lf", &u[i]) != 1) {
@@ -100,6 +142,7 @@ int main(int argc, char **argv) {
             }
         if (n_in) printf("call fmi2SetReal %d\n", set_real(c, in, n_in, u));
         printf("call fmi2DoStep %d\n", do_step(c, (double)k * h, h, 1));
+        if (n_start) print_row(get_real, c, (double)(k + 1) * h, out, n_out);
     }
     printf("call fmi2GetReal %d\n", get_real(c, out, n_out, y));
     for (size_t i = 0; i < n_out; i++) printf("out %u %.17g\n", out[i], y[i]);

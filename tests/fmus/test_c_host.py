@@ -1,8 +1,9 @@
 """The built FMUs in plain C hosts (tests/fmus/c_host.c, c_host3.c), as a non-Python tool runs them.
 
 pythonfmu's and pythonfmu3's wrappers embed CPython without linking libpython, so the host
-runs with ``LD_PRELOAD=<libpython3.11.so>`` and numpy on ``PYTHONPATH`` (docs/fmus.md, "Using
-the FMUs in a non-Python host"). The recipe is Linux-only. Both hosts return normally from
+runs with the environment of ``hmcvt host-env``: this interpreter's libpython preloaded by its
+full path, its ``PYTHONHOME``, numpy on ``PYTHONPATH`` (docs/fmus.md, "Using the FMUs in a
+non-Python host"). The recipe is Linux-only. Both hosts return normally from
 ``main`` (tests/fmus/test_exit.py counts their clean exits).
 """
 
@@ -10,7 +11,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,8 @@ from fmpy import extract, read_model_description  # noqa: E402
 from test_fmus import input_signals, library_run  # noqa: E402
 
 from fmus.build import MODELS  # noqa: E402
+from fmus.host_env import HOST_VARIABLES  # noqa: E402
+from fmus.host_env import host_environment as fmus_host_environment  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
@@ -64,14 +66,9 @@ def c_hosts(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
 
 
 def host_environment() -> dict[str, str]:
-    """Environment with the running interpreter's libpython preloaded and numpy importable."""
-    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libpython.is_file():
-        pytest.fail(f"no shared libpython ({libpython}); the C host needs --enable-shared")
-    env = dict(os.environ)
-    env["LD_PRELOAD"] = str(libpython)
-    env["PYTHONPATH"] = str(Path(np.__file__).resolve().parents[1])
-    return env
+    """The environment with `hmcvt host-env`'s variables: this interpreter's libpython, numpy."""
+    env = {k: v for k, v in os.environ.items() if k not in HOST_VARIABLES}
+    return env | fmus_host_environment()
 
 
 def host_arguments(unzipdir: Path) -> list[str]:
@@ -241,3 +238,71 @@ def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
     for name in reals:
         column = record[outputs.index(name)]
         assert got[vr[name]] == pytest.approx(float(expected[column][-1]), rel=1e-9, abs=1e-12)
+
+
+#: The container parameters a host sets, by name, for each pedal opening of the test.
+LOADS = {"drawbar_force": 20000.0, "vehicle_mass": 5500.0}
+
+
+@pytest.fixture(scope="module")
+def start_container(built_fmus, tmp_path_factory) -> tuple[Path, dict[str, int]]:
+    """The extracted ``hmcvt export-fmu`` (pedal 0.5) and its value references by name."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from cosim.container import export_study_fmu
+
+    folder = tmp_path_factory.mktemp("start_container")
+    container = export_study_fmu(
+        folder / "HmcvtStart.fmu", fmu_dir=Path(built_fmus["HmcvtPlant"]).parent
+    )
+    unzipdir = Path(extract(str(container), str(folder / "unzipped")))
+    md = read_model_description(str(unzipdir))
+    return unzipdir, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("when", ["before", "after"])
+def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
+    built_fmus, start_container, tmp_path, when
+):
+    # "before": fmusim's order (set right after fmi2Instantiate); "after": fmpy's order.
+    # The start time, derived from the outputs as the study does, equals `hmcvt simulate`'s.
+    from cosim.metrics import start_time
+    from cosim.study import PEDAL_STEP_TIME_S, run_start
+
+    unzipdir, vr = start_container
+    exe = compile_host(2, tmp_path)
+    got, expected = {}, {}
+    for pedal in (0.25, 0.75):
+        starts = {"pedal_opening": pedal, **LOADS}
+        done = subprocess.run(
+            [
+                str(exe),
+                *host_arguments(unzipdir),
+                "0.005",
+                "6000",  # the study's 30 s at its 5 ms step
+                "-",
+                f"{vr['sigma_cmd']},{vr['speed_ratio']}",
+                "-",
+                ",".join(f"{vr[name]}={value!r}" for name, value in starts.items()),
+                when,
+            ],
+            capture_output=True,
+            text=True,
+            env=host_environment(),
+            timeout=300,
+            check=False,
+        )
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+        lines = done.stdout.splitlines()
+        calls = [line.split()[1] for line in lines if line.startswith("call ")]
+        setup = calls.index("fmi2SetupExperiment")
+        assert calls[setup + (-1 if when == "before" else 1)] == "fmi2SetReal(start)"
+        assert all(line.endswith(" 0") for line in lines if line.startswith("call "))
+        rows = np.array(
+            [[float(x) for x in line.split()[1:]] for line in lines if line[:4] == "row "]
+        )
+        got[pedal] = start_time(rows[:, 0], rows[:, 1], rows[:, 2], PEDAL_STEP_TIME_S)
+        overrides = {"plant.vehicle_drawbar_force": LOADS["drawbar_force"]}
+        overrides["plant.vehicle_mass"] = LOADS["vehicle_mass"]
+        expected[pedal] = run_start(built_fmus, pedal, overrides=overrides).metrics.start_time_s
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert expected[0.25] > expected[0.75] + 5.0  # the pedal takes effect (the paper: 21 s vs 7 s)
