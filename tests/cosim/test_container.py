@@ -1,6 +1,7 @@
 """`hmcvt export-fmu`: the closed loop as one FMU Container, against our master."""
 
 import json
+import re
 import sys
 import zipfile
 from pathlib import Path
@@ -163,6 +164,15 @@ def test_our_master_sets_container_parameters_before_setup_and_they_hold(built_f
             scenario_system(built_fmus, pedal, settings, overrides=overrides), record=RECORD
         )
         assert _max_relative_difference(result, expected) <= 1e-9
+
+
+def test_docs_give_the_controller_period_the_fmus_have():
+    from fuzzy_ctrl.params import default_controller_params
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "fmus.md").read_text()
+    periods = re.findall(r"`control_sample_period`\s+=\s+(\d+) ms", text)
+    period_ms = round(default_controller_params().control.sample_period * 1000)
+    assert len(periods) >= 3 and set(periods) == {str(period_ms)}  # rates, test, limits
 
 
 def test_export_fmu_without_the_extra_names_it(monkeypatch, tmp_path, capsys):

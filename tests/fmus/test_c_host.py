@@ -8,6 +8,7 @@ non-Python host"). The recipe is Linux-only. Both hosts return normally from
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -306,3 +307,15 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
         expected[pedal] = run_start(built_fmus, pedal, overrides=overrides).metrics.start_time_s
     assert got == pytest.approx(expected, rel=1e-9)
     assert expected[0.25] > expected[0.75] + 5.0  # the pedal takes effect (the paper: 21 s vs 7 s)
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "fmus.md").read_text()
+    said = re.search(
+        r"`drawbar_force` (\d+) kN and `vehicle_mass` (\d+) kg, set before .*? with those "
+        r"values: ([\d.]+) s and\s+([\d.]+) s",
+        doc,
+        flags=re.S,
+    )
+    assert said, "docs/fmus.md no longer states the C host's start times"
+    assert (1e3 * float(said[1]), float(said[2])) == (LOADS["drawbar_force"], LOADS["vehicle_mass"])
+    assert [float(said[3]), float(said[4])] == pytest.approx(
+        [expected[0.25], expected[0.75]], abs=5e-4
+    )

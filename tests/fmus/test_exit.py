@@ -25,6 +25,7 @@ from fmpy import extract, read_model_description
 from test_c_host import PLATFORM, compile_host, host_arguments, host_environment
 
 from fmus.build import MODELS, reference_inputs
+from fmus.host_env import HOST_VARIABLES
 from fmus.wrapper_patch import PATCHES, WrapperPatchWarning, patch_fmu, patched_binary
 
 RUNS = 20  # normal exits counted per FMU and FMI version
@@ -235,7 +236,7 @@ def test_ecos_then_fmpy_process_exits_with_a_sound_heap(built_fmus, tmp_path):
         tmp_path / "study.ssp", fmu_dir=folder, settings=StudySettings(stop_time_s=1.0)
     )
     command = [sys.executable, "-c", ECOS_THEN_FMPY, str(ssp)]
-    env = {k: v for k, v in host_environment().items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
+    env = {k: v for k, v in host_environment().items() if k not in HOST_VARIABLES}
     status, out = _valgrind(command, "", env, tmp_path / "memcheck.txt")
     assert status == 0 and "end of script" in out, out[-3000:]
     assert invalid_accesses((tmp_path / "memcheck.txt").read_text()) == []

@@ -1,7 +1,9 @@
-"""docs/fmus.md "Use the FMUs in your tool": the wiring table and the C-host recipe, as written."""
+"""docs/fmus.md "Use the FMUs in your tool": the wiring table, the C-host recipe as written, and
+the lines of ``hmcvt host-env`` it runs the host with."""
 
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -10,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from cosim.cli import main
 from cosim.system import STUDY_CONNECTIONS, STUDY_INSTANCES
+from fmus.host_env import HOST_VARIABLES
 from hmcvt_plant import Plant, default_params
 
 pytestmark = pytest.mark.integration
@@ -44,7 +48,7 @@ def _run_recipe(folder: Path, before_host: str = "") -> subprocess.CompletedProc
     """Run the documented ``sh`` block in ``folder``; ``before_host`` runs just before the host."""
     (script,) = re.findall(r"```sh\n(.*?)```", SECTION, flags=re.S)
     env = {**os.environ, "PY": sys.executable}
-    for name in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH"):
+    for name in HOST_VARIABLES:
         env.pop(name, None)
     return subprocess.run(
         ["bash", "-euo", "pipefail", "-c", script.replace("./c_host ", f"{before_host}./c_host ")],
@@ -82,3 +86,33 @@ def test_a_missing_numpy_is_named_in_the_log(recipe_dir, tmp_path):
     assert "fmi2Instantiate failed" in done.stdout, done.stdout + done.stderr
     assert "Fatal py exception encountered: [ctor] findClass" in done.stdout  # as docs say
     assert """ModuleNotFoundError("No module named 'numpy'")""" in done.stdout
+
+
+LINUX_ONLY = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="LD_PRELOAD: Linux")
+
+
+@LINUX_ONLY
+def test_host_env_prints_this_interpreters_libpython_home_and_numpy(capsys):
+    assert main(["host-env"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    env = dict(shlex.split(line)[0].split("=", 1) for line in lines)
+    assert list(env) == list(HOST_VARIABLES) and len(lines) == 3
+    version = f"{sys.version_info.major}.{sys.version_info.minor}"
+    library = Path(env["LD_PRELOAD"])
+    assert library.is_absolute() and library.is_file()
+    assert library.name.startswith(f"libpython{version}.so")
+    home = Path(env["PYTHONHOME"].split(":")[0])
+    assert (home / "lib" / f"python{version}" / "os.py").is_file()  # its standard library
+    assert Path(env["PYTHONPATH"], "numpy", "__init__.py").is_file()
+
+
+@LINUX_ONLY
+def test_host_env_without_a_shared_libpython_is_one_line_and_exit_2(capsys, monkeypatch):
+    real = sysconfig.get_config_var
+    monkeypatch.setattr(
+        sysconfig, "get_config_var", lambda name: 0 if name == "Py_ENABLE_SHARED" else real(name)
+    )
+    assert main(["host-env"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("hmcvt host-env: error: ") and "--enable-shared" in err
