@@ -300,11 +300,12 @@ def _embed_start(items: dict[str, bytes], values: Mapping[str, float | int | boo
         if sv.get("name") in values:
             typed, value = sv[0], values[sv.get("name")]  # Real, Integer or Boolean
             if typed.tag == "Real":
-                typed.set("start", repr(float(value)))
+                text = repr(float(value))
+            elif typed.tag == "Integer":
+                text = str(int(value))
             else:
-                typed.set(
-                    "start", str(int(value)) if typed.tag == "Integer" else str(bool(value)).lower()
-                )
+                text = "true" if value else "false"
+            typed.set("start", text)
     items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
     items[f"resources/{START_VALUES_FILE}"] = (json.dumps(dict(values), indent=1) + "\n").encode()
 
