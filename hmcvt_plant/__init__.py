@@ -2,7 +2,7 @@
 
 from hmcvt_plant import units
 from hmcvt_plant.errors import ParameterError, PlantError
-from hmcvt_plant.model import MODELS, IdentifiedPlant, PhysicalPlant, Plant
+from hmcvt_plant.model import MODELS, IdentifiedPlant, PhysicalPlant, Plant, PlantModel
 from hmcvt_plant.params import (
     DrivelineParams,
     EngineParams,
@@ -31,6 +31,7 @@ __all__ = [
     "PhysicalPlant",
     "Plant",
     "PlantError",
+    "PlantModel",
     "PlantParams",
     "VehicleParams",
     "default_params",

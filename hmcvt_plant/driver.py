@@ -1,15 +1,12 @@
 """Accelerator pedal profiles of the driver: step, ramp, table, tip-in."""
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
 from hmcvt_plant.errors import ParameterError
-from hmcvt_plant.params import _par
-from hmcvt_ports import Port, Ports
+from hmcvt_ports import Coded, Port, Ports, Validated, check, flatten, param, unflatten
 
 __all__ = [
     "PIECEWISE_LINEAR",
@@ -20,6 +17,7 @@ __all__ = [
     "TIP_IN",
     "PedalParams",
     "PedalProfile",
+    "Profile",
     "default_pedal_params",
     "pedal_params_from_flat",
     "pedal_params_to_flat",
@@ -28,19 +26,30 @@ __all__ = [
 #: Number of breakpoints of the piecewise-linear profile (FMI 2.0 has no arrays).
 PWL_MAX_POINTS = 8
 
-STEP, RAMP, PIECEWISE_LINEAR, TIP_IN = 0, 1, 2, 3
+
+class Profile(Coded):
+    """The shape of the pedal profile (``PedalParams.profile``)."""
+
+    STEP = 0  #: a step at ``step_time``
+    RAMP = 1  #: a ramp from ``ramp_start_time`` over ``ramp_rise_time``
+    PIECEWISE_LINEAR = 2  #: the table ``pwl_time``, ``pwl_opening``
+    TIP_IN = 3  #: press, hold, partial release
+
+
+#: The profiles as module constants, in code order, as :mod:`signal` has them.
+STEP, RAMP, PIECEWISE_LINEAR, TIP_IN = Profile
 
 #: The output of :class:`PedalProfile`; the only place that names it.
 PORTS = Ports(Port("pedal", "output", "Accelerator pedal opening", min=0.0, max=1.0))
 
 
 @dataclass(frozen=True)
-class PedalParams:
+class PedalParams(Validated):
     """Parameters of the pedal profile; validated on construction.
 
     Parameters
     ----------
-    profile : int in {0, 1, 2, 3}
+    profile : Profile, its code in {0, 1, 2, 3} or its name
         0 = step, 1 = ramp, 2 = piecewise linear, 3 = tip-in.
     initial_opening : float within [0, 1]
         Opening before the step, the ramp or the tip-in.
@@ -65,42 +74,34 @@ class PedalParams:
         below ``tipin_opening``, over ``tipin_release_time`` [s], >= 0, and held.
     """
 
-    profile: int = _par(RAMP, "1", "Profile: 0 step, 1 ramp, 2 table, 3 tip-in", 0, 3)
-    initial_opening: float = _par(0.0, "1", "Pedal opening before the profile acts", 0.0, 1.0)
-    step_opening: float = _par(0.6, "1", "Pedal opening after the step", 0.0, 1.0)
-    step_time: float = _par(1.0, "s", "Instant of the step", 0.0)
-    ramp_opening: float = _par(0.6, "1", "Pedal opening at the end of the ramp", 0.0, 1.0)
-    ramp_start_time: float = _par(1.0, "s", "Start of the ramp", 0.0)
-    ramp_rise_time: float = _par(2.0, "s", "Rise time of the ramp (0 = step)", 0.0)
-    pwl_points: int = _par(6, "1", "Breakpoints used by the table", 2, PWL_MAX_POINTS)
-    pwl_time: tuple[float, ...] = _par(
+    _error = ParameterError
+
+    profile: Profile = param(Profile.RAMP, "1", "Profile: 0 step, 1 ramp, 2 table, 3 tip-in")
+    initial_opening: float = param(0.0, "1", "Pedal opening before the profile acts", 0.0, 1.0)
+    step_opening: float = param(0.6, "1", "Pedal opening after the step", 0.0, 1.0)
+    step_time: float = param(1.0, "s", "Instant of the step", 0.0)
+    ramp_opening: float = param(0.6, "1", "Pedal opening at the end of the ramp", 0.0, 1.0)
+    ramp_start_time: float = param(1.0, "s", "Start of the ramp", 0.0)
+    ramp_rise_time: float = param(2.0, "s", "Rise time of the ramp (0 = step)", 0.0)
+    pwl_points: int = param(6, "1", "Breakpoints used by the table", 2, PWL_MAX_POINTS, kind=int)
+    pwl_time: tuple[float, ...] = param(
         (0.0, 1.0, 3.0, 6.0, 7.0, 9.0, 11.0, 12.0), "s", "Table breakpoint time", 0.0
     )
-    pwl_opening: tuple[float, ...] = _par(
+    pwl_opening: tuple[float, ...] = param(
         (0.0, 0.0, 0.5, 0.5, 0.9, 0.2, 0.0, 0.0), "1", "Table pedal opening", 0.0, 1.0
     )
-    tipin_opening: float = _par(0.8, "1", "Tip-in: opening pressed to", 0.0, 1.0)
-    tipin_start_time: float = _par(1.0, "s", "Tip-in: start of the press", 0.0)
-    tipin_rise_time: float = _par(0.3, "s", "Tip-in: duration of the press (0 = step)", 0.0)
-    tipin_hold_time: float = _par(2.0, "s", "Tip-in: time the pressed opening is held", 0.0)
-    tipin_release_opening: float = _par(
+    tipin_opening: float = param(0.8, "1", "Tip-in: opening pressed to", 0.0, 1.0)
+    tipin_start_time: float = param(1.0, "s", "Tip-in: start of the press", 0.0)
+    tipin_rise_time: float = param(0.3, "s", "Tip-in: duration of the press (0 = step)", 0.0)
+    tipin_hold_time: float = param(2.0, "s", "Tip-in: time the pressed opening is held", 0.0)
+    tipin_release_opening: float = param(
         0.5, "1", "Tip-in: opening after the partial release", 0.0, 1.0
     )
-    tipin_release_time: float = _par(
+    tipin_release_time: float = param(
         0.5, "s", "Tip-in: duration of the partial release (0 = step)", 0.0
     )
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            values = getattr(self, f.name)
-            for i, value in enumerate(values if isinstance(values, tuple) else (values,), 1):
-                name = f"{f.name}_{i}" if isinstance(values, tuple) else f.name
-                _check(name, value, f.metadata, int if f.type is int else float)
-        for name in ("pwl_time", "pwl_opening"):
-            if len(getattr(self, name)) != PWL_MAX_POINTS:
-                raise ParameterError(
-                    f"{name} must have {PWL_MAX_POINTS} entries, got {len(getattr(self, name))}"
-                )
+    def _check(self) -> None:
         if not self.tipin_release_opening < self.tipin_opening:
             raise ParameterError(
                 "tipin_release_opening must be below tipin_opening "
@@ -113,19 +114,6 @@ class PedalParams:
                 raise ParameterError(
                     f"pwl_time_{i + 1} must be > pwl_time_{i} = {used[i - 1]!r} s, got {used[i]!r}"
                 )
-
-
-def _check(name: str, value: Any, meta: Mapping[str, Any], kind: type) -> None:
-    """Raise ParameterError unless `value` is a finite `kind` within its range."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{name} must be a number, got {value!r}")
-    if kind is int and value != int(value):
-        raise ParameterError(f"{name} must be an integer, got {value!r}")
-    low, high = meta.get("min", -math.inf), meta.get("max", math.inf)
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ParameterError(
-            f"{name} must be within [{low:g}, {high:g}] [{meta['unit']}], got {value!r}"
-        )
 
 
 def _fraction(t_s: float, start_s: float, duration_s: float) -> float:
@@ -159,14 +147,7 @@ def pedal_params_to_flat(p: PedalParams) -> dict[str, float | int]:
     dict of str to float or int
         Field names; the tables as ``pwl_time_1`` ... ``pwl_opening_8`` ([s], [1]).
     """
-    flat: dict[str, float | int] = {}
-    for f in fields(p):
-        value = getattr(p, f.name)
-        if isinstance(value, tuple):
-            flat.update({f"{f.name}_{i}": v for i, v in enumerate(value, 1)})
-        else:
-            flat[f.name] = value
-    return flat
+    return flatten(p)
 
 
 def pedal_params_from_flat(flat: Mapping[str, float | int]) -> PedalParams:
@@ -186,22 +167,7 @@ def pedal_params_from_flat(flat: Mapping[str, float | int]) -> PedalParams:
     ParameterError
         If a name is missing or unknown, or a value is out of range.
     """
-    expected = pedal_params_to_flat(default_pedal_params())
-    missing, unknown = set(expected) - set(flat), set(flat) - set(expected)
-    if missing or unknown:
-        raise ParameterError(
-            f"pedal parameters: missing {sorted(missing)}, unknown {sorted(unknown)}"
-        )
-    kwargs: dict[str, Any] = {}
-    for f in fields(PedalParams):
-        if f.type is int:
-            _check(f.name, flat[f.name], f.metadata, int)
-            kwargs[f.name] = int(flat[f.name])
-        elif f.type is float:
-            kwargs[f.name] = flat[f.name]
-        else:
-            kwargs[f.name] = tuple(flat[f"{f.name}_{i}"] for i in range(1, PWL_MAX_POINTS + 1))
-    return PedalParams(**kwargs)
+    return unflatten(PedalParams, flat, "pedal", complete=True)
 
 
 class PedalProfile:
@@ -223,9 +189,8 @@ class PedalProfile:
     def __init__(self, params: PedalParams, start_time_s: float = 0.0) -> None:
         if not isinstance(params, PedalParams):
             raise ParameterError(f"params must be PedalParams, got {type(params).__name__}")
-        _check("start_time_s", start_time_s, {"unit": "s"}, float)
         self.params = params
-        self.start_time_s = float(start_time_s)
+        self.start_time_s = check("start_time_s", start_time_s, "s", error=ParameterError)
         self._time_s = self.start_time_s
 
     def value(self, t_s: float) -> float:
@@ -262,8 +227,8 @@ class PedalProfile:
         """
         if inputs:
             raise ParameterError(f"PedalProfile has no inputs, got {sorted(inputs)}")
-        _check("t_s", t_s, {"unit": "s"}, float)
-        _check("h_s", h_s, {"unit": "s", "min": 0.0}, float)
+        check("t_s", t_s, "s", error=ParameterError)
+        check("h_s", h_s, "s", 0.0, error=ParameterError)
         self._time_s = t_s + h_s
 
     def outputs(self) -> dict[str, float]:
@@ -282,5 +247,4 @@ class PedalProfile:
         state : mapping
             ``{"time_s": time [s]}``.
         """
-        _check("time_s", state["time_s"], {"unit": "s"}, float)
-        self._time_s = float(state["time_s"])
+        self._time_s = check("time_s", state["time_s"], "s", error=ParameterError)

@@ -6,9 +6,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from hmcvt_plant import engine, hydraulics
+from hmcvt_plant.dynamics import ModelConstants, derivatives
 from hmcvt_plant.errors import PlantError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
-from hmcvt_plant.model import ModelConstants, derivatives
 from hmcvt_plant.params import PlantParams
 
 __all__ = [

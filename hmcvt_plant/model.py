@@ -1,42 +1,47 @@
 """The HM0 start-up plant: physical and identified models behind one stepping API."""
 
 import math
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from hmcvt_plant import driveline, engine, hydraulics, identified
+from hmcvt_plant import engine, hydraulics, identified
+from hmcvt_plant.dynamics import STATE_NAMES, ModelConstants, derivatives
 from hmcvt_plant.errors import ParameterError, PlantError
+from hmcvt_plant.events import substep
 from hmcvt_plant.params import PlantParams
-from hmcvt_ports import Port, Ports
+from hmcvt_ports import Coded, Port, Ports
 
 __all__ = [
     "MODELS",
     "MODEL_PARAMETER",
     "PORTS",
-    "STATE_NAMES",
     "IdentifiedPlant",
-    "ModelConstants",
     "PhysicalPlant",
     "Plant",
-    "breakaway_surplus",
-    "derivatives",
-    "rk4_step",
+    "PlantModel",
 ]
 
-#: Plant models by name: FMU parameter ``plant_model`` is the index in this tuple.
-MODELS = ("physical", "identified")
 
-#: The FMU parameter that selects the model (the index in :data:`MODELS`).
+class PlantModel(Coded):
+    """The plant models; FMU parameter ``plant_model`` is the code."""
+
+    PHYSICAL = 0  #: the full nonlinear model, :class:`PhysicalPlant`
+    IDENTIFIED = 1  #: the third-order identified model, :class:`IdentifiedPlant`
+
+
+#: Plant model names in code order (``Plant(p, model=...)``, the ``model`` of each class).
+MODELS = PlantModel.names()
+
+#: The FMU parameter that selects the model (a :class:`PlantModel` code).
 MODEL_PARAMETER = Port(
     "plant_model",
     "parameter",
     "Model: 0 physical, 1 identified (identified_* coefficients, default eq. 9)",
     kind=int,
-    start=0,
-    min=0,
-    max=len(MODELS) - 1,
+    start=PlantModel.PHYSICAL.value,
+    min=min(PlantModel).value,
+    max=max(PlantModel).value,
 )
 
 #: Inputs and outputs of both models (SI); the only place that names them.
@@ -76,179 +81,6 @@ PORTS = Ports(
     Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
     Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
 )
-
-#: States of the physical model, in order.
-STATE_NAMES = ("engine_speed", "engine_torque", "sigma", "pressure_difference", "motor_speed")
-
-_LOCATE_ITERATIONS = 60
-
-
-@dataclass(frozen=True)
-class ModelConstants:
-    """Derived constants of the physical model (SI), computed once from PlantParams."""
-
-    p: PlantParams
-    capacitance: float
-    leakage: float
-    inertia: float
-    resistance: float
-    speed_gain: float
-
-    @classmethod
-    def from_params(cls, p: PlantParams) -> "ModelConstants":
-        """Return the constants for a parameter set.
-
-        Parameters
-        ----------
-        p : PlantParams
-
-        Returns
-        -------
-        ModelConstants
-        """
-        return cls(
-            p=p,
-            capacitance=hydraulics.capacitance(p.hydraulic),
-            leakage=hydraulics.leakage_conductance(p.hydraulic),
-            inertia=driveline.motor_shaft_inertia(
-                p.hydraulic.motor_inertia, p.driveline, p.vehicle
-            ),
-            resistance=driveline.resistance_torque(p.driveline, p.vehicle),
-            speed_gain=driveline.vehicle_speed_per_motor_speed(p.driveline, p.vehicle),
-        )
-
-
-def derivatives(
-    t: float, x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int
-) -> tuple[float, float, float, float, float]:
-    """Return dx/dt of the physical model.
-
-    Parameters
-    ----------
-    t : float
-        Time [s] (the model is autonomous; kept for the (t, x, u, p) convention).
-    x : tuple of 5 float
-        (w_e [rad/s], T_e [N*m], sigma [1], dp [Pa], w_m [rad/s]), see STATE_NAMES.
-    u : tuple of 2 float
-        (pedal [1], sigma_cmd [1]).
-    c : ModelConstants
-    mode : int
-        0 = vehicle stuck (w_m held at 0), +1 / -1 = moving forward / backward.
-
-    Returns
-    -------
-    tuple of 5 float
-        (dw_e/dt, dT_e/dt, dsigma/dt, d(dp)/dt, dw_m/dt) in SI.
-    """
-    w_e, t_e, sig, dp, w_m = x
-    pedal, sig_cmd = u
-    p = c.p
-    e, h = p.engine, p.hydraulic
-    w_t = engine.target_speed(pedal, e)
-    t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
-    t_pump = hydraulics.pump_torque(sig, dp, h)
-    if e.bench_mode == 1:  # held by the bench, which supplies bench_engine_torque
-        dw_e = 0.0
-    else:
-        dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
-    dt_e = (t_dem - t_e) / e.torque_lag
-    dsig = (sig_cmd - sig) / h.actuator_time_constant
-    q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
-    ddp = hydraulics.relief_limited_rate(dp, q_net, h) / c.capacitance
-    if mode == 0:
-        dw_m = 0.0
-    else:
-        loss = hydraulics.motor_loss_torque(dp, w_m, mode, h)
-        dw_m = (h.motor_displacement * dp - loss - c.resistance * mode) / c.inertia
-    return dw_e, dt_e, dsig, ddp, dw_m
-
-
-def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
-    """Return the breakaway surplus torque at the motor shaft.
-
-    (1 - C_f) q_m |dp| - T_R; a stuck vehicle breaks away when it becomes positive.
-
-    Parameters
-    ----------
-    x : tuple of 5 float
-        State, see STATE_NAMES (only dp [Pa] is used).
-    c : ModelConstants
-
-    Returns
-    -------
-    float
-        Surplus [N*m].
-    """
-    h = c.p.hydraulic
-    return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
-
-
-def rk4_step(
-    x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, h_s: float
-) -> tuple[float, ...]:
-    """Return the state after one classical Runge-Kutta (RK4) step.
-
-    |dp| is projected onto the relief limit afterwards (the ideal relief valve).
-
-    Parameters
-    ----------
-    x : tuple of 5 float
-        State at the start, see STATE_NAMES (SI).
-    u : tuple of 2 float
-        (pedal [1], sigma_cmd [1]), held over the step.
-    c : ModelConstants
-    mode : {0, 1, -1}
-        Motion mode (stuck, forward, backward), fixed over the step.
-    h_s : float, > 0
-        Step [s].
-
-    Returns
-    -------
-    tuple of 5 float
-        State at the end (SI).
-    """
-    k1 = derivatives(0.0, x, u, c, mode)
-    x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
-    k2 = derivatives(0.0, x2, u, c, mode)
-    x3 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k2, strict=True))
-    k3 = derivatives(0.0, x3, u, c, mode)
-    x4 = tuple(xi + h_s * ki for xi, ki in zip(x, k3, strict=True))
-    k4 = derivatives(0.0, x4, u, c, mode)
-    out = [
-        xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
-        for xi, a, b, cc, d in zip(x, k1, k2, k3, k4, strict=True)
-    ]
-    lim = c.p.hydraulic.relief_pressure
-    out[3] = min(max(out[3], -lim), lim)
-    return tuple(out)
-
-
-def _locate(fun: Any, f0: float, f1: float) -> float:
-    """Return theta in [0, 1] with fun(theta) = 0, given f0 = fun(0) <= 0 < f1 = fun(1).
-
-    Illinois regula falsi: superlinear and always bracketed.
-    """
-    a, b, fa, fb = 0.0, 1.0, f0, f1
-    side = 0
-    theta = 1.0
-    for _ in range(_LOCATE_ITERATIONS):
-        theta = (a * fb - b * fa) / (fb - fa)
-        if not a < theta < b:
-            theta = 0.5 * (a + b)
-        ft = fun(theta)
-        if ft > 0.0:
-            b, fb = theta, ft
-            if side == 1:
-                fa *= 0.5
-            side = 1
-        else:
-            a, fa = theta, ft
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        if b - a < 1e-15 or ft == 0.0:
-            break
-    return b
 
 
 class Plant:
@@ -443,52 +275,13 @@ class PhysicalPlant(Plant):
         mode = self._mode
         stall = self.params.engine.stall_speed
         for k in range(n):
-            x, mode = self._substep(x, u, mode, dt)
+            x, mode = substep(x, u, self.constants, mode, dt)
             if not x[0] >= stall:
                 raise PlantError(
                     f"engine stalled at t = {t_s + (k + 1) * dt:.6g} s: engine_speed "
                     f"{x[0]!r} rad/s fell below engine_stall_speed {stall!r} rad/s"
                 )
         return x, mode
-
-    def _substep(
-        self, x: tuple[float, ...], u: tuple[float, float], mode: int, dt: float
-    ) -> tuple[tuple[float, ...], int]:
-        """One sub-step with explicit breakaway and stop events (no chattering)."""
-        c = self.constants
-        if mode == 0:
-            s0 = breakaway_surplus(x, c)
-            if s0 > 0.0:
-                direction = self._direction(x)
-                return rk4_step(x, u, c, direction, dt), direction
-            x1 = rk4_step(x, u, c, 0, dt)
-            s1 = breakaway_surplus(x1, c)
-            if s1 <= 0.0:
-                return x1, 0
-            theta = _locate(lambda th: breakaway_surplus(rk4_step(x, u, c, 0, th * dt), c), s0, s1)
-            xb = rk4_step(x, u, c, 0, theta * dt)
-            direction = self._direction(xb)
-            return rk4_step(xb, u, c, direction, (1.0 - theta) * dt), direction
-        x1 = rk4_step(x, u, c, mode, dt)
-        if x1[4] * mode > 0.0:
-            return x1, mode
-        # stopped inside the sub-step: locate w_m = 0, then stay stuck for the rest
-        w0 = x[4] * mode
-
-        def speed(th: float) -> float:
-            return -rk4_step(x, u, c, mode, th * dt)[4] * mode
-
-        theta = _locate(speed, -w0, -x1[4] * mode) if w0 > 0.0 else 0.0
-        xs = list(rk4_step(x, u, c, mode, theta * dt)) if theta > 0.0 else list(x)
-        xs[4] = 0.0
-        rest = (1.0 - theta) * dt
-        if rest <= 0.0:
-            return tuple(xs), 0
-        return self._substep(tuple(xs), u, 0, rest)
-
-    @staticmethod
-    def _direction(x: tuple[float, ...]) -> int:
-        return 1 if x[3] >= 0.0 else -1
 
     def outputs(self) -> dict[str, float]:
         """Return the outputs at the end of the last step (SI, :data:`PORTS`)."""

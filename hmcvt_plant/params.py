@@ -1,14 +1,12 @@
 """Validated, frozen parameter sets of the HM0 start-up plant and their flat FMU names."""
 
-import dataclasses
-import math
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 from hmcvt_plant import units
 from hmcvt_plant.errors import ParameterError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
+from hmcvt_ports import Validated, flat_fields, flatten, param, unflatten
 
 __all__ = [
     "DrivelineParams",
@@ -26,95 +24,27 @@ __all__ = [
     "params_to_flat",
 ]
 
-_INF = math.inf
-
-
-def _par(
-    default: Any,
-    unit: str,
-    description: str,
-    lo: float = -_INF,
-    hi: float = _INF,
-    *,
-    open_lo: bool = False,
-    integer: bool = False,
-) -> Any:
-    """Return a dataclass field carrying unit, description and allowed range.
-
-    ``integer=True`` makes it a whole-number field (an FMU Integer parameter).
-    """
-    meta: dict[str, Any] = {"unit": unit, "description": description}
-    if lo > -_INF:
-        meta["min"] = lo
-    if hi < _INF:
-        meta["max"] = hi
-    if open_lo:
-        meta["exclusive_min"] = True
-    if integer:
-        meta["integer"] = True
-    return field(default=default, metadata=meta)
-
 
 def _pos(default: float, unit: str, description: str) -> Any:
-    """Return a field that must be strictly positive."""
-    return _par(default, unit, description, 0.0, open_lo=True)
+    """Return a parameter field that must be strictly positive."""
+    return param(default, unit, description, 0.0, exclusive_min=True)
 
 
-def _range_text(meta: dict[str, Any]) -> str:
-    lo = meta.get("min", -_INF)
-    hi = meta.get("max", _INF)
-    left = "(" if meta.get("exclusive_min", False) or lo == -_INF else "["
-    right = ")" if hi == _INF else "]"
-    return f"{left}{lo:g}, {hi:g}{right}"
+class _Group(Validated):
+    """A group of plant parameters (hmcvt_ports.Validated); refusals raise ParameterError."""
+
+    _error = ParameterError
 
 
-class _Validated:
-    """Mixin: check every float field against its metadata range."""
-
-    _group = ""
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = getattr(self, f.name)
-            name = f"{self._group}_{f.name}"
-            meta = f.metadata
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(
-                    f"{name} must be a real number [{meta['unit']}], got {value!r}"
-                )
-            if meta.get("integer", False):
-                if not float(value).is_integer():
-                    raise ParameterError(
-                        f"{name} ({meta['description']}) must be a whole number within "
-                        f"{_range_text(meta)} [{meta['unit']}], got {value!r}"
-                    )
-                value = int(value)
-            else:
-                value = float(value)
-            lo = meta.get("min", -_INF)
-            hi = meta.get("max", _INF)
-            low_bad = value <= lo if meta.get("exclusive_min", False) else value < lo
-            if math.isnan(value) or math.isinf(value) or low_bad or value > hi:
-                raise ParameterError(
-                    f"{name} ({meta['description']}) must be finite and within "
-                    f"{_range_text(meta)} {meta['unit']}, got {value!r}"
-                )
-            object.__setattr__(self, f.name, value)
-        self._check()
-
-    def _check(self) -> None:
-        """Cross-field checks of the group (none by default)."""
-
-
-def _order(group: str, lower: str, upper: str, obj: object, *, strict: bool = True) -> None:
-    lo = getattr(obj, lower)
-    hi = getattr(obj, upper)
+def _order(obj: _Group, lower: str, upper: str, *, strict: bool = True) -> None:
+    """Raise ParameterError unless field ``lower`` is below field ``upper``."""
+    lo, hi, group = getattr(obj, lower), getattr(obj, upper), obj._group
     if not (lo < hi if strict else lo <= hi):
         raise ParameterError(f"{group}_{lower} must be below {group}_{upper} ({hi!r}), got {lo!r}")
 
 
 @dataclass(frozen=True)
-class EngineParams(_Validated):
+class EngineParams(_Group):
     """Diesel engine: full-load torque curve, inertia, torque lag, accessories.
 
     The full-load curve is piecewise linear through (idle, idle_torque),
@@ -127,7 +57,7 @@ class EngineParams(_Validated):
     _group = "engine"
     inertia: float = _pos(1.6, "kg.m2", "engine, flywheel and pump-drive inertia")
     torque_lag: float = _pos(0.15, "s", "first-order lag of delivered torque")
-    accessory_torque: float = _par(15.0, "N.m", "constant accessory load torque", 0.0)
+    accessory_torque: float = param(15.0, "N.m", "constant accessory load torque", 0.0)
     stall_speed: float = _pos(units.rpm_to_rad_s(450.0), "rad/s", "speed below which it stalls")
     idle_speed: float = _pos(units.rpm_to_rad_s(800.0), "rad/s", "low idle speed")
     high_idle_speed: float = _pos(units.rpm_to_rad_s(2480.0), "rad/s", "high idle speed")
@@ -137,30 +67,30 @@ class EngineParams(_Validated):
     peak_speed_high: float = _pos(units.rpm_to_rad_s(1400.0), "rad/s", "peak torque band end")
     rated_torque: float = _pos(365.0, "N.m", "full-load torque at rated speed")
     rated_speed: float = _pos(units.rpm_to_rad_s(2300.0), "rad/s", "rated speed")
-    bench_mode: int = _par(
-        0, "1", "0: free on its governor, 1: speed held by a bench", 0, 1, integer=True
+    bench_mode: int = param(
+        0, "1", "0: free on its governor, 1: speed held by a bench", 0, 1, kind=int
     )
 
     def _check(self) -> None:
-        _order("engine", "stall_speed", "idle_speed", self)
-        _order("engine", "idle_speed", "peak_speed_low", self)
-        _order("engine", "peak_speed_low", "peak_speed_high", self, strict=False)
-        _order("engine", "peak_speed_high", "rated_speed", self)
-        _order("engine", "idle_speed", "high_idle_speed", self)
+        _order(self, "stall_speed", "idle_speed")
+        _order(self, "idle_speed", "peak_speed_low")
+        _order(self, "peak_speed_low", "peak_speed_high", strict=False)
+        _order(self, "peak_speed_high", "rated_speed")
+        _order(self, "idle_speed", "high_idle_speed")
 
 
 @dataclass(frozen=True)
-class GovernorParams(_Validated):
+class GovernorParams(_Group):
     """All-speed governor: n_t = idle + pedal * (high idle - idle), linear droop."""
 
     _group = "governor"
-    droop: float = _par(
-        0.105, "1", "speed droop at full governor torque / target", 0.0, 1.0, open_lo=True
+    droop: float = param(
+        0.105, "1", "speed droop at full governor torque / target", 0.0, 1.0, exclusive_min=True
     )
 
 
 @dataclass(frozen=True)
-class HydraulicParams(_Validated):
+class HydraulicParams(_Group):
     """Hydrostatic unit (pump, motor, loop, valves, displacement actuator)."""
 
     _group = "hydraulic"
@@ -169,48 +99,52 @@ class HydraulicParams(_Validated):
     pump_gear_ratio: float = _pos(1.0, "1", "engine to pump speed ratio i4")
     bulk_modulus: float = _pos(1.0e9, "Pa", "effective bulk modulus beta_e")
     volume: float = _pos(1.41e-3, "m3", "oil volume under compression V0")
-    leakage_coefficient: float = _par(5.0e-9, "1", "laminar leakage coefficient Cs", 0.0)
+    leakage_coefficient: float = param(5.0e-9, "1", "laminar leakage coefficient Cs", 0.0)
     viscosity: float = _pos(0.03, "Pa.s", "oil dynamic viscosity mu")
-    bleed_coefficient: float = _par(6.6e-12, "m3/(s.Pa)", "loop damping bleed conductance", 0.0)
-    motor_torque_loss: float = _par(0.03, "1", "motor torque-loss coefficient C_f", 0.0, 1.0)
-    motor_damping: float = _par(0.05, "N.m.s/rad", "motor viscous damping f_m", 0.0)
-    motor_inertia: float = _par(0.025, "kg.m2", "motor rotor inertia J_m", 0.0)
-    pump_efficiency: float = _par(0.97, "1", "pump mechanical efficiency", 0.0, 1.0, open_lo=True)
+    bleed_coefficient: float = param(6.6e-12, "m3/(s.Pa)", "loop damping bleed conductance", 0.0)
+    motor_torque_loss: float = param(0.03, "1", "motor torque-loss coefficient C_f", 0.0, 1.0)
+    motor_damping: float = param(0.05, "N.m.s/rad", "motor viscous damping f_m", 0.0)
+    motor_inertia: float = param(0.025, "kg.m2", "motor rotor inertia J_m", 0.0)
+    pump_efficiency: float = param(
+        0.97, "1", "pump mechanical efficiency", 0.0, 1.0, exclusive_min=True
+    )
     relief_pressure: float = _pos(42.0e6, "Pa", "relief valve setting (limit of |dp|)")
-    charge_pressure: float = _par(2.5e6, "Pa", "charge pressure (low-side line)", 0.0)
+    charge_pressure: float = param(2.5e6, "Pa", "charge pressure (low-side line)", 0.0)
     actuator_time_constant: float = _pos(0.1041, "s", "displacement actuator lag T (G2)")
 
 
 @dataclass(frozen=True)
-class DrivelineParams(_Validated):
+class DrivelineParams(_Group):
     """Gear chain i = i5*i6*i11*i13 (motor to output shaft), final drive, wheels."""
 
     _group = "driveline"
     gear_ratio: float = _pos(3.75, "1", "motor to output shaft ratio i = i5*i6*i11*i13")
     final_drive_ratio: float = _pos(20.0, "1", "output shaft to wheel ratio")
-    efficiency: float = _par(0.92, "1", "output shaft to wheel efficiency", 0.0, 1.0, open_lo=True)
-    output_inertia: float = _par(0.2, "kg.m2", "rotating inertia at the output shaft", 0.0)
+    efficiency: float = param(
+        0.92, "1", "output shaft to wheel efficiency", 0.0, 1.0, exclusive_min=True
+    )
+    output_inertia: float = param(0.2, "kg.m2", "rotating inertia at the output shaft", 0.0)
 
 
 @dataclass(frozen=True)
-class VehicleParams(_Validated):
+class VehicleParams(_Group):
     """Tractor mass, wheel radius and the start-up load."""
 
     _group = "vehicle"
     mass: float = _pos(6000.0, "kg", "tractor mass")
     wheel_radius: float = _pos(0.80, "m", "rolling radius")
-    rolling_resistance: float = _par(0.08, "1", "rolling resistance coefficient", 0.0, 1.0)
-    drawbar_force: float = _par(26500.0, "N", "drawbar pull resisting motion", 0.0)
-    bench_torque: float = _par(0.0, "N.m", "bench load torque at the output shaft", 0.0)
+    rolling_resistance: float = param(0.08, "1", "rolling resistance coefficient", 0.0, 1.0)
+    drawbar_force: float = param(26500.0, "N", "drawbar pull resisting motion", 0.0)
+    bench_torque: float = param(0.0, "N.m", "bench load torque at the output shaft", 0.0)
     gravity: float = _pos(9.81, "m/s2", "gravitational acceleration")
 
 
 @dataclass(frozen=True)
-class InitialParams(_Validated):
+class InitialParams(_Group):
     """Initial condition: pedal whose no-load governed speed starts the engine."""
 
     _group = "initial"
-    pedal: float = _par(
+    pedal: float = param(
         0.6,
         "1",
         "pedal whose no-load governed engine speed starts the run (= the pedal input's start)",
@@ -220,18 +154,18 @@ class InitialParams(_Validated):
 
 
 @dataclass(frozen=True)
-class NumericsParams(_Validated):
+class NumericsParams(_Group):
     """Fixed-step integrator settings."""
 
     _group = "numerics"
-    max_step: float = _par(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
-    max_communication_step: float = _par(
+    max_step: float = param(5.0e-3, "s", "largest internal RK4 sub-step", 1.0e-6, 0.05)
+    max_communication_step: float = param(
         600.0, "s", "largest step accepted (bounds the time one step takes)", 1.0e-3, 1.0e6
     )
 
 
 @dataclass(frozen=True)
-class IdentifiedParams(_Validated):
+class IdentifiedParams(_Group):
     """Identified model G(s) = gain / (a3 s^3 + a2 s^2 + a1 s + 1) of ``plant_model`` 1.
 
     From sigma_cmd to the speed ratio; the defaults are paper eq. 9. The denominator must
@@ -241,7 +175,7 @@ class IdentifiedParams(_Validated):
     """
 
     _group = "identified"
-    gain: float = _par(EQ9_GAIN, "1", "identified model: DC gain K (speed ratio per sigma_cmd)")
+    gain: float = param(EQ9_GAIN, "1", "identified model: DC gain K (speed ratio per sigma_cmd)")
     a3: float = _pos(EQ9_DENOMINATOR[0], "s3", "identified model: denominator coefficient of s^3")
     a2: float = _pos(EQ9_DENOMINATOR[1], "s2", "identified model: denominator coefficient of s^2")
     a1: float = _pos(EQ9_DENOMINATOR[2], "s", "identified model: denominator coefficient of s")
@@ -256,20 +190,8 @@ class IdentifiedParams(_Validated):
             )
 
 
-_GROUPS = {
-    "engine": EngineParams,
-    "governor": GovernorParams,
-    "hydraulic": HydraulicParams,
-    "driveline": DrivelineParams,
-    "vehicle": VehicleParams,
-    "initial": InitialParams,
-    "numerics": NumericsParams,
-    "identified": IdentifiedParams,
-}
-
-
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(_Group):
     """All parameter groups of the plant (SI units)."""
 
     engine: EngineParams = field(default_factory=EngineParams)
@@ -280,21 +202,6 @@ class PlantParams:
     initial: InitialParams = field(default_factory=InitialParams)
     numerics: NumericsParams = field(default_factory=NumericsParams)
     identified: IdentifiedParams = field(default_factory=IdentifiedParams)
-
-    def __post_init__(self) -> None:
-        for name, cls in _GROUPS.items():
-            if not isinstance(getattr(self, name), cls):
-                raise ParameterError(
-                    f"PlantParams.{name} must be an instance of {cls.__name__}, "
-                    f"got {type(getattr(self, name)).__name__}"
-                )
-
-
-def _flat_fields() -> Iterator[tuple[str, str, dataclasses.Field]]:
-    """Yield (flat name, group, field) of every parameter, in FMU order."""
-    for group, cls in _GROUPS.items():
-        for f in dataclasses.fields(cls):
-            yield f"{group}_{f.name}", group, f
 
 
 def default_params() -> PlantParams:
@@ -321,7 +228,7 @@ def params_to_flat(p: PlantParams) -> dict[str, float]:
     dict of str to float
         ``{"<group>_<field>": value}`` in SI units (e.g. ``engine_inertia``).
     """
-    return {name: getattr(getattr(p, group), f.name) for name, group, f in _flat_fields()}
+    return flatten(p)
 
 
 def params_from_flat(flat: dict[str, float]) -> PlantParams:
@@ -343,14 +250,7 @@ def params_from_flat(flat: dict[str, float]) -> PlantParams:
     ParameterError
         For an unknown name or a value outside its range.
     """
-    kwargs: dict[str, dict[str, float]] = {g: {} for g in _GROUPS}
-    known = {name: (group, f.name) for name, group, f in _flat_fields()}
-    for key, value in flat.items():
-        if key not in known:
-            raise ParameterError(f"unknown plant parameter {key!r}; known: {sorted(known)}")
-        group, name = known[key]
-        kwargs[group][name] = value
-    return PlantParams(**{g: cls(**kwargs[g]) for g, cls in _GROUPS.items()})
+    return unflatten(PlantParams, flat, "plant")
 
 
 def field_metadata() -> dict[str, dict[str, Any]]:
@@ -359,6 +259,7 @@ def field_metadata() -> dict[str, dict[str, Any]]:
     Returns
     -------
     dict of str to dict
-        ``{flat name: {"unit", "description", optional "min", "max", "exclusive_min"}}``.
+        ``{flat name: {"unit", "description", "kind", optional "min", "max",
+        "exclusive_min"}}`` (:func:`hmcvt_ports.param`).
     """
-    return {name: dict(f.metadata) for name, _, f in _flat_fields()}
+    return {name: dict(f.metadata) for name, f, _, _ in flat_fields(default_params())}

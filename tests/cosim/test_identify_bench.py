@@ -25,9 +25,9 @@ from cosim.identify.workflow import report_text
 from cosim.recorder import read_csv
 from cosim.study import read_overrides
 from hmcvt_plant import Plant, default_params
+from hmcvt_plant.dynamics import ModelConstants
 from hmcvt_plant.identified import EQ9_GAIN
 from hmcvt_plant.linear import analytic_transfer
-from hmcvt_plant.model import ModelConstants
 
 README = Path(__file__).resolve().parents[2] / "README.md"
 RATIO, SIGMA_CMD = Plant.ports.speed_ratio.name, Plant.ports.sigma_cmd.name

@@ -100,11 +100,11 @@ def test_strategy_rejects_unknown():
 @pytest.mark.parametrize(
     ("name", "value", "match"),
     [
-        ("control_sample_period", 0.0, r"control_sample_period must be within \[0.001, 10\] s"),
+        ("control_sample_period", 0.0, r"control_sample_period must be within \[0.001, 10\] \[s\]"),
         ("control_sample_period", float("nan"), "got nan"),
         ("shift_settle_tolerance", -0.1, "shift_settle_tolerance must be within"),
-        ("release_sigma_rate", "fast", "must be a number"),
-        ("no_such_name", 1.0, "unknown controller parameters"),
+        ("release_sigma_rate", "fast", "must be a real number"),
+        ("no_such_name", 1.0, "controller parameters: unknown"),
     ],
 )
 def test_params_reject_bad_values(name, value, match):
@@ -118,7 +118,9 @@ def test_protection_thresholds_must_be_ordered():
 
 
 def test_controller_params_rejects_wrong_group_type():
-    with pytest.raises(ParameterError, match="control must be a ControlParams"):
+    with pytest.raises(
+        ParameterError, match=r"ControllerParams\.control must be an instance of ControlParams"
+    ):
         ControllerParams(control=ProtectionParams())
 
 

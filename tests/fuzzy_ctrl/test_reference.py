@@ -55,7 +55,7 @@ def test_reference_speed_rejects_bad_inputs(set_point, intention, match):
     ("changes", "match"),
     [
         ({"load_fraction_min": 0.8}, "reference_load_fraction_min must be <= reference_load"),
-        ({"droop": 0.0}, r"reference_droop must be within \[0.01, 0.5\] 1, got 0.0"),
+        ({"droop": 0.0}, r"reference_droop must be within \[0.01, 0.5\] \[1\], got 0.0"),
         ({"load_fraction_max": 1.5}, r"reference_load_fraction_max must be within \[0, 1\]"),
     ],
 )

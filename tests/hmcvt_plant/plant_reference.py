@@ -6,7 +6,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from hmcvt_plant import engine
-from hmcvt_plant.model import ModelConstants, breakaway_surplus, derivatives
+from hmcvt_plant.dynamics import ModelConstants, breakaway_surplus, derivatives
 
 __all__ = ["SCALE", "SEGMENT_S", "reference_solve_ivp", "staircase"]
 

@@ -106,8 +106,8 @@ def test_identified_params_default_to_eq9_and_are_fmu_parameters():
             r"identified_a3, got identified_a2 = 0.01341 s\^2, identified_a1 = 0.16653 s "
             r"\(product 0.00223\d* s\^3\), identified_a3 = 0.01 s\^3",
         ),
-        ({"a3": -0.00072}, r"identified_a3 .* within \(0, inf\) s3, got -0.00072"),
-        ({"a2": 0.0}, r"identified_a2 .* within \(0, inf\) s2, got 0.0"),
+        ({"a3": -0.00072}, r"identified_a3 must be within \(0, inf\) \[s3\], got -0.00072"),
+        ({"a2": 0.0}, r"identified_a2 must be within \(0, inf\) \[s2\], got 0.0"),
         ({"gain": float("nan")}, r"identified_gain .* got nan"),
     ],
 )

@@ -19,7 +19,7 @@ from hmcvt_plant import (
     PlantError,
     engine,
 )
-from hmcvt_plant.model import derivatives
+from hmcvt_plant.dynamics import derivatives
 
 
 def run_staircase(p, pedal, t_end_s, h_s, simulate):

@@ -33,7 +33,7 @@ def test_params_flat_round_trip(params):
     assert flat["engine_inertia"] == 1.6
     assert params_from_flat(flat) == params
     meta = field_metadata()
-    assert all(type(v) is (int if meta[k].get("integer") else float) for k, v in flat.items())
+    assert all(type(v) is meta[k]["kind"] for k, v in flat.items())
 
 
 def test_params_metadata_complete_and_fmi_units():
@@ -47,7 +47,7 @@ def test_params_metadata_complete_and_fmi_units():
 def test_params_from_flat_partial_and_unknown():
     p = params_from_flat({"vehicle_mass": 7000.0})
     assert p.vehicle.mass == 7000.0 and p.engine == default_params().engine
-    with pytest.raises(ParameterError, match="unknown plant parameter 'vehicle_masss'"):
+    with pytest.raises(ParameterError, match=r"plant parameters: unknown \['vehicle_masss'\]"):
         params_from_flat({"vehicle_masss": 1.0})
 
 
@@ -56,10 +56,10 @@ def test_params_from_flat_partial_and_unknown():
     [
         (
             lambda: EngineParams(inertia=-1.0),
-            r"engine_inertia .* within \(0, inf\) kg.m2, got -1.0",
+            r"engine_inertia must be within \(0, inf\) \[kg.m2\], got -1.0",
         ),
         (lambda: EngineParams(inertia=math.nan), r"engine_inertia .* got nan"),
-        (lambda: InitialParams(pedal=1.5), r"initial_pedal .* within \[0, 1\] 1, got 1.5"),
+        (lambda: InitialParams(pedal=1.5), r"initial_pedal must be within \[0, 1\] \[1\], got 1.5"),
         (lambda: HydraulicParams(pump_efficiency=0.0), r"hydraulic_pump_efficiency .* \(0, 1\]"),
         (lambda: HydraulicParams(volume=math.inf), r"hydraulic_volume .* got inf"),
         (lambda: EngineParams(inertia="big"), r"engine_inertia must be a real number"),
@@ -118,12 +118,16 @@ def test_engine_params_peak_band_may_be_one_speed():
 def test_engine_bench_mode_is_a_validated_integer_parameter(params):
     flat = params_to_flat(params)
     assert flat["engine_bench_mode"] == 0 and type(flat["engine_bench_mode"]) is int
-    assert field_metadata()["engine_bench_mode"]["integer"] is True
+    assert field_metadata()["engine_bench_mode"]["kind"] is int
     assert EngineParams(bench_mode=1.0).bench_mode == 1
     assert type(params_from_flat({"engine_bench_mode": 1}).engine.bench_mode) is int
-    with pytest.raises(ParameterError, match=r"engine_bench_mode .* whole number .* got 0\.5"):
+    with pytest.raises(
+        ParameterError, match=r"engine_bench_mode must be an integer \[1\], got 0\.5"
+    ):
         EngineParams(bench_mode=0.5)
-    with pytest.raises(ParameterError, match=r"engine_bench_mode .* within \[0, 1\] 1, got 2"):
+    with pytest.raises(
+        ParameterError, match=r"engine_bench_mode must be within \[0, 1\] \[1\], got 2"
+    ):
         EngineParams(bench_mode=2)
     with pytest.raises(ParameterError, match="engine_bench_mode must be a real number"):
         EngineParams(bench_mode=True)

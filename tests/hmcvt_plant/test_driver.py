@@ -79,16 +79,16 @@ def test_pedal_profile_steps_to_the_end_of_the_step():
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        ({"profile": 4}, r"profile must be within \[0, 3\]"),
-        ({"tipin_hold_time": -0.1}, r"tipin_hold_time must be within \[0, inf\]"),
+        ({"profile": 4}, r"profile must be one of 0 = step, .*, 3 = tip_in; got 4"),
+        ({"tipin_hold_time": -0.1}, r"tipin_hold_time must be within \[0, inf\)"),
         ({"tipin_release_opening": 0.8}, "tipin_release_opening must be below tipin_opening"),
         ({"step_opening": 1.2}, r"step_opening must be within \[0, 1\]"),
-        ({"ramp_rise_time": -1.0}, r"ramp_rise_time must be within \[0, inf\]"),
+        ({"ramp_rise_time": -1.0}, r"ramp_rise_time must be within \[0, inf\)"),
         ({"ramp_start_time": float("nan")}, "ramp_start_time"),
         ({"pwl_points": 9}, r"pwl_points must be within \[2, 8\]"),
         ({"pwl_time": (0.0, 2.0, 1.0, 3.0, 4.0, 5.0, 6.0, 7.0)}, "pwl_time_3 must be >"),
         ({"pwl_opening": (0.0,) * 3}, "pwl_opening must have 8 entries"),
-        ({"profile": 1.5}, "profile must be an integer"),
+        ({"profile": 1.5}, "profile must be one of .*; got 1.5"),
     ],
 )
 def test_pedal_params_reject_bad_values(changes, match):

@@ -1,0 +1,151 @@
+"""The physical model's equations: derived constants, dx/dt, breakaway, one RK4 step."""
+
+from dataclasses import dataclass
+
+from hmcvt_plant import driveline, engine, hydraulics
+from hmcvt_plant.params import PlantParams
+
+__all__ = ["STATE_NAMES", "ModelConstants", "breakaway_surplus", "derivatives", "rk4_step"]
+
+#: States of the physical model, in order.
+STATE_NAMES = ("engine_speed", "engine_torque", "sigma", "pressure_difference", "motor_speed")
+
+
+@dataclass(frozen=True)
+class ModelConstants:
+    """Derived constants of the physical model (SI), computed once from PlantParams."""
+
+    p: PlantParams
+    capacitance: float
+    leakage: float
+    inertia: float
+    resistance: float
+    speed_gain: float
+
+    @classmethod
+    def from_params(cls, p: PlantParams) -> "ModelConstants":
+        """Return the constants for a parameter set.
+
+        Parameters
+        ----------
+        p : PlantParams
+
+        Returns
+        -------
+        ModelConstants
+        """
+        return cls(
+            p=p,
+            capacitance=hydraulics.capacitance(p.hydraulic),
+            leakage=hydraulics.leakage_conductance(p.hydraulic),
+            inertia=driveline.motor_shaft_inertia(
+                p.hydraulic.motor_inertia, p.driveline, p.vehicle
+            ),
+            resistance=driveline.resistance_torque(p.driveline, p.vehicle),
+            speed_gain=driveline.vehicle_speed_per_motor_speed(p.driveline, p.vehicle),
+        )
+
+
+def derivatives(
+    t: float, x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int
+) -> tuple[float, float, float, float, float]:
+    """Return dx/dt of the physical model.
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the model is autonomous; kept for the (t, x, u, p) convention).
+    x : tuple of 5 float
+        (w_e [rad/s], T_e [N*m], sigma [1], dp [Pa], w_m [rad/s]), see STATE_NAMES.
+    u : tuple of 2 float
+        (pedal [1], sigma_cmd [1]).
+    c : ModelConstants
+    mode : int
+        0 = vehicle stuck (w_m held at 0), +1 / -1 = moving forward / backward.
+
+    Returns
+    -------
+    tuple of 5 float
+        (dw_e/dt, dT_e/dt, dsigma/dt, d(dp)/dt, dw_m/dt) in SI.
+    """
+    w_e, t_e, sig, dp, w_m = x
+    pedal, sig_cmd = u
+    p = c.p
+    e, h = p.engine, p.hydraulic
+    w_t = engine.target_speed(pedal, e)
+    t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
+    t_pump = hydraulics.pump_torque(sig, dp, h)
+    if e.bench_mode == 1:  # held by the bench, which supplies bench_engine_torque
+        dw_e = 0.0
+    else:
+        dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
+    dt_e = (t_dem - t_e) / e.torque_lag
+    dsig = (sig_cmd - sig) / h.actuator_time_constant
+    q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
+    ddp = hydraulics.relief_limited_rate(dp, q_net, h) / c.capacitance
+    if mode == 0:
+        dw_m = 0.0
+    else:
+        loss = hydraulics.motor_loss_torque(dp, w_m, mode, h)
+        dw_m = (h.motor_displacement * dp - loss - c.resistance * mode) / c.inertia
+    return dw_e, dt_e, dsig, ddp, dw_m
+
+
+def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
+    """Return the breakaway surplus torque at the motor shaft.
+
+    (1 - C_f) q_m |dp| - T_R; a stuck vehicle breaks away when it becomes positive.
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        State, see STATE_NAMES (only dp [Pa] is used).
+    c : ModelConstants
+
+    Returns
+    -------
+    float
+        Surplus [N*m].
+    """
+    h = c.p.hydraulic
+    return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
+
+
+def rk4_step(
+    x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, h_s: float
+) -> tuple[float, ...]:
+    """Return the state after one classical Runge-Kutta (RK4) step.
+
+    |dp| is projected onto the relief limit afterwards (the ideal relief valve).
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        State at the start, see STATE_NAMES (SI).
+    u : tuple of 2 float
+        (pedal [1], sigma_cmd [1]), held over the step.
+    c : ModelConstants
+    mode : {0, 1, -1}
+        Motion mode (stuck, forward, backward), fixed over the step.
+    h_s : float, > 0
+        Step [s].
+
+    Returns
+    -------
+    tuple of 5 float
+        State at the end (SI).
+    """
+    k1 = derivatives(0.0, x, u, c, mode)
+    x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
+    k2 = derivatives(0.0, x2, u, c, mode)
+    x3 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k2, strict=True))
+    k3 = derivatives(0.0, x3, u, c, mode)
+    x4 = tuple(xi + h_s * ki for xi, ki in zip(x, k3, strict=True))
+    k4 = derivatives(0.0, x4, u, c, mode)
+    out = [
+        xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
+        for xi, a, b, cc, d in zip(x, k1, k2, k3, k4, strict=True)
+    ]
+    lim = c.p.hydraulic.relief_pressure
+    out[3] = min(max(out[3], -lim), lim)
+    return tuple(out)
