@@ -9,7 +9,6 @@ references, checks, log messages and state.
 """
 
 import copy
-import dataclasses
 import json
 import math
 from abc import abstractmethod
@@ -17,7 +16,7 @@ from collections.abc import Mapping
 from typing import Any, ClassVar, NamedTuple
 from xml.etree.ElementTree import Element, SubElement
 
-from hmcvt_ports import UNITS, Port, Ports
+from hmcvt_ports import UNITS, Port, Ports, parameter_ports
 
 __all__ = ["STATE_FORMAT", "DefaultExperiment", "HmcvtModel", "unit_definitions"]
 
@@ -43,37 +42,6 @@ class DefaultExperiment(NamedTuple):
     step_size: float
 
 
-def _flat_ports(params: Any, flat: Mapping[str, Any], prefix: str = "") -> dict[str, Port]:
-    """Return a parameter Port per flat name of a frozen-dataclass tree.
-
-    Unit, description and range come from the field metadata, the start
-    value from `flat` (the library's ``params_to_flat``); a tuple field
-    ``name`` gives the flat names ``name_1``, ``name_2``, ...
-    """
-    ports: dict[str, Port] = {}
-    for field in dataclasses.fields(params):
-        value, name, meta = getattr(params, field.name), prefix + field.name, field.metadata
-        if dataclasses.is_dataclass(value):
-            ports.update(_flat_ports(value, flat, name + "_"))
-            continue
-        suffixes = [f"_{i}" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [""]
-        for suffix in suffixes:
-            item = flat[name + suffix]
-            kind = next(k for k in (bool, int, float) if isinstance(item, k))
-            ports[name + suffix] = Port(
-                name=name + suffix,
-                causality="parameter",
-                description=meta.get("description", name) + suffix.replace("_", " "),
-                unit=meta.get("unit", "1"),
-                kind=kind,
-                start=kind(item),
-                min=meta.get("min"),
-                max=meta.get("max"),
-                exclusive_min=bool(meta.get("exclusive_min", False)),
-            )
-    return ports
-
-
 def unit_definitions(units: set[str]) -> Element:
     """Return the ``UnitDefinitions`` element (FMI 2.0 and 3.0 share its form).
 
@@ -96,7 +64,7 @@ class HmcvtModel:
     """Register ports and parameters; guard every FMI entry point; FMU state.
 
     A subclass names the library's port declaration (`ports`, an
-    :class:`hmcvt_ports.Ports`), its `description` and `experiment`, and provides four
+    :class:`hmcvt_ports.Ports`), its `description` and `experiment`, and provides three
     hooks over one library simulation object (reset/step/outputs/get_state/set_state,
     see docs/conventions.md); the variables are registered from `ports`, the parameter
     dataclass and `extra_parameters`, in that order, so their value references are
@@ -105,9 +73,16 @@ class HmcvtModel:
     rejected and logged as an error, and `do_step` returns False (a discarded step)
     until every rejected variable has been set to an allowed value.
 
-    A shell calls :meth:`_init_core` after its FMI base class's ``__init__`` and
-    provides :meth:`_declare` and :meth:`_log_message`.
+    A shell calls :meth:`_init_core` after its FMI base class's ``__init__``, names its
+    FMI library's variable classes, causalities and variabilities (the three mappings
+    below; its base provides ``register_variable``) and provides :meth:`_log_message`.
     """
+
+    #: The shell's FMI variable class of each Python kind (float: Real or Float64, ...).
+    _variable_types: ClassVar[Mapping[type, Any]]
+    #: The shell's causality and variability enum members by FMI name.
+    _causalities: ClassVar[Mapping[str, Any]]
+    _variabilities: ClassVar[Mapping[str, Any]]
 
     #: The inputs and outputs, declared by the library object's class.
     ports: ClassVar[Ports] = Ports()
@@ -119,7 +94,7 @@ class HmcvtModel:
     experiment: ClassVar[DefaultExperiment]
 
     def _init_core(self) -> None:
-        """Register every variable (through the shell's `_declare`) and set the start values."""
+        """Register every variable (`_declare`) and set the start values."""
         self.start_time = 0.0
         self.time = 0.0  # the last communication point [s]
         self._start_known = False  # set by setup_experiment; else the first step fixes it
@@ -131,10 +106,7 @@ class HmcvtModel:
         self._sim: Any = None
         self._dirty = True
         defaults = self.default_params()
-        flat = self.flatten(defaults)
-        flat_ports = _flat_ports(defaults, flat)
-        if set(flat_ports) != set(flat):
-            raise TypeError(f"flat parameter names differ from the dataclass: {sorted(flat)}")
+        flat_ports = parameter_ports(defaults)
         for port in (*self.ports, *flat_ports.values(), *self.extra_parameters):
             self._ports[port.name] = port
             self._values[port.name] = port.kind() if port.start is None else port.kind(port.start)
@@ -148,9 +120,18 @@ class HmcvtModel:
         self.parameter_names = [*self._flat_names, *(p.name for p in self.extra_parameters)]
 
     # -- shell hooks -------------------------------------------------------------------------
-    @abstractmethod
     def _declare(self, port: Port) -> int:
-        """Register `port` with the FMI library; return its value reference."""
+        """Register `port` as a variable of the shell's FMI library; return its value reference."""
+        variable = self._variable_types[port.kind](
+            port.name,
+            causality=self._causalities[port.causality],
+            variability=self._variabilities[port.variability],
+            description=f"{port.description} [{port.unit}]",
+            getter=lambda n=port.name: self._value(n),
+            setter=lambda v, n=port.name: self._set(n, v),
+        )
+        self.register_variable(variable)
+        return variable.value_reference
 
     @abstractmethod
     def _log_message(self, message: str, error: bool = True) -> None:
@@ -160,10 +141,6 @@ class HmcvtModel:
     @abstractmethod
     def default_params(self) -> Any:
         """Return the library's default parameter dataclass."""
-
-    @abstractmethod
-    def flatten(self, params: Any) -> dict[str, Any]:
-        """Return the flat FMU parameter values of `params`."""
 
     @abstractmethod
     def unflatten(self, flat: Mapping[str, Any]) -> Any:

@@ -1,7 +1,7 @@
 """FMI 2.0 shell (pythonfmu 0.7.0) over the version-neutral adapter core."""
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu.default_experiment import DefaultExperiment
@@ -10,13 +10,8 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real
 
 from fmus._core import HmcvtModel, unit_definitions
-from hmcvt_ports import Port
 
 __all__ = ["Fmi2Shell"]
-
-_KINDS = {float: Real, int: Integer, bool: Boolean}
-_CAUSALITY = {c.name: c for c in Fmi2Causality}
-_VARIABILITY = {v.name: v for v in Fmi2Variability}
 
 
 class Fmi2Shell(HmcvtModel, Fmi2Slave):
@@ -28,22 +23,14 @@ class Fmi2Shell(HmcvtModel, Fmi2Slave):
     ``fmi2DoStep`` returns ``fmi2Discard`` (docs/fmus.md, "Bad input").
     """
 
+    _variable_types: ClassVar[dict[type, type]] = {float: Real, int: Integer, bool: Boolean}
+    _causalities: ClassVar[dict[str, Any]] = {c.name: c for c in Fmi2Causality}
+    _variabilities: ClassVar[dict[str, Any]] = {v.name: v for v in Fmi2Variability}
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(*self.experiment)
         self._init_core()
-
-    def _declare(self, port: Port) -> int:
-        variable = _KINDS[port.kind](
-            port.name,
-            causality=_CAUSALITY[port.causality],
-            variability=_VARIABILITY[port.variability],
-            description=f"{port.description} [{port.unit}]",
-            getter=lambda n=port.name: self._value(n),
-            setter=lambda v, n=port.name: self._set(n, v),
-        )
-        self.register_variable(variable)
-        return variable.value_reference
 
     def _log_message(self, message: str, error: bool = True) -> None:
         # the C++ wrapper passes the message to the FMI logger as a printf format

@@ -1,7 +1,7 @@
 """FMI 3.0 shell (pythonfmu3 0.3.4) over the version-neutral adapter core."""
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu3 import Fmi3Slave
@@ -11,13 +11,9 @@ from pythonfmu3.fmi3slave import Fmi3StepResult
 from pythonfmu3.variables import Boolean, Float64, Int32
 
 from fmus._core import HmcvtModel, unit_definitions
-from hmcvt_ports import Port
 
 __all__ = ["Fmi3Shell"]
 
-_KINDS = {float: Float64, int: Int32, bool: Boolean}
-_CAUSALITY = {c.name: c for c in Fmi3Causality}
-_VARIABILITY = {v.name: v for v in Fmi3Variability}
 _OK = Fmi3StepResult(status=Fmi3Status.ok)
 _DISCARD = Fmi3StepResult(status=Fmi3Status.discard)
 
@@ -33,6 +29,10 @@ class Fmi3Shell(HmcvtModel, Fmi3Slave):
     fixes it (outputs read before it assume a start at 0 s; docs/fmus.md).
     """
 
+    _variable_types: ClassVar[dict[type, type]] = {float: Float64, int: Int32, bool: Boolean}
+    _causalities: ClassVar[dict[str, Any]] = {c.name: c for c in Fmi3Causality}
+    _variabilities: ClassVar[dict[str, Any]] = {v.name: v for v in Fmi3Variability}
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.description = type(self).description  # Fmi3SlaveBase.__init__ sets None
@@ -47,18 +47,6 @@ class Fmi3Shell(HmcvtModel, Fmi3Slave):
         )
         self.register_variable(time)
         self._time_vr = time.value_reference
-
-    def _declare(self, port: Port) -> int:
-        variable = _KINDS[port.kind](
-            port.name,
-            causality=_CAUSALITY[port.causality],
-            variability=_VARIABILITY[port.variability],
-            description=f"{port.description} [{port.unit}]",
-            getter=lambda n=port.name: self._value(n),
-            setter=lambda v, n=port.name: self._set(n, v),
-        )
-        self.register_variable(variable)
-        return variable.value_reference
 
     def _log_message(self, message: str, error: bool = True) -> None:
         # FMI 3 log messages are plain text

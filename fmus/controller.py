@@ -9,7 +9,6 @@ from fuzzy_ctrl import (
     StartController,
     default_controller_params,
     params_from_flat,
-    params_to_flat,
 )
 
 __all__ = ["FuzzyStartController"]
@@ -25,10 +24,6 @@ class FuzzyStartController(HmcvtModel):
     def default_params(self) -> ControllerParams:
         """Return the default controller parameters."""
         return default_controller_params()
-
-    def flatten(self, params: ControllerParams) -> dict[str, Any]:
-        """Return the flat FMU parameters ``<group>_<field>``."""
-        return params_to_flat(params)
 
     def unflatten(self, flat: Mapping[str, Any]) -> ControllerParams:
         """Return validated ControllerParams."""

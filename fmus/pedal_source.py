@@ -9,7 +9,6 @@ from hmcvt_plant.driver import (
     PedalProfile,
     default_pedal_params,
     pedal_params_from_flat,
-    pedal_params_to_flat,
 )
 
 __all__ = ["PedalSource"]
@@ -25,10 +24,6 @@ class PedalSource(HmcvtModel):
     def default_params(self) -> PedalParams:
         """Return the default ramp profile."""
         return default_pedal_params()
-
-    def flatten(self, params: PedalParams) -> dict[str, Any]:
-        """Return the flat FMU parameters."""
-        return pedal_params_to_flat(params)
 
     def unflatten(self, flat: Mapping[str, Any]) -> PedalParams:
         """Return validated PedalParams."""

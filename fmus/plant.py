@@ -4,7 +4,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from fmus._core import DefaultExperiment, HmcvtModel
-from hmcvt_plant import MODELS, Plant, PlantParams, default_params, params_from_flat, params_to_flat
+from hmcvt_plant import MODELS, Plant, PlantParams, default_params, params_from_flat
 from hmcvt_plant.model import MODEL_PARAMETER
 
 __all__ = ["HmcvtPlant"]
@@ -21,10 +21,6 @@ class HmcvtPlant(HmcvtModel):
     def default_params(self) -> PlantParams:
         """Return the calibrated plant parameters."""
         return default_params()
-
-    def flatten(self, params: PlantParams) -> dict[str, Any]:
-        """Return the flat FMU parameters ``<group>_<field>``."""
-        return params_to_flat(params)
 
     def unflatten(self, flat: Mapping[str, Any]) -> PlantParams:
         """Return validated PlantParams."""
