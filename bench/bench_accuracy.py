@@ -197,7 +197,7 @@ ramp (0 -> 1 over {RISE_S:g} s from t = 0) is connected to `plant.sigma_cmd`; th
 pedal held at {PEDAL} (it starts at that pedal's no-load engine speed); {T_END_S:g} s, at
 communication steps h. Reference: `scipy.integrate.solve_ivp` (DOP853, rtol 1e-10, atol
 1e-12 of each state's scale, the breakaway as an event) of the plant's own ODE
-(`hmcvt_plant.model.derivatives`) with the same ramp as a continuous input
+(`hmcvt_plant.dynamics.derivatives`) with the same ramp as a continuous input
 (`tests/hmcvt_plant/plant_reference.py`). Error = largest difference over the run at the
 communication points, relative to the signal's range in the reference. Order = slope of
 log(error) against log(h) from the row above. Wall: medians of {rounds} interleaved rounds
