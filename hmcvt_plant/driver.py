@@ -1,7 +1,7 @@
 """Accelerator pedal profiles of the driver: step, ramp, table, tip-in."""
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 

@@ -120,9 +120,12 @@ def _metric_keys() -> set[str]:
     from cosim.metrics import StartMetrics
 
     nan = float("nan")
-    fields = {
-        f.name: nan for f in dataclasses.fields(StartMetrics) if f.default is dataclasses.MISSING
-    }
+    required = (
+        f
+        for f in dataclasses.fields(StartMetrics)
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+    fields = {f.name: nan for f in required}
     return set(StartMetrics(**fields).display())
 
 
