@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import tomllib
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,10 +129,11 @@ def _clean_env(venv: Path, home: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="session")
-def installs(project_wheel, wheelhouse, tmp_path_factory) -> dict[str, Install]:
+def installs(project_wheel, wheelhouse, tmp_path_factory) -> Iterator[dict[str, Install]]:
     """The wheel installed twice, side by side: plain, and with the user extras.
 
-    Both share a fresh user home (cache, config), so the FMUs are built at most once.
+    Both share a fresh user home (cache, config), so the FMUs are built at most once. The
+    venvs (about 1 GB) are removed at the end of the session.
     """
     base = tmp_path_factory.mktemp("installed")
     assert not base.is_relative_to(ROOT), f"the installs must be outside {ROOT}"
@@ -145,7 +147,9 @@ def installs(project_wheel, wheelhouse, tmp_path_factory) -> dict[str, Install]:
     for job in jobs:
         job.result()
     env = {name: _clean_env(venv, base / "home") for name, venv in venvs.items()}
-    return {name: Install(name, venvs[name], base / f"work-{name}", env[name]) for name in venvs}
+    yield {name: Install(name, venvs[name], base / f"work-{name}", env[name]) for name in venvs}
+    for venv in venvs.values():
+        shutil.rmtree(venv, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
@@ -207,8 +211,8 @@ def test_every_module_of_the_installed_packages_imports(
         reports[install.name] = report["modules"]
     broken = {m: e["error"] for m, e in reports["extras"].items() if e}
     assert broken == {}, f"modules that fail to import with the extras installed: {broken}"
-    # without the extras a module may only miss a package that is not ours (the extras
-    # bring it: the module imports with them)
+    # without the extras a module may only miss a package that is not ours; as it imports
+    # with the extras, they bring that package
     allowed = {
         m
         for m, e in reports["plain"].items()
