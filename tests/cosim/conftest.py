@@ -1,4 +1,4 @@
-"""Fixtures for the cosim tests: toy FMUs with analytic results, eq. 9 step tests."""
+"""Fixtures for the cosim tests: toy FMUs, the FMI 2.0 study, eq. 9 step tests."""
 
 import numpy as np
 import pytest
@@ -23,6 +23,14 @@ def dask_cluster():
 def toys(tmp_path_factory):
     """Toy FMUs built once per session: {model identifier: path}."""
     return build_toys(tmp_path_factory.mktemp("toy_fmus"))
+
+
+@pytest.fixture(scope="session")
+def fmi2_study(built_fmus):
+    """The paper's study (``cosim.study.run_study``) on the FMI 2.0 FMUs, once per session."""
+    from cosim.study import run_study
+
+    return run_study(built_fmus)
 
 
 # ------------------------------------------------ step tests simulated from paper eq. 9

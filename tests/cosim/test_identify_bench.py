@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from printed import assert_printed_in
 
 from cosim.cli import main
 from cosim.errors import ConfigurationError
@@ -182,7 +183,7 @@ def test_identify_engine_free_is_better_damped_than_engine_held(held, free):
 def test_readme_shows_the_identify_output(held, free, which):
     report = held[0] if which == "held" else free
     report = {**report, "files": None}
-    assert report_text(report) in README.read_text(), report_text(report)
+    assert_printed_in(report_text(report), README.read_text(), README.name)
 
 
 @pytest.mark.integration

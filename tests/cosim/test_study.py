@@ -16,7 +16,8 @@ from types import ModuleType
 
 import numpy as np
 import pytest
-from study_reference import REFERENCE, checksums
+from printed import assert_printed_in
+from study_reference import REFERENCE, RTOL, column_differences, differences
 
 from cosim.cli import main
 from cosim.errors import ConfigurationError
@@ -56,20 +57,16 @@ def study(fmu_dir, tmp_path_factory):
     return out, json.loads((out / "metrics.json").read_text()), printed.getvalue()
 
 
-def test_study_time_series_are_bit_identical_to_the_reference(fmu_dir):
-    reference = json.loads(REFERENCE.read_text())
-    got = checksums(run_study(_fmus(fmu_dir)))
-    assert set(got) == set(reference)
-    for pedal, columns in reference.items():
-        assert set(columns) <= set(got[pedal])  # the study records every output
-        changed = [name for name, digest in columns.items() if got[pedal][name] != digest]
-        assert not changed, f"pedal {pedal}: {changed} differ from {REFERENCE.name}"
+def test_study_time_series_match_the_reference(fmi2_study):
+    """Within RTOL (1e-12) of tests/cosim/data/study_reference.npz, on any CPU."""
+    off = differences(fmi2_study)
+    assert not off, f"off {REFERENCE.name} (rtol {RTOL:g}):\n" + "\n".join(off)
 
 
 def test_study_table_in_readme_is_what_simulate_prints(study):
     table = study[2].split("\n(")[0].strip("\n")
     assert table.count("\n") == 4  # two header lines, three pedals
-    assert table in (ROOT / "README.md").read_text()
+    assert_printed_in(table, (ROOT / "README.md").read_text(), "README.md")
 
 
 def test_study_reproduces_paper_within_15_percent(study):
@@ -268,7 +265,7 @@ def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
     (run,) = run_study(_fmus(fmu_dir), [CLOSED_LOOP_PEDAL])
     ours = run.recording[closed_loop_reference_columns()].astype(reference.dtype)
     assert validate_result(ours, reference) == 0
-    np.testing.assert_array_equal(ours["plant.engine_speed"], reference["plant.engine_speed"])
+    assert column_differences(ours, reference, "HmcvtStart_out.csv") == []  # rtol 1e-12
 
 
 def _doc_table_rows(path: Path, heading: str) -> list[list[str]]:
@@ -316,12 +313,13 @@ def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp
         y = ours["plant.output_speed"]
         gap = 100.0 * np.max(np.abs(theirs["plant.output_speed"] - y)) / np.max(np.abs(y))
         assert gap < 3.0
-        assert doc == [
+        computed = [
             f"{round(100 * pedal)} %",
             f"{start:.3f} / {row['start_time_s']:.3f}",
             f"{drop:.3f} / {row['engine_speed_drop_rpm']:.3f}",
             f"{gap:.1f}",
         ]
+        assert_printed_in(" | ".join(computed), " | ".join(doc), "docs/cosim.md")
 
 
 @pytest.mark.slow

@@ -1,7 +1,8 @@
 """The study on the FMI 3.0 variants, and on a system that mixes FMI 2.0 and 3.0 FMUs.
 
 The FMI 3.0 FMUs run the same adapters over the same libraries, so the master's recording
-must be bit-identical to the FMI 2.0 study (``tests/cosim/data/study_checksums.json``).
+must be bit-identical to the FMI 2.0 study run in the same session on the same machine (the
+``fmi2_study`` fixture; ``tests/cosim/test_study.py`` compares that with the stored reference).
 """
 
 import json
@@ -10,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from study_reference import REFERENCE, checksums
 
 from cosim.cli import main
 from cosim.errors import ConfigurationError
@@ -35,27 +35,30 @@ def _folder(built: dict[str, Path]) -> Path:
     return folders.pop()
 
 
-def _mismatches(got: dict, pedal: str) -> list[str]:
-    reference = json.loads(REFERENCE.read_text())[pedal]
-    return [name for name, digest in reference.items() if got[pedal][name] != digest]
+def _unequal(a: np.ndarray, b: np.ndarray) -> list[str]:
+    """Names of the columns of recording `a` not bit-identical to those of `b`."""
+    assert a.dtype == b.dtype
+    return [name for name in a.dtype.names if not np.array_equal(a[name], b[name])]
 
 
-def test_study_on_fmi3_fmus_is_bit_identical_to_fmi2(built_fmus3):
-    got = checksums(run_study(find_fmus(_folder(built_fmus3), fmi=3)))
-    assert {pedal: _mismatches(got, pedal) for pedal in got} == {pedal: [] for pedal in got}
+def test_study_on_fmi3_fmus_is_bit_identical_to_fmi2(built_fmus3, fmi2_study):
+    three = run_study(find_fmus(_folder(built_fmus3), fmi=3))
+    pairs = zip(three, fmi2_study, strict=True)
+    unequal = {r.pedal: _unequal(r.recording, two.recording) for r, two in pairs}
+    assert unequal == {r.pedal: [] for r in fmi2_study}
 
 
-def test_mixed_fmi2_and_fmi3_system_is_bit_identical(built_fmus, built_fmus3):
+def test_mixed_fmi2_and_fmi3_system_is_bit_identical(built_fmus, built_fmus3, fmi2_study):
     mixed = {**built_fmus, "HmcvtPlant": built_fmus3["HmcvtPlant"]}  # only the plant FMI 3
-    assert _mismatches(checksums([run_start(mixed, 0.5)]), "0.5") == []
+    (two,) = [r for r in fmi2_study if r.pedal == 0.5]
+    assert _unequal(run_start(mixed, 0.5).recording, two.recording) == []
 
 
 def test_fmi3_jacobi_equals_fmi2_jacobi(built_fmus, built_fmus3):
     settings = StudySettings(stop_time_s=5.0, algorithm="jacobi")
     two = run_start(built_fmus, 0.75, settings).recording
     three = run_start(built_fmus3, 0.75, settings).recording
-    assert two.dtype == three.dtype
-    assert all(np.array_equal(two[n], three[n]) for n in two.dtype.names)
+    assert _unequal(two, three) == []
 
 
 def test_cli_simulate_fmi3_prints_what_fmi2_prints(built_fmus, built_fmus3, tmp_path, capsys):
@@ -91,8 +94,7 @@ def test_ssp_of_fmi3_fmus_round_trips_through_our_master(built_fmus3, tmp_path):
         assert b'fmiVersion="3.0"' in fmu.read("modelDescription.xml")
     expected = simulate(scenario_system(built_fmus3, 0.5, settings))
     got = simulate_ssp(path)
-    assert got.dtype == expected.dtype
-    assert all(np.array_equal(got[n], expected[n]) for n in got.dtype.names)
+    assert _unequal(got, expected) == []
 
 
 def test_libcosim_refuses_an_ssp_of_fmi3_fmus(built_fmus3, tmp_path):

@@ -2,6 +2,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from printed import assert_printed_in
 
 from fuzzy_ctrl import (
     ControllerError,
@@ -123,4 +124,4 @@ def test_surface_grid(rate):
 
 @pytest.mark.parametrize("doc", [DOC, ROOT / "README.md"], ids=lambda p: p.name)
 def test_query_table_in_docs_is_generated_text(doc):
-    assert table_text() in doc.read_text()
+    assert_printed_in(table_text(), doc.read_text(), doc.name)

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.signal
+from printed import assert_printed_in
 
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 from hmcvt_plant.linear import (
@@ -55,7 +56,7 @@ def test_default_params_reproduce_eq9(params):
 def test_eq9_comparison_table_in_docs_is_generated(params, doc):
     table = eq9_comparison_table(params)
     assert "| DC gain [1] |" in table
-    assert table in doc.read_text()
+    assert_printed_in(table, doc.read_text(), doc.name)
 
 
 def test_analytic_g1_has_stiffness_term_the_paper_misses(params):
