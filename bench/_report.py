@@ -1,13 +1,24 @@
 """What a benchmark module gets (Context) and returns (Section); Markdown helpers."""
 
 import importlib.util
+import os
+import platform
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["ROOT", "Aim", "Context", "Section", "repository_module", "table"]
+__all__ = [
+    "MEASURED_ON",
+    "ROOT",
+    "Aim",
+    "Context",
+    "Section",
+    "cpu_model",
+    "repository_module",
+    "table",
+]
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository (bench/ is one level down)."""
@@ -68,16 +79,37 @@ class Section:
     figures : dict of str to float
         Key figures by name (the ratios), for the summary and for the caller.
     aims : tuple of Aim
+    machine : str
+        Where and when it was measured, e.g. ``"AMD EPYC, 2 cores, 2026-12-19"``; the
+        runner sets it (:func:`cpu_model`).
     """
 
     title: str
     body: str
     figures: dict[str, float] = field(default_factory=dict)
     aims: tuple[Aim, ...] = ()
+    machine: str = ""
 
     def markdown(self) -> str:
-        """Return the section as Markdown: ``## title``, then the body."""
-        return f"## {self.title}\n\n{self.body.strip()}\n"
+        """Return the section as Markdown: ``## title``, the machine line, the body."""
+        return f"## {self.title}\n\n{MEASURED_ON}{self.machine}.\n\n{self.body.strip()}\n"
+
+
+MEASURED_ON = "Measured on: "
+"""How the line naming a section's machine starts."""
+
+
+def cpu_model() -> str:
+    """Return the CPU's model name and the number of cores, e.g. ``"AMD EPYC, 2 cores"``."""
+    name = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{name}, {os.cpu_count()} cores"
 
 
 def table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:

@@ -6,21 +6,24 @@ Usage::
 
 ``python3 tasks.py bench`` builds the FMUs into a temporary folder and runs this. Without
 ``--fmu-dir`` the FMUs come from :func:`cosim.study.find_fmus` (``./fmus``, else the user
-cache). With ``--only`` the named benchmarks run and their sections are printed;
-BENCHMARKS.md is rewritten only by a run of all of them.
+cache). A run of all benchmarks rewrites BENCHMARKS.md; with ``--only`` the named ones run
+and replace their sections and their rows of the summary, and the header lists them.
 
 A benchmark is a module ``bench/<name>.py`` listed in :data:`BENCHMARKS` that defines
 ``TITLE`` (its heading in BENCHMARKS.md) and ``run(ctx: _report.Context) -> _report.Section``
 (its Markdown, its key figures and its aims). Every figure is a ratio of contenders timed
-side by side in this one run (:func:`_timing.interleave`).
+side by side in one run (:func:`_timing.interleave`); every section names the CPU (model
+and cores) and the date of its run, and an aim is met or missed as measured in that run.
 """
 
 import argparse
 import compileall
+import dataclasses
 import datetime
 import importlib
 import os
 import platform
+import re
 import shutil
 import sys
 import tempfile
@@ -29,10 +32,20 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import ModuleType
 
-from _report import ROOT, Context, Section, table
+from _report import MEASURED_ON, ROOT, Aim, Context, Section, cpu_model, table
 from _timing import BenchError
 
-__all__ = ["BENCHMARKS", "DISTRIBUTIONS", "SUMMARY_HEADINGS", "main", "modules", "render"]
+__all__ = [
+    "BENCHMARKS",
+    "DISTRIBUTIONS",
+    "RERUN",
+    "SUMMARY_HEADINGS",
+    "main",
+    "modules",
+    "read",
+    "render",
+    "splice",
+]
 
 BENCHMARKS = (
     "bench_peers",
@@ -60,22 +73,15 @@ DISTRIBUTIONS = (
 SUMMARY_HEADINGS = ("Aims (issue 12)", "Key figures")
 """The headings of BENCHMARKS.md before the benchmarks' sections."""
 
+RERUN = "- rerun alone since, on the machine each names (`--only`): "
+"""How the header line listing the sections rerun after the full run starts."""
+
 OUT = ROOT / "BENCHMARKS.md"
 
 
 def modules(names: tuple[str, ...] = BENCHMARKS) -> list[ModuleType]:
     """Import the benchmark modules (cheap: their heavy imports are inside ``run``)."""
     return [importlib.import_module(name) for name in names]
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _version(name: str) -> str:
@@ -89,10 +95,15 @@ def machine() -> str:
     """Return the Markdown lines naming the machine, the versions and the date."""
     versions = ", ".join(f"{name} {_version(name)}" for name in DISTRIBUTIONS)
     return (
-        f"- machine: {_cpu_model()}, {os.cpu_count()} cores, {platform.platform()}\n"
+        f"- machine: {cpu_model()}, {platform.platform()}\n"
         f"- Python {platform.python_version()}; {versions}\n"
         f"- date: {datetime.date.today().isoformat()}"
     )
+
+
+def measured_on() -> str:
+    """Return what a section's machine line says: CPU model, cores, date."""
+    return f"{cpu_model()}, {datetime.date.today().isoformat()}"
 
 
 def load_average() -> str:
@@ -103,49 +114,110 @@ def load_average() -> str:
         return "n/a"
 
 
-def render(sections: list[Section], header: str, took_s: float, load: str = "") -> str:
+def render(sections: list[Section], header: str) -> str:
     """Return BENCHMARKS.md: header, summary of aims and key figures, sections.
 
     Parameters
     ----------
     sections : list of Section
+        Each with its ``machine``.
     header : str
-        Markdown lines naming the machine (:func:`machine`).
-    took_s : float
-        Wall time of the whole run [s].
-    load : str
-        The machine's load before and after the run (:func:`load_average`).
+        Markdown lines naming the machine of the run, versions, date, duration and load
+        (:func:`machine`), and the sections rerun alone (:data:`RERUN`).
     """
     aims = [
-        [a.text, a.measured, "met" if a.met else "**missed**"] for s in sections for a in s.aims
+        [_short(s.title), a.text, a.measured, "met" if a.met else "**missed**", s.machine]
+        for s in sections
+        for a in s.aims
     ]
     figures = [
-        [s.title.split(" (")[0], k, f"{v:.3g}"] for s in sections for k, v in s.figures.items()
+        [_short(s.title), k, f"{v:.3g}", s.machine] for s in sections for k, v in s.figures.items()
     ]
     return f"""# Benchmarks
 
 Written by `python3 tasks.py bench` (`bench/run_all.py`); do not edit by hand. Every figure
-is a ratio of contenders measured side by side in this one run: they take turns round by
-round (each round starting with the next contender), so the noise of this shared machine
-hits all of them alike; each section says whether it reports medians or best-of-N, and
-where given, the spread (slowest / fastest round - 1) shows how much the rounds varied. Read
-the ratios, not the last digit. The project's packages are byte-compiled first, as an
-installation would be (`compile_project`). A benchmark is a module `bench/<name>.py` with
-`TITLE` and `run(ctx) -> Section`, listed in `BENCHMARKS` of `bench/run_all.py`; pytest never
-collects `bench/`, and a test checks that the sections below are those of that registry.
+is a ratio of contenders measured side by side in one run, on the machine its section names
+(CPU model, cores, date: a ratio measured on one CPU may differ on another). They take turns
+round by round (each round starting with the next contender), so the noise of this shared
+machine hits all of them alike; each section says whether it reports medians or best-of-N,
+and where given, the spread (slowest / fastest round - 1) shows how much the rounds varied.
+Read the ratios, not the last digit. An aim is met or missed as measured in that run. The
+project's packages are byte-compiled first, as an installation would be
+(`compile_project`). A benchmark is a module `bench/<name>.py` with `TITLE` and `run(ctx) ->
+Section`, listed in `BENCHMARKS` of `bench/run_all.py`; pytest never collects `bench/`, and
+a test checks that the sections below are those of that registry.
 
 {header}
-- whole run: {took_s:.0f} s; {load}
 
 ## {SUMMARY_HEADINGS[0]}
 
-{table(["aim", "measured", "this run"], aims)}
+{table(["benchmark", "aim", "measured", "result", "measured on"], aims)}
 
 ## {SUMMARY_HEADINGS[1]}
 
-{table(["benchmark", "figure", "value"], figures)}
+{table(["benchmark", "figure", "value", "measured on"], figures)}
 
 """ + "\n".join(s.markdown() for s in sections)
+
+
+def _short(title: str) -> str:
+    """Return a section's title without its module, as the summary names it."""
+    return title.split(" (")[0]
+
+
+def _rows(text: str, heading: str) -> list[list[str]]:
+    """Return the cells of the body rows of the table under ``## heading``."""
+    part = text.split(f"\n## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    lines = [line for line in part.splitlines() if line.startswith("| ")]
+    return [[cell.strip() for cell in line.strip("|").split(" | ")] for line in lines[1:]]
+
+
+def read(text: str) -> tuple[str, list[Section]]:
+    """Return the header and the sections of a BENCHMARKS.md that :func:`render` wrote.
+
+    Raises
+    ------
+    SystemExit
+        When a section does not name its machine (a file of an older format).
+    """
+    header = "\n".join(
+        line
+        for line in text.split(f"\n## {SUMMARY_HEADINGS[0]}\n")[0].splitlines()
+        if line.startswith("- ")
+    )
+    aims, figures = {}, {}
+    for name, aim, measured, result, _ in _rows(text, SUMMARY_HEADINGS[0]):
+        aims.setdefault(name, []).append(Aim(aim, measured, result == "met"))
+    for name, figure, value, _ in _rows(text, SUMMARY_HEADINGS[1]):
+        figures.setdefault(name, {})[figure] = float(value)
+    sections = []
+    for part in re.split(r"^## ", text, flags=re.MULTILINE)[3:]:
+        title, rest = part.split("\n\n", 1)
+        line, body = rest.split("\n\n", 1)
+        if not line.startswith(MEASURED_ON):
+            raise SystemExit(f"run_all.py: error: {title!r} names no machine: run all benchmarks")
+        short, machine = _short(title), line[len(MEASURED_ON) : -1]
+        found = figures.get(short, {}), tuple(aims.get(short, ()))
+        sections.append(Section(title, body.strip(), *found, machine))
+    return header, sections
+
+
+def splice(text: str, sections: list[Section]) -> str:
+    """Return BENCHMARKS.md `text` with `sections` in place of their old ones.
+
+    The sections keep the order of :data:`BENCHMARKS`, and the header's :data:`RERUN` line
+    lists every section replaced since the full run.
+    """
+    header, old = read(text)
+    new = {s.title: s for s in sections}
+    merged = {s.title: s for s in old} | new
+    order = [m.TITLE for m in modules()]
+    lines = header.splitlines()
+    again = {_short(t) for t in new}
+    again.update(*(line[len(RERUN) :].split("; ") for line in lines if line.startswith(RERUN)))
+    lines = [line for line in lines if not line.startswith(RERUN)]
+    lines.append(RERUN + "; ".join(_short(t) for t in order if _short(t) in again))
+    return render([merged[t] for t in order if t in merged], "\n".join(lines))
 
 
 PACKAGES = ("cosim", "fmus", "fuzzy_ctrl", "hmcvt_plant", "hmcvt_ports")
@@ -195,16 +267,20 @@ def main(argv: list[str] | None = None) -> int:
             shutil.rmtree(work, ignore_errors=True)
         if section.title != module.TITLE:
             raise SystemExit(f"{module.__name__}: section title {section.title!r} is not TITLE")
+        section = dataclasses.replace(section, machine=measured_on())
         sections.append(section)
         print(section.markdown(), flush=True)
     took = time.perf_counter() - began
     load = f"load average (1 min, {os.cpu_count()} cores) {load_before} before, "
     load += f"{load_average()} after"
     if args.only is None:
-        OUT.write_text(render(sections, header, took, load), encoding="utf-8")
-        print(f"wrote {OUT.relative_to(ROOT)} ({took:.0f} s)")
+        text = render(sections, f"{header}\n- whole run: {took:.0f} s; {load}")
+    else:
+        text = splice(OUT.read_text(encoding="utf-8"), sections)
+    OUT.write_text(text, encoding="utf-8")
+    print(f"wrote {OUT.relative_to(ROOT)} ({took:.0f} s)")
     for aim in (a for s in sections for a in s.aims):
-        print(f"aim {'met' if aim.met else 'MISSED'}: {aim.text}: {aim.measured}")
+        print(f"aim {'met' if aim.met else 'MISSED'} on {cpu_model()}: {aim.text}: {aim.measured}")
     return 0
 
 
