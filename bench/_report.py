@@ -10,6 +10,7 @@ from pathlib import Path
 from types import ModuleType
 
 __all__ = [
+    "LOAD",
     "MEASURED_ON",
     "ROOT",
     "Aim",
@@ -82,6 +83,9 @@ class Section:
     machine : str
         Where and when it was measured, e.g. ``"AMD EPYC, 2 cores, 2026-12-19"``; the
         runner sets it (:func:`cpu_model`).
+    load : str
+        The machine's 1-minute load average before and after, e.g. ``"0.2 before, 2.1
+        after"``; the runner sets it.
     """
 
     title: str
@@ -89,14 +93,18 @@ class Section:
     figures: dict[str, float] = field(default_factory=dict)
     aims: tuple[Aim, ...] = ()
     machine: str = ""
+    load: str = ""
 
     def markdown(self) -> str:
         """Return the section as Markdown: ``## title``, the machine line, the body."""
-        return f"## {self.title}\n\n{MEASURED_ON}{self.machine}.\n\n{self.body.strip()}\n"
+        load = f"{LOAD}{self.load}" if self.load else ""
+        return f"## {self.title}\n\n{MEASURED_ON}{self.machine}{load}.\n\n{self.body.strip()}\n"
 
 
 MEASURED_ON = "Measured on: "
 """How the line naming a section's machine starts."""
+LOAD = "; load average (1 min) "
+"""What precedes the load in that line."""
 
 
 def cpu_model() -> str:

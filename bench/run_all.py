@@ -32,7 +32,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import ModuleType
 
-from _report import MEASURED_ON, ROOT, Aim, Context, Section, cpu_model, table
+from _report import LOAD, MEASURED_ON, ROOT, Aim, Context, Section, cpu_model, table
 from _timing import BenchError
 
 __all__ = [
@@ -196,9 +196,9 @@ def read(text: str) -> tuple[str, list[Section]]:
         line, body = rest.split("\n\n", 1)
         if not line.startswith(MEASURED_ON):
             raise SystemExit(f"run_all.py: error: {title!r} names no machine: run all benchmarks")
-        short, machine = _short(title), line[len(MEASURED_ON) : -1]
+        short, (machine, _, load) = _short(title), line[len(MEASURED_ON) : -1].partition(LOAD)
         found = figures.get(short, {}), tuple(aims.get(short, ()))
-        sections.append(Section(title, body.strip(), *found, machine))
+        sections.append(Section(title, body.strip(), *found, machine, load))
     return header, sections
 
 
@@ -257,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     for module in modules(tuple(args.only or BENCHMARKS)):
         work = Path(tempfile.mkdtemp(prefix=f"hmcvt_{module.__name__}_"))
         try:
-            t0 = time.perf_counter()
+            t0, before = time.perf_counter(), load_average()
             section = module.run(Context(fmu_dir, work, args.rounds))
             print(f"{module.__name__}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
         except BenchError as err:  # a contender failed or computed something else
@@ -267,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
             shutil.rmtree(work, ignore_errors=True)
         if section.title != module.TITLE:
             raise SystemExit(f"{module.__name__}: section title {section.title!r} is not TITLE")
-        section = dataclasses.replace(section, machine=measured_on())
+        load = f"{before} before, {load_average()} after"
+        section = dataclasses.replace(section, machine=measured_on(), load=load)
         sections.append(section)
         print(section.markdown(), flush=True)
     took = time.perf_counter() - began

@@ -627,9 +627,8 @@ def run_study(
     script or a notebook can call this without an ``if __name__ == "__main__":`` guard.
     With ``workers`` > 1 they are spread over that many spawned worker processes; that
     script then needs the guard. It pays off only when the runs outweigh the start-up
-    of a worker (about 1 s). Measured on 2 CPUs (``bench/bench_master.py``): the paper's
-    three 30 s runs take 2.1 s in process and 1.8 s on two workers, twelve runs 8.2 s
-    and 4.4 s.
+    of a worker: BENCHMARKS.md, "Starts in process and on workers", gives the walls of 3
+    and 12 runs both ways and the CPU they were measured on (``bench/bench_master.py``).
 
     Parameters
     ----------

@@ -47,7 +47,9 @@ def _sections():
     from _report import Aim, Section
 
     return [
-        Section("A (`bench/a.py`)", "body a", {"x / y": 0.5}, (Aim("x < y", "0.50", True),), "P1"),
+        Section(
+            "A (`bench/a.py`)", "body a", {"x / y": 0.5}, (Aim("x < y", "0.50", True),), "P1", "L"
+        ),
         Section("B (`bench/b.py`)", "body b", {}, (Aim("x < z", "1.20", False),), "P2"),
     ]
 
@@ -64,7 +66,7 @@ def test_bench_render_shows_every_aim_and_figure_with_its_machine(runner):
         and "| B | x < z | 1.20 | **missed** | P2 |" in text
     )
     assert "| A | x / y | 0.5 | P1 |" in text
-    assert "## A (`bench/a.py`)\n\nMeasured on: P1.\n\nbody a\n" in text
+    assert "## A (`bench/a.py`)\n\nMeasured on: P1; load average (1 min) L.\n\nbody a\n" in text
     assert runner.read(text) == ("- machine: test", _sections())
 
 
@@ -81,7 +83,10 @@ def test_bench_only_replaces_its_sections_and_summary_rows(runner, monkeypatch):
         "| A | x / y | 0.7 | P3 |" in spliced
         and "| B | x < z | 1.20 | **missed** | P2 |" in spliced
     )
-    assert "## A\n\nMeasured on: P3.\n\nbody a2\n\n## B\n\nMeasured on: P2." in spliced
+    assert (
+        "## A\n\nMeasured on: P3; load average (1 min) L.\n\nbody a2\n\n## B\n\nMeasured on: P2."
+        in spliced
+    )
     rerun = spliced.split("\n\n## ")[0].splitlines()[-2:]
     assert rerun == ["- machine: P1", f"{runner.RERUN}A"]
     twice = runner.splice(spliced, [dataclasses.replace(old[1], machine="P4")])
@@ -104,7 +109,7 @@ def test_bench_interleave_takes_turns_starting_with_the_next_contender(runner):
 
 
 def test_readme_speed_paragraph_quotes_the_recorded_run_and_its_cpu(runner):
-    """The README's figures are those of BENCHMARKS.md (rerun the bench, then update both).
+    """The README's figures are those of BENCHMARKS.md's Key figures (rerun, update both).
 
     They come from one machine, which the paragraph names (CPU model and cores), and the
     aim it calls missed is missed in that run.
@@ -115,7 +120,7 @@ def test_readme_speed_paragraph_quotes_the_recorded_run_and_its_cpu(runner):
     readme = " ".join(_text("README.md").split())
     speed = readme[readme.index("**Speed**") :].split("**", 3)[2]
 
-    def quoted(name: str, template: str = "{:.2f}") -> str:
+    def quoted(name: str, template: str = "{:.3g}") -> str:  # as the Key figures print it
         return template.format(figures[name])
 
     for where in ("whole process", "in process"):
