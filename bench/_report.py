@@ -1,13 +1,26 @@
 """What a benchmark module gets (Context) and returns (Section); Markdown helpers."""
 
 import importlib.util
+import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["ROOT", "Aim", "Context", "Section", "repository_module", "table"]
+from cosim import provenance
+
+__all__ = [
+    "LOAD",
+    "MEASURED_ON",
+    "ROOT",
+    "Aim",
+    "Context",
+    "Section",
+    "cpu_model",
+    "repository_module",
+    "table",
+]
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository (bench/ is one level down)."""
@@ -68,16 +81,36 @@ class Section:
     figures : dict of str to float
         Key figures by name (the ratios), for the summary and for the caller.
     aims : tuple of Aim
+    machine : str
+        Where and when it was measured, e.g. ``"AMD EPYC, 2 cores, 2026-12-19"``; the
+        runner sets it (:func:`cpu_model`).
+    load : str
+        The machine's 1-minute load average before and after, e.g. ``"0.2 before, 2.1
+        after"``; the runner sets it.
     """
 
     title: str
     body: str
     figures: dict[str, float] = field(default_factory=dict)
     aims: tuple[Aim, ...] = ()
+    machine: str = ""
+    load: str = ""
 
     def markdown(self) -> str:
-        """Return the section as Markdown: ``## title``, then the body."""
-        return f"## {self.title}\n\n{self.body.strip()}\n"
+        """Return the section as Markdown: ``## title``, the machine line, the body."""
+        load = f"{LOAD}{self.load}" if self.load else ""
+        return f"## {self.title}\n\n{MEASURED_ON}{self.machine}{load}.\n\n{self.body.strip()}\n"
+
+
+MEASURED_ON = "Measured on: "
+"""How the line naming a section's machine starts."""
+LOAD = "; load average (1 min) "
+"""What precedes the load in that line."""
+
+
+def cpu_model() -> str:
+    """Return the CPU's model name and the number of cores, e.g. ``"AMD EPYC, 2 cores"``."""
+    return f"{provenance.cpu_model()}, {os.cpu_count()} cores"
 
 
 def table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
