@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import atexit
 import functools
-import hashlib
+import os
 import shutil
 import sys
 import tempfile
@@ -21,7 +21,7 @@ from ctypes import Array, byref
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmpy import calloc, fmi3, free, read_model_description
+from fmpy import calloc, fmi3, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -39,12 +39,10 @@ from fmpy.model_description import ModelDescription
 
 from cosim.archive import safe_extract
 from cosim.errors import ConfigurationError, CosimStepError
+from cosim.fmu_check import check_fmu, file_digest
 from cosim.system import TICKS_PER_SECOND
 
-__all__ = ["FMI_VERSIONS", "FmuInstance", "Variable", "base_type", "extracted"]
-
-FMI_VERSIONS = ("2.0", "3.0")
-"""The FMI versions (``fmiVersion``) of the co-simulation FMUs the master runs."""
+__all__ = ["FmuInstance", "Variable", "base_type", "extracted"]
 
 _LOG_LINES = 50
 _ERROR = 3
@@ -76,10 +74,7 @@ def extracted(fmu_path: Path) -> Path:
     ConfigurationError
         If the file cannot be read; what ``safe_extract`` raises for a bad archive.
     """
-    try:
-        digest = hashlib.sha256(Path(fmu_path).read_bytes()).hexdigest()
-    except OSError as err:
-        raise ConfigurationError([f"cannot read the FMU {fmu_path}: {err.strerror}"]) from err
+    digest = file_digest(fmu_path)
     with _EXTRACTING:
         folder = _EXTRACTED.get(digest)
         if folder is None or not folder.is_dir():
@@ -211,29 +206,18 @@ class FmuInstance:
         Raises
         ------
         ConfigurationError
-            If the file is not such an FMU.
+            If the file is not such an FMU or its library is not safe to load here
+            (:func:`cosim.fmu_check.check_fmu`).
         """
-        try:
-            md = read_model_description(str(path))
-        except Exception as err:  # fmpy raises ValidationError, zipfile.BadZipFile, KeyError...
-            raise ConfigurationError(
-                [f"component {name!r}: {path} is not a valid FMI 2.0 or 3.0 FMU: {err}"]
-            ) from err
-        if md.fmiVersion not in FMI_VERSIONS or md.coSimulation is None:
-            kind = "with" if md.coSimulation is not None else "without"
-            raise ConfigurationError(
-                [
-                    f"component {name!r}: {path} must be an FMI 2.0 or 3.0 co-simulation "
-                    f"FMU, got FMI {md.fmiVersion} {kind} CoSimulation"
-                ]
-            )
-        return cls(name, md, path)
+        return cls(name, check_fmu(path, name), path)
 
     def load(self, time_s: float) -> None:
         """Instantiate the FMU from its extraction (:func:`extracted`), logging on.
 
         Raises
         ------
+        ConfigurationError
+            If the shared library does not load (e.g. a library it needs is missing).
         CosimStepError
             If the instantiation fails, with the FMU's log.
         """
@@ -257,13 +241,13 @@ class FmuInstance:
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             self._callbacks = callbacks  # keep the ctypes callbacks alive
-            slave = FMU2Slave(guid=self.md.guid, **common)
+            slave = self._slave(FMU2Slave, guid=self.md.guid, **common)
             instantiate, function = (
                 lambda: slave.instantiate(callbacks=callbacks, loggingOn=True),
                 "fmi2",
             )
         else:
-            slave = FMU3Slave(guid=self.md.instantiationToken, **common)
+            slave = self._slave(FMU3Slave, guid=self.md.instantiationToken, **common)
 
             def instantiate() -> None:  # fmpy keeps its ctypes callback alive
                 slave.instantiate(
@@ -281,6 +265,19 @@ class FmuInstance:
                 self.name, time_s, _ERROR, [*self.log, str(err)], f"{function}Instantiate"
             ) from err
         self.slave = slave
+
+    def _slave(self, kind: type, **options: object) -> FMU2Slave | FMU3Slave:
+        """Return fmpy's slave of this FMU: its shared library loaded."""
+        folder = os.getcwd()
+        try:
+            return kind(**options)
+        except Exception as err:  # fmpy raises a bare Exception when the library does not load
+            text = " ".join(str(err).split())
+            raise ConfigurationError(
+                [f"component {self.name!r}: {self.fmu_path}: its library does not load: {text}"]
+            ) from err
+        finally:
+            os.chdir(folder)  # fmpy enters the library's folder and stays there on a failure
 
     def enter_initialization(self, start_s: float) -> None:
         """Give the FMU the start time and enter initialization mode.

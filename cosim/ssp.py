@@ -16,6 +16,7 @@ import numpy as np
 
 from cosim.archive import MAX_UNPACKED_BYTES, safe_extract
 from cosim.errors import ConfigurationError, SspError
+from cosim.fmu_check import check_fmu
 from cosim.instance import base_type
 from cosim.results import replace_atomically
 from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, System, to_ticks
@@ -228,15 +229,27 @@ def read_ssp(
     Returns
     -------
     System
+
+    Raises
+    ------
+    SspError
+        For a bad archive or SystemStructure.ssd, or an FMU in it that is not safe to load
+        (:func:`cosim.fmu_check.check_fmu`), naming the archive and the member.
     """
     folder = safe_extract(path, dest, max_bytes=max_bytes)
     ssd = folder / "SystemStructure.ssd"
     if not ssd.is_file():
         raise SspError(f"{path} has no SystemStructure.ssd at its top level")
     try:
-        return read_ssd(ssd)
+        system = read_ssd(ssd)
     except SspError as err:  # name the archive, not the temporary extraction
         raise SspError(str(err).replace(str(ssd), f"{path}: SystemStructure.ssd")) from err
+    for comp in system.components:
+        try:
+            check_fmu(comp.fmu, comp.name)
+        except ConfigurationError as err:
+            raise SspError(str(err).replace(f"{folder}{os.sep}", f"{path}: ")) from err
+    return system
 
 
 def read_ssd(path: str | os.PathLike) -> System:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cosim.errors import ConfigurationError, CosimError
+from cosim.fmu_check import check_fmus
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
 from cosim.results import ResultsFolder, column_units, replace_atomically
@@ -392,7 +393,8 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
     Raises
     ------
     ConfigurationError
-        Naming every missing file and how to build it, or an FMU of another FMI version.
+        Naming every missing file and how to build it, an FMU of another FMI version, or
+        one that is not safe to load (:func:`cosim.fmu_check.check_fmus`).
     """
     if fmu_dir is None:
         wanted = 2 if fmi is None else fmi
@@ -401,7 +403,7 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
         if not present or {_fmi_version(p) for p in present} != {wanted}:
             from fmus.cache import cached_fmus
 
-            return cached_fmus(fmi=wanted)
+            return check_fmus(cached_fmus(fmi=wanted))
         fmu_dir = Path("fmus")
         fmi = wanted
     fmu_dir = Path(fmu_dir)
@@ -423,7 +425,7 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
             raise ConfigurationError(
                 [*other, f"build FMI {fmi}.0 FMUs with `hmcvt build-fmus{option} --out DIR`"]
             )
-    return found
+    return check_fmus(found)
 
 
 def _fmi_version(fmu: Path) -> int | None:
