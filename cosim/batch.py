@@ -28,6 +28,7 @@ __all__ = [
     "Scenario",
     "check_runs",
     "failed_row",
+    "failure_lines",
     "read_table",
     "require_extra",
     "run_scenarios",
@@ -218,6 +219,9 @@ class RunStats:
         Wall time of the execution, cluster start included [s].
     workers : int
         Workers of the cluster when the runs started.
+    errors : tuple of (str, int)
+        Each distinct error of the failed rows with the number of rows that have it,
+        the most frequent first.
     """
 
     scenarios: int
@@ -226,6 +230,7 @@ class RunStats:
     failed: int
     wall_s: float
     workers: int
+    errors: tuple[tuple[str, int], ...] = ()
 
 
 def run_scenarios(
@@ -342,13 +347,15 @@ def run_scenarios(
             if Path(out).suffix == ".parquet":
                 write_parquet(journal_file, Path(out))
     table = _table(rows, columns)
+    errors = table.loc[table["error"] != "", "error"].value_counts(sort=True)
     stats = RunStats(
         scenarios=len(scenarios),
         ran=ran,
         resumed=len(skip),
-        failed=int((table["error"] != "").sum()),
+        failed=int(errors.sum()),
         wall_s=time.perf_counter() - begin,
         workers=size,
+        errors=tuple((str(e), int(n)) for e, n in errors.items()),
     )
     return table, stats
 
@@ -445,6 +452,22 @@ def read_table(path: str | Path) -> pd.DataFrame:
 
     columns, rows = read_journal(path)
     return _table(rows, columns)
+
+
+_DISTINCT_ERRORS = 5
+
+
+def failure_lines(stats: RunStats) -> list[str]:
+    """Return one line per distinct error of the failed runs, with how many had it."""
+    lines = [
+        f"{n} scenario{'s' if n > 1 else ''} failed: {error}"
+        for error, n in stats.errors[:_DISTINCT_ERRORS]
+    ]
+    more = stats.errors[_DISTINCT_ERRORS:]
+    if more:
+        runs = sum(n for _, n in more)
+        lines.append(f"{runs} more failed with {len(more)} other errors (see the error column)")
+    return lines
 
 
 def run_summary(stats: RunStats, out: str | Path | None) -> str:

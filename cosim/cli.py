@@ -6,9 +6,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from cosim.errors import SweepInterrupted
+from cosim.errors import RunError, SweepInterrupted
 
-__all__ = ["main"]
+__all__ = ["BAD_INPUT", "DONE", "INTERRUPTED", "RUN_FAILED", "main"]
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -696,6 +696,11 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         default=Path("results/sweep.csv"),
         help="result file, .csv or .parquet (default: results/sweep.csv)",
     )
+    parser.add_argument(
+        "--allow-failures",
+        action="store_true",
+        help="exit with status 0 even if scenarios failed (their rows hold the error)",
+    )
     _add_execution(parser)
     parser.set_defaults(handler=_sweep)
 
@@ -714,19 +719,20 @@ def _sweep(args: argparse.Namespace) -> int:
         stop_time_s=args.stop_time,
         step_size_s=args.step,
     )
-    print(
-        sweep_report(
-            spec,
-            out=args.out,
-            fmu_dir=args.fmu_dir,
-            resume=args.resume,
-            overwrite=args.overwrite,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=_progress_bar(args),
-        )
+    summary, failures = sweep_report(
+        spec,
+        out=args.out,
+        fmu_dir=args.fmu_dir,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=_progress_bar(args),
     )
-    return 0
+    for line in failures:
+        print(f"hmcvt sweep: {line}", file=sys.stderr)
+    print(summary)
+    return RUN_FAILED if failures and not args.allow_failures else DONE
 
 
 _SUBCOMMANDS.append(_add_sweep)
@@ -805,25 +811,55 @@ def _sensitivity(args: argparse.Namespace) -> int:
     print(text)
     for note in notes:
         print(f"hmcvt sensitivity: {note}", file=sys.stderr)
-    return 1 if notes else 0
+    return RUN_FAILED if notes else DONE
 
 
 _SUBCOMMANDS.append(_add_sensitivity)
 
 
+DONE, RUN_FAILED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
+"""The exit statuses of every command (the README's table)."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``hmcvt`` command line; return the exit status."""
-    parser = _build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return args.handler(args)
-    except OSError as err:
+    """Run the ``hmcvt`` command line; return the exit status.
+
+    0 done; 1 a run failed (an FMU error, a failed sweep scenario); 2 bad input or usage,
+    one line; 130 interrupted (Ctrl-C at any moment, one line).
+    """
+    from cosim.interrupt import watching
+
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    command = " ".join(["hmcvt", *words[:1]])  # for a Ctrl-C while the parser is built
+    with watching() as ctrl_c:
+        try:
+            args = _build_parser().parse_args(argv)
+            command = f"hmcvt {args.command}"
+            status = args.handler(args)
+        except SweepInterrupted as stop:
+            print(f"{command}: {stop}", file=sys.stderr)
+            return INTERRUPTED
+        except (KeyboardInterrupt, Exception) as err:
+            if not (ctrl_c.pressed or isinstance(err, KeyboardInterrupt)):
+                return _failure(command, err)
+            print(f"{command}: interrupted", file=sys.stderr)
+            return INTERRUPTED
+    if ctrl_c.pressed:  # the KeyboardInterrupt was lost in a callback from C
+        print(f"{command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    return status
+
+
+def _failure(command: str, err: Exception) -> int:
+    """Report a failed command in one line; return its status (re-raise an unexpected error)."""
+    if isinstance(err, RunError):
+        print(f"{command}: error: {err}", file=sys.stderr)
+        return RUN_FAILED
+    if isinstance(err, OSError):
         where = f"{err.filename}: " if err.filename else ""
-        print(f"hmcvt {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
-        return 2
-    except (UsageError, ValueError) as err:
-        print(f"hmcvt {args.command}: error: {err}", file=sys.stderr)
-        return 2
-    except SweepInterrupted as stop:
-        print(f"hmcvt {args.command}: {stop}", file=sys.stderr)
-        return 130
+        print(f"{command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return BAD_INPUT
+    if isinstance(err, UsageError | ValueError):
+        print(f"{command}: error: {err}", file=sys.stderr)
+        return BAD_INPUT
+    raise err

@@ -6,7 +6,6 @@ import hashlib
 import logging
 import os
 import shutil
-import signal
 import sys
 import threading
 import uuid
@@ -19,6 +18,7 @@ from distributed import WorkerPlugin
 
 from cosim.batch import Scenario, failed_row, scenario_row
 from cosim.errors import ConfigurationError, CosimError
+from cosim.interrupt import held
 from cosim.pool import InstancePool
 from cosim.study import StudySettings
 
@@ -167,43 +167,37 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
     """Return a new local cluster of worker processes for scenarios.
 
     One thread per worker (the FMUs run Python: one scenario per process at a time),
-    :data:`WORKER_CONFIG`, the dashboard on a free port, and workers that ignore the
-    terminal's Ctrl-C (this process handles it).
+    :data:`WORKER_CONFIG`, the dashboard on a free port, and workers that never get the
+    terminal's Ctrl-C (this process handles it). Ctrl-C during the start-up is held
+    (:func:`cosim.interrupt.held`, which the workers inherit as a blocked SIGINT) and
+    raised once the cluster is up, after closing it.
 
     Parameters
     ----------
     workers : int or None
         Worker processes; None: one per CPU (:func:`worker_count`).
     """
+    from multiprocessing import resource_tracker
+
     import dask
     from distributed import LocalCluster
 
-    with _children_ignore_ctrl_c(), dask.config.set(WORKER_CONFIG):
-        return LocalCluster(
-            n_workers=worker_count(workers),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # a free port: other clusters may hold 8787
-            silence_logs=logging.ERROR,
-        )
-
-
-@contextmanager
-def _children_ignore_ctrl_c() -> Iterator[None]:
-    """Start processes that ignore SIGINT: Ctrl-C stops this process, which ends them.
-
-    A terminal sends Ctrl-C to every process of the foreground group; the local workers
-    would each print a traceback. An ignored signal stays ignored in a child process
-    (and Python and asyncio install no handler of their own then).
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    resource_tracker.ensure_running()  # started later, it would unblock SIGINT in its thread
+    cluster = None
     try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+        with held(), dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(
+                n_workers=worker_count(workers),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",  # a free port: other clusters may hold 8787
+                silence_logs=logging.ERROR,
+            )
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
+    return cluster
 
 
 def _row(future: Future, scenario: Scenario, settings: StudySettings) -> dict[str, Any]:

@@ -1,9 +1,9 @@
 """Fuzzy vs ramp vs PI over drawbar pull, vehicle mass and pedal: the comparison of issue 9.
 
 Every case is a full co-simulation of the three FMUs (:func:`cosim.study.run_start`), with
-the strategy and the plant's drawbar pull and mass set as FMU parameters. A stall (the plant
-FMU refuses the step) is recorded, not raised. ``hmcvt compare`` runs it and writes the rows,
-the summary table and the figure.
+the strategy and the plant's drawbar pull and mass set as FMU parameters. A stall is an
+outcome of a run (:func:`cosim.study.run_to_stall`), recorded with the metrics up to it.
+``hmcvt compare`` runs it and writes the rows, the summary table and the figure.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cosim.errors import CosimStepError
 from cosim.study import (
     PAPER_PEDALS,
     StudySettings,
@@ -74,8 +73,8 @@ def compare_strategies(
     -------
     list of dict
         ``strategy``, ``drawbar_factor``, ``mass_factor``, the keys of
-        :meth:`cosim.metrics.StartMetrics.display` (None after a stall), ``stalled`` and
-        ``stall_time_s`` (None without a stall).
+        :meth:`cosim.metrics.StartMetrics.display` (with ``stalled`` and ``stall_time_s``;
+        after a stall the metrics are those up to it).
     """
     from hmcvt_plant import default_params
 
@@ -99,14 +98,7 @@ def compare_strategies(
     for k, case in enumerate(cases, 1):
         name, drawbar, mass, pedal = case
         row = {"strategy": name, "drawbar_factor": drawbar, "mass_factor": mass}
-        try:
-            result = run_start(fmus, pedal, settings, overrides=overrides[case])
-        except CosimStepError as err:
-            if not any("engine stalled" in line for line in err.log):
-                raise
-            row |= {"pedal": pedal, "stalled": True, "stall_time_s": err.time_s}
-        else:
-            row |= result.metrics.display() | {"stalled": False, "stall_time_s": None}
+        row |= run_start(fmus, pedal, settings, overrides=overrides[case]).metrics.display()
         rows.append(row)
         if progress is not None:
             state = "stall" if row["stalled"] else "ok"
@@ -135,9 +127,10 @@ def _worst(values: Sequence[float | None]) -> float:
 def comparison_summary(rows: Sequence[dict]) -> str:
     """Return the summary table: per strategy stalls, completions, worst drop and time.
 
-    Columns: runs; stalls; completed starts (c0 released); worst engine speed drop over all
-    runs and over completed starts [r/min]; the drop at +10 % drawbar relative to the
-    nominal drop, per pedal [1]; the worst completed start time [s]; the peak jerk [m/s^3].
+    Columns: runs; stalls; completed starts (c0 released); worst engine speed drop over the
+    runs without a stall and over completed starts [r/min]; the drop at +10 % drawbar
+    relative to the nominal drop, per pedal [1]; the worst completed start time [s]; the
+    peak jerk of the runs without a stall [m/s^3].
     """
     pedals = sorted({r["pedal"] for r in rows})
     head = ["strategy", "runs", "stalls", "done", "worst drop", "worst drop done"]
@@ -146,7 +139,8 @@ def comparison_summary(rows: Sequence[dict]) -> str:
     lines = [head, units]
     for name in dict.fromkeys(r["strategy"] for r in rows):
         mine = [r for r in rows if r["strategy"] == name]
-        done = [r for r in mine if not r["stalled"] and r["start_complete"]]
+        ran = [r for r in mine if not r["stalled"]]
+        done = [r for r in ran if r["start_complete"]]
         ratios = []
         for p in pedals:
             nominal = _nominal(rows, name, p)
@@ -166,11 +160,11 @@ def comparison_summary(rows: Sequence[dict]) -> str:
                 str(len(mine)),
                 str(sum(r["stalled"] for r in mine)),
                 str(len(done)),
-                f"{_worst([r.get('engine_speed_drop_rpm') for r in mine]):.1f}",
+                f"{_worst([r['engine_speed_drop_rpm'] for r in ran]):.1f}",
                 f"{_worst([r['engine_speed_drop_rpm'] for r in done]):.1f}",
                 *ratios,
                 f"{_worst([r['start_time_s'] for r in done]):.2f}",
-                f"{_worst([r.get('max_jerk_mps3') for r in mine]):.2f}",
+                f"{_worst([r['max_jerk_mps3'] for r in ran]):.2f}",
             ]
         )
     widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
@@ -271,4 +265,5 @@ def comparison_report(
     folder.write_json("compare.json", rows)
     if plots:
         folder.save_figure("compare.png", comparison_figure(rows))
+    folder.commit()
     return json.dumps(rows, indent=2) if as_json else comparison_summary(rows)

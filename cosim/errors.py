@@ -10,6 +10,7 @@ __all__ = [
     "CosimStepError",
     "IdentificationError",
     "MissingExtraError",
+    "RunError",
     "SspError",
     "StepDataError",
     "SweepInterrupted",
@@ -78,7 +79,11 @@ class UnsafeArchiveError(ArchiveError):
     """An archive member would escape the extraction folder, or the archive is too large."""
 
 
-class CosimStepError(CosimError, RuntimeError):
+class RunError(CosimError, RuntimeError):
+    """A co-simulation failed while running (not its input): ``hmcvt`` exits with status 1."""
+
+
+class CosimStepError(RunError):
     """An FMU call failed during the run.
 
     Parameters
@@ -93,11 +98,18 @@ class CosimStepError(CosimError, RuntimeError):
         The FMU's log messages for this instance, oldest first.
     function : str
         The FMI function that failed, e.g. ``fmi2DoStep``.
+
+    Attributes
+    ----------
+    recording : numpy.ndarray or None
+        Set by the master when a step failed: the rows recorded up to the last complete
+        macro step (``time`` first); None otherwise. Not sent across processes.
     """
 
     def __init__(
         self, instance: str, time_s: float, status: int, log: list[str], function: str = ""
     ) -> None:
+        self.recording = None
         self.instance = instance
         self.time_s = time_s
         self.status = status

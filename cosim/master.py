@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from cosim.errors import AlgebraicLoopError, ConfigurationError
+from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
 from cosim.instance import FmuInstance, Variable
 from cosim.recorder import Recorder
 from cosim.schedule import find_algebraic_loop, output_dependencies, step_order
@@ -304,7 +304,8 @@ class Master:
         Raises
         ------
         CosimStepError
-            If an FMU call fails; it names the component, the time and the FMU's log.
+            If an FMU call fails; it names the component, the time and the FMU's log, and
+            a failure while stepping carries the rows recorded until then (``recording``).
         """
         if not self._owned:
             raise ConfigurationError(["this master runs instances it was given: use run_loaded"])
@@ -370,22 +371,26 @@ class Master:
         plan = self._plan(incoming)
         delayed = self._delayed(plan, outputs)
         observe(start)
-        for k in range((stop - start) // macro):
-            t = start + k * macro
-            for step in plan:
-                if k % step.every:
-                    continue
-                if step.inputs is not None:
-                    outputs.transfer(step.inputs, t)
-                inst, h = step.instance, step.step_ticks
-                for j in range(step.substeps):
-                    tj = t + j * h
-                    inst.call(tj, step.step, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND)
-                outputs.refresh(step.name, t + h * step.substeps)
-            for transfer, both in delayed:
-                if (k + 1) % both == 0:
-                    outputs.transfer(transfer, t + macro)
-            observe(t + macro)
+        try:
+            for k in range((stop - start) // macro):
+                t = start + k * macro
+                for step in plan:
+                    if k % step.every:
+                        continue
+                    if step.inputs is not None:
+                        outputs.transfer(step.inputs, t)
+                    inst, h = step.instance, step.step_ticks
+                    for j in range(step.substeps):
+                        tj = t + j * h
+                        inst.call(tj, step.step, tj / TICKS_PER_SECOND, h / TICKS_PER_SECOND)
+                    outputs.refresh(step.name, t + h * step.substeps)
+                for transfer, both in delayed:
+                    if (k + 1) % both == 0:
+                        outputs.transfer(transfer, t + macro)
+                observe(t + macro)
+        except CosimStepError as err:
+            err.recording = recorder.result()  # up to the last complete macro step
+            raise
         for inst in insts:
             inst.call(stop, inst.slave.terminate)
         return recorder.result()

@@ -257,6 +257,9 @@ class StartMetrics:
         for the fuzzy strategy.
     strategy : str
         The controller's strategy (``fuzzy``, ``ramp``, ``pi``), "" if not known.
+    stall_time_s : float
+        From the pedal step until the engine stalled and the run ended [s] (nan: no
+        stall); the other metrics are then those of the recording up to the stall.
     """
 
     pedal: float
@@ -274,6 +277,7 @@ class StartMetrics:
     deviation_max: float = math.nan
     rules_fired: tuple[int, ...] = ()
     strategy: str = ""
+    stall_time_s: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         """Return the fields as a plain dict (SI units)."""
@@ -284,21 +288,28 @@ class StartMetrics:
         """Whether the start completed within the recording (a finite start time)."""
         return math.isfinite(self.start_time_s)
 
+    @property
+    def stalled(self) -> bool:
+        """Whether the engine stalled, ending the run (a finite stall time)."""
+        return math.isfinite(self.stall_time_s)
+
     def display(self) -> dict[str, float | bool | None]:
         """Return the metrics in display units; the one conversion for tables and JSON.
 
         Keys: ``pedal`` [1], ``strategy``, ``start_complete``, ``start_time_s``,
-        ``engine_speed_drop_rpm``, ``max_jerk_mps3``, ``engine_speed_before_rpm``,
-        ``min_engine_speed_rpm``, ``min_engine_speed_time_s``, ``engine_speed_recovery_rpm``,
-        ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
-        ``deviation_min``, ``deviation_max``, ``rules_fired`` (a list); a value that is not
-        defined (nan, e.g. the start time of an incomplete start) is None.
+        ``stalled``, ``stall_time_s``, ``engine_speed_drop_rpm``, ``max_jerk_mps3``,
+        ``engine_speed_before_rpm``, ``min_engine_speed_rpm``, ``min_engine_speed_time_s``,
+        ``engine_speed_recovery_rpm``, ``max_pressure_difference_mpa``, ``sigma_full_time_s``,
+        ``hm0_end_time_s``, ``deviation_min``, ``deviation_max``, ``rules_fired`` (a list); a
+        value that is not defined (nan, e.g. the start time of an incomplete start) is None.
         """
         row = {
             "pedal": self.pedal,
             "strategy": self.strategy,
             "start_complete": self.start_complete,
             "start_time_s": self.start_time_s,
+            "stalled": self.stalled,
+            "stall_time_s": self.stall_time_s,
             "engine_speed_drop_rpm": rad_s_to_rpm(self.engine_speed_drop_rad_s),
             "max_jerk_mps3": self.max_jerk_mps3,
             "engine_speed_before_rpm": rad_s_to_rpm(self.engine_speed_before_rad_s),
@@ -321,6 +332,8 @@ class StartMetrics:
             if d["start_complete"]
             else "start not complete within the run"
         )
+        if self.stalled:
+            start = f"engine stalled at {self.stall_time_s:.2f} s (metrics up to the stall)"
         return (
             f"pedal {100 * self.pedal:g} %: {start}; engine speed drop "
             f"{d['engine_speed_drop_rpm']:.1f} r/min ({d['engine_speed_before_rpm']:.0f} -> "
@@ -330,7 +343,11 @@ class StartMetrics:
 
 
 def start_metrics(
-    recording: np.ndarray, pedal: float, pedal_step_time_s: float, strategy: str = ""
+    recording: np.ndarray,
+    pedal: float,
+    pedal_step_time_s: float,
+    strategy: str = "",
+    stall_time_s: float = math.nan,
 ) -> StartMetrics:
     """Compute :class:`StartMetrics` from a study recording.
 
@@ -350,6 +367,8 @@ def start_metrics(
         Instant of the pedal step [s].
     strategy : str
         The controller's strategy, reported as is.
+    stall_time_s : float
+        The instant the engine stalled, ending ``recording`` there [s]; nan: no stall.
 
     Returns
     -------
@@ -390,4 +409,5 @@ def start_metrics(
         deviation_max=float(np.max(deviation)) if deviation.size else math.nan,
         rules_fired=tuple(int(k) for k in fired),
         strategy=strategy,
+        stall_time_s=stall_time_s - pedal_step_time_s,
     )

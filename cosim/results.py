@@ -1,9 +1,9 @@
 """The files a run writes into its results folder: atomic, with units, replacing the last run's.
 
-Every file is written to a temporary name in the folder and renamed into place, so a
-reader never sees a half-written file. The folder's ``manifest.json`` lists what the last
-run wrote; the next run into the same folder first removes exactly those files (nothing
-else), so the results of two runs are never mixed. Each CSV (FMPy's convention, see
+A run's files are written into a staging folder beside them and renamed into place as a set
+once all exist, so a reader never sees a half-written file nor a mix of two runs, also after
+Ctrl-C. The folder's ``manifest.json`` lists what the last run wrote; the next run replaces
+exactly those files (nothing else). Each CSV (FMPy's convention, see
 :func:`cosim.recorder.write_csv`) gets a sidecar ``<stem>.units.json`` naming every
 column's unit, display unit (with its factor) and meaning, from the FMUs' modelDescriptions.
 """
@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigurationError
+from cosim.interrupt import held
 from cosim.recorder import write_csv
 
 __all__ = ["MANIFEST", "ResultsFolder", "column_units", "replace_atomically", "report_archive"]
@@ -93,13 +96,20 @@ def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
 
 
 class ResultsFolder:
-    """A results folder for one run: prepared once, files written atomically, a manifest.
+    """A results folder for one run: its files staged beside, then replacing the last run's.
+
+    Each file is written into a hidden staging folder inside the results folder. Once the
+    run has written all of them, :meth:`commit` removes the files the previous run listed in
+    the folder's manifest, renames the new ones into place and writes the manifest, with
+    Ctrl-C held meanwhile (:func:`cosim.interrupt.held`): the folder holds all of the
+    previous run's files or all of this one's, never a mix. Files of other commands in the
+    folder are never touched. A run that ends without a commit (an error, Ctrl-C) leaves the
+    folder as it was; its staging folder is removed when the object is collected, or at exit.
 
     Parameters
     ----------
     path : path
-        The folder; created with its parents. Files the previous run listed in its
-        manifest are removed first.
+        The folder; created with its parents.
 
     Raises
     ------
@@ -112,30 +122,53 @@ class ResultsFolder:
         if self.path.exists() and not self.path.is_dir():
             raise ConfigurationError([f"results folder {self.path} exists and is not a folder"])
         self.path.mkdir(parents=True, exist_ok=True)
-        manifest = self.path / MANIFEST
-        if manifest.is_file():
-            try:
-                previous = json.loads(manifest.read_text(encoding="utf-8")).get("files", [])
-            except (ValueError, AttributeError):
-                previous = []
-            for name in previous:
-                if isinstance(name, str) and Path(name).name == name:  # only files in here
-                    (self.path / name).unlink(missing_ok=True)
-            manifest.unlink()
         self.files: list[str] = []
+        self._staging: Path | None = None
+        self._discard: Callable[[], None] = lambda: None
+
+    def _stage(self) -> Path:
+        """Return the staging folder, made on first use."""
+        if self._staging is None:
+            try:
+                self._staging = Path(tempfile.mkdtemp(prefix=".hmcvt-run-", dir=self.path))
+            except OSError as err:  # name the folder asked for, not the temporary one
+                raise OSError(err.errno, err.strerror, str(self.path)) from err
+            self._discard = weakref.finalize(self, shutil.rmtree, self._staging, True)
+        return self._staging
 
     def _write(self, name: str, write: Callable[[Path], None]) -> Path:
-        """Write ``name`` atomically and list it in the manifest."""
+        """Write ``name`` into the staging folder; return where :meth:`commit` puts it."""
         if Path(name).name != name or name == MANIFEST:
             raise ConfigurationError([f"results file name must be a plain file name, got {name!r}"])
         if name in self.files:
             raise ConfigurationError([f"results file {name} written twice in one run"])
-        path = self.path / name
-        replace_atomically(path, write)
+        write(self._stage() / name)
         self.files.append(name)
+        return self.path / name
+
+    def _previous(self) -> list[str]:
+        """Return the files the manifest lists (only plain names: files in this folder)."""
+        try:
+            listed = json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))["files"]
+        except (OSError, ValueError, KeyError, TypeError):
+            listed = []
+        if not isinstance(listed, list):
+            return []
+        return [n for n in listed if isinstance(n, str) and Path(n).name == n]
+
+    def commit(self) -> list[Path]:
+        """Replace the previous run's files by this run's, as one set; return them."""
+        staging = self._stage()
         text = json.dumps({"files": self.files}, indent=1) + "\n"
-        replace_atomically(self.path / MANIFEST, lambda p: p.write_text(text, encoding="utf-8"))
-        return path
+        (staging / MANIFEST).write_text(text, encoding="utf-8")
+        with held():
+            for name in self._previous():
+                if name not in self.files:
+                    (self.path / name).unlink(missing_ok=True)
+            for name in [*self.files, MANIFEST]:
+                os.replace(staging / name, self.path / name)
+        self._discard()
+        return [self.path / name for name in self.files]
 
     def write_csv(
         self, name: str, recording: np.ndarray, units: Mapping[str, Mapping[str, Any]]
@@ -202,6 +235,7 @@ def report_archive(
         archive_pedal,
         check_overrides,
         comparison_table,
+        run_to_stall,
         strategy_name,
         summary_rows,
     )
@@ -215,10 +249,13 @@ def report_archive(
             system.experiment, **{k: v for k, v in changes.items() if v is not None}
         )
         system = replace(system, experiment=experiment)
-        recording = simulate(system, algorithm=algorithm)
+        study = archive_pedal(system)
+        if study is None:
+            recording, stall = simulate(system, algorithm=algorithm), float("nan")
+        else:  # the study's: a stall is an outcome
+            recording, stall = run_to_stall(simulate, system, algorithm)
         fmus = {c.name: Path(c.fmu) for c in system.components}
         units = column_units(fmus, recording.dtype.names[1:])
-        study = archive_pedal(system)
         if study is not None:
             controller = system.component(CONTROLLER).parameters
             strategy = strategy_name(
@@ -228,10 +265,11 @@ def report_archive(
     csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
     info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
     if study is None:
+        folder.commit()
         return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
     from cosim.metrics import start_metrics
 
-    metrics = [start_metrics(recording, *study, strategy)]
+    metrics = [start_metrics(recording, *study, strategy, stall)]
     rows = summary_rows(metrics)
     folder.write_json("metrics.json", rows)
     if plots:
@@ -240,6 +278,7 @@ def report_archive(
         label = f"pedal {100 * study[0]:g} %"
         for stem, figure in study_figures([(label, recording)]).items():
             folder.save_figure(f"{stem}.png", figure)
+    folder.commit()
     if as_json:
         return json.dumps(rows, indent=2)
     written = "time series, metrics.json and figures" if plots else "time series and metrics.json"

@@ -380,12 +380,13 @@ def sensitivity_report(
     -------
     text : str
     notes : list of str
-        One per metric that could not be analysed (empty when all were).
+        One per distinct error of the failed runs (:func:`cosim.batch.failure_lines`), then
+        one per metric that could not be analysed (empty when all were).
     """
-    from cosim.batch import run_summary
+    from cosim.batch import failure_lines, run_summary
 
     result = run_sensitivity(dimensions, **options)
-    notes = [
+    notes = failure_lines(result.stats) + [
         f"{metric} not analysed: {n} of {len(result.runs)} runs gave no value (failed, or no "
         "start within the stop time; the error column of --out says why)"
         for metric, n in result.missing.items()

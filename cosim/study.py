@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cosim.errors import ConfigurationError, CosimError
+from cosim.errors import ConfigurationError, CosimStepError, RunError
 from cosim.fmu_check import check_fmus
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
@@ -58,6 +58,7 @@ __all__ = [
     "run_file_name",
     "run_start",
     "run_study",
+    "run_to_stall",
     "scenario_system",
     "simulate_study",
     "strategies",
@@ -596,15 +597,52 @@ def _run_start(
 ) -> StudyResult:
     system = _scenario_system(fmus, pedal, settings, overrides)
     run = simulate if pool is None else pool.simulate
-    recording = run(system, algorithm=settings.algorithm)
+    recording, stall = run_to_stall(run, system, settings.algorithm)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
     return StudyResult(
         pedal,
         recording,
-        start_metrics(recording, pedal, PEDAL_STEP_TIME_S, strategy_name(overrides)),
+        start_metrics(recording, pedal, PEDAL_STEP_TIME_S, strategy_name(overrides), stall),
         label if label is not None else default_label(pedal, flat),
         flat,
     )
+
+
+_STALL = "engine stalled"
+"""What the plant FMU logs when its engine falls below the stall speed (hmcvt_plant.model)."""
+
+
+def run_to_stall(
+    run: Callable[..., np.ndarray], system: System, algorithm: str
+) -> tuple[np.ndarray, float]:
+    """Run the study's system; a stall of the plant's engine is an outcome, not an error.
+
+    Parameters
+    ----------
+    run : callable
+        :func:`cosim.master.simulate` or :meth:`cosim.pool.InstancePool.simulate`.
+    system : System
+    algorithm : str
+
+    Returns
+    -------
+    recording : numpy.ndarray
+        To the stop time, or after a stall to the last macro step before it.
+    stall_time_s : float
+        The instant of the step in which the engine stalled [s]; nan without a stall.
+
+    Raises
+    ------
+    CosimStepError
+        For every other failure of an FMU call.
+    """
+    try:
+        return run(system, algorithm=algorithm), math.nan
+    except CosimStepError as err:
+        stalled = err.instance == PLANT and any(_STALL in line for line in err.log)
+        if not stalled or err.recording is None:
+            raise
+        return err.recording, err.time_s
 
 
 def default_label(pedal: float, overrides: Mapping[str, object]) -> str:
@@ -676,7 +714,7 @@ def _run_study(
             try:
                 results.append(future.result())
             except BrokenProcessPool as err:
-                raise CosimError(
+                raise RunError(
                     f"the worker process of pedal {pedal} died (an FMU crashed the process); "
                     "run it alone with cosim.study.run_start to see the FMU's log"
                 ) from err
@@ -717,12 +755,7 @@ def _err(row: dict, sim: str, paper: str) -> str:
 _COLUMNS = (
     ("pedal", "[%]", 5, lambda r: f"{100 * r['pedal']:g}"),
     ("start", "paper [s]", 9, lambda r: _fmt(r["paper_start_time_s"], ".1f")),
-    (
-        "start",
-        "sim [s]",
-        8,
-        lambda r: _fmt(r["start_time_s"], ".2f") if r["start_complete"] else _INCOMPLETE,
-    ),
+    ("start", "sim [s]", 8, lambda r: _start_cell(r)),
     ("start", "error", 7, lambda r: _err(r, "start_time_s", "paper_start_time_s")),
     ("drop", "paper [r/min]", 13, lambda r: _fmt(r["paper_engine_speed_drop_rpm"], ".0f")),
     ("drop", "sim [r/min]", 11, lambda r: _fmt(r["engine_speed_drop_rpm"], ".1f")),
@@ -736,6 +769,15 @@ _COLUMNS = (
 )
 
 
+def _start_cell(row: dict) -> str:
+    if row["stalled"]:
+        return _STALLED
+    return _fmt(row["start_time_s"], ".2f") if row["start_complete"] else _INCOMPLETE
+
+
+_STALLED = "stall"  # the engine stalled: the run ended there, the metrics are up to the stall
+
+
 def _span(low: float | None, high: float | None) -> str:
     return "-" if low is None or high is None else f"{low:+.2f}..{high:+.2f}"
 
@@ -746,7 +788,8 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     Columns: pedal [%]; start time paper / simulation / error [s]; engine speed drop
     paper / simulation / error [r/min]; peak jerk [m/s^3]; peak dp [MPa]; time to the
     HM0 end (c0 release) [s]; minimum engine speed [r/min]; the range of the controller's
-    deviation E; the number of Table 1 rules fired.
+    deviation E; the number of Table 1 rules fired. A start that did not complete shows
+    ``n/c``, one whose engine stalled ``stall`` and a line with the stall time.
     """
     lines = [
         "  ".join(h.rjust(w) for h, _, w, _ in _COLUMNS),
@@ -755,8 +798,14 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     rows = summary_rows(metrics)
     for row in rows:
         lines.append("  ".join(cell(row).rjust(w) for _, _, w, cell in _COLUMNS))
-    if not all(r["start_complete"] for r in rows):
+    if not all(r["start_complete"] or r["stalled"] for r in rows):
         lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
+    for row in rows:
+        if row["stalled"]:
+            lines.append(
+                f"{_STALLED}: at pedal {100 * row['pedal']:g} % the engine stalled at "
+                f"{row['stall_time_s']:.2f} s; the run ended there, its metrics are up to the stall"
+            )
     return "\n".join(lines)
 
 
@@ -810,7 +859,7 @@ def simulate_study(
     """Run the study and write its results.
 
     Writes into ``out_dir`` (a :class:`cosim.results.ResultsFolder`: each run's files
-    replace the last run's, written atomically): per pedal :func:`run_file_name` (FMPy
+    replace the last run's as one set, once all are written): per pedal :func:`run_file_name` (FMPy
     CSV, every output in SI units) with its ``.units.json`` sidecar, ``metrics.json``
     (:func:`summary_rows`), and with ``plots`` the figures of :func:`cosim.plots.study_figures`
     as ``<stem>.png``.
@@ -860,6 +909,7 @@ def simulate_study(
 
         for stem, figure in study_figures(results).items():
             folder.save_figure(f"{stem}.png", figure)
+    folder.commit()
     return results
 
 

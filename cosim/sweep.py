@@ -20,7 +20,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.batch import PEDAL, ParameterValue, Scenario, run_scenarios, run_summary
+from cosim.batch import (
+    PEDAL,
+    ParameterValue,
+    Scenario,
+    failure_lines,
+    run_scenarios,
+    run_summary,
+)
 from cosim.errors import ConfigurationError
 from cosim.study import (
     STRATEGY_PARAMETER,
@@ -332,9 +339,11 @@ def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
     Raises
     ------
     ConfigurationError
-        Naming every refused value with its scenario (the first ten of them).
+        Naming every refused value with its scenario, an error that many scenarios share
+        once with their number (the first ten distinct errors).
     """
-    scenarios, problems, checked = [], [], {}
+    scenarios, checked = [], {}
+    refused: dict[str, list[tuple[int, Mapping[str, Any]]]] = {}
     for index, point in enumerate(points):
         values = dict(point)
         pedal = values.pop(PEDAL, DEFAULT_PEDAL)
@@ -344,15 +353,33 @@ def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
             if key not in checked:
                 checked[key] = check_overrides(values)
         except (ConfigurationError, ValueError) as err:
-            problems.append(f"scenario {index} ({_describe(point)}): {err}")
+            refused.setdefault(str(err), []).append((index, point))
             continue
         typed = {f"{i}.{n}": v for i, group in checked[key].items() for n, v in group.items()}
         scenarios.append(Scenario(index, pedal, tuple((k, typed[k]) for k in values)))
-    if problems:
+    if refused:
+        problems = [
+            f"scenario {where[0][0]} ({_describe(where[0][1])}): {error}"
+            if len(where) == 1
+            else f"{error} ({len(where)} scenarios: {_indices([i for i, _ in where])})"
+            for error, where in refused.items()
+        ]
         more = len(problems) - _MAX_LISTED
-        tail = [f"... and {more} more scenarios"] if more > 0 else []
+        tail = [f"... and {more} more errors"] if more > 0 else []
         raise ConfigurationError(problems[:_MAX_LISTED] + tail)
     return scenarios
+
+
+def _indices(indices: Sequence[int], shown: int = 4) -> str:
+    """Return scenario indices in ranges: ``0-9``, ``0-3, 7, 9-12, ...``."""
+    runs: list[list[int]] = []
+    for i in indices:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:shown]]
+    return ", ".join(text + (["..."] if len(runs) > shown else []))
 
 
 def _number_or_text(text: object) -> object:
@@ -537,10 +564,18 @@ def sweep_report(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
-) -> str:
-    """Run a batch study into ``out`` and return the ``hmcvt sweep`` summary line.
+) -> tuple[str, list[str]]:
+    """Run a batch study into ``out``; return the ``hmcvt sweep`` summary line and failures.
 
     Parameters as for :func:`run_sweep`.
+
+    Returns
+    -------
+    summary : str
+        The line :func:`cosim.batch.run_summary` (the count of failed scenarios in it).
+    failures : list of str
+        One line per distinct error of the failed scenarios, with their number (empty:
+        none failed; :func:`cosim.batch.failure_lines`).
     """
     _, stats = run_scenarios(
         spec.scenarios(),
@@ -554,4 +589,4 @@ def sweep_report(
         scheduler=scheduler,
         progress=progress,
     )
-    return run_summary(stats, out)
+    return run_summary(stats, out), failure_lines(stats)

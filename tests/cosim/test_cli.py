@@ -142,7 +142,7 @@ def test_simulate_ssp_runs_toy_archive(capsys, toys, tmp_path):
 
 
 def test_cli_console_entry_ends_with_the_exit_status_of_main():
-    """``python -m cosim`` (= the ``hmcvt`` script, ``cosim.cli:main``) keeps main's status."""
+    """``python -m cosim`` (= the ``hmcvt`` script, ``cosim.__main__:main``) keeps main's status."""
     root = Path(__file__).resolve().parents[2]
 
     def hmcvt(*argv):

@@ -117,20 +117,41 @@ def test_version_and_os_errors_are_one_line(capsys, fmu_dir, tmp_path):
     assert code == 2 and err.count("\n") == 1 and "Errno" not in err and "Traceback" not in err
 
 
-def test_results_folder_writes_atomically_and_keeps_foreign_files(tmp_path):
-    folder = ResultsFolder(tmp_path)
-    folder.write_json("a.json", {"x": 1})
+def _visible(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_results_folder_replaces_the_last_runs_files_as_a_set(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep")  # another command's file
+    first = ResultsFolder(tmp_path)
+    first.write_json("a.json", 1)
+    first.write_json("old.json", 1)
     with pytest.raises(ValueError, match="written twice"):
-        folder.write_json("a.json", {})
+        first.write_json("a.json", {})
+    staged = [p for p in tmp_path.iterdir() if p.name.startswith(".hmcvt-run-")]
+    assert len(staged) == 1 and sorted(p.name for p in staged[0].iterdir()) == [
+        "a.json",
+        "old.json",
+    ]
+    assert first.commit() == [tmp_path / "a.json", tmp_path / "old.json"]
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt", "old.json"]
 
     class Broken:
         def savefig(self, path, **kwargs):
             Path(path).write_bytes(b"half")
             raise OSError("disk full")
 
+    failed = ResultsFolder(tmp_path)
+    failed.write_json("a.json", 2)
     with pytest.raises(OSError, match="disk full"):
-        folder.save_figure("b.png", Broken())
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", MANIFEST]
-    (tmp_path / "mine.txt").write_text("keep")
-    ResultsFolder(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+        failed.save_figure("b.png", Broken())
+    del failed  # a run that stops before its commit leaves the folder as it was
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt", "old.json"]
+    assert json.loads((tmp_path / "a.json").read_text()) == 1
+
+    third = ResultsFolder(tmp_path)
+    third.write_json("a.json", 3)
+    third.commit()
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt"]
+    assert json.loads((tmp_path / "a.json").read_text()) == 3
+    assert (tmp_path / "mine.txt").read_text() == "keep"
