@@ -11,6 +11,7 @@ column's unit, display unit (with its factor) and meaning, from the FMUs' modelD
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -205,7 +206,8 @@ def report_archive(
     is the study's (``hmcvt export-ssp``: the instances ``pedal``, ``controller``, ``plant``
     of our three FMUs and a step profile of the pedal), also ``metrics.json`` and the
     figures, and the report is the paper-vs-simulation table (or its JSON rows), as for
-    ``hmcvt simulate``.
+    ``hmcvt simulate``. A stall of the plant's engine ends the run there: an outcome
+    (:func:`cosim.study.run_to_stall`).
 
     Parameters
     ----------
@@ -249,13 +251,10 @@ def report_archive(
             system.experiment, **{k: v for k, v in changes.items() if v is not None}
         )
         system = replace(system, experiment=experiment)
-        study = archive_pedal(system)
-        if study is None:
-            recording, stall = simulate(system, algorithm=algorithm), float("nan")
-        else:  # the study's: a stall is an outcome
-            recording, stall = run_to_stall(simulate, system, algorithm)
+        recording, stall = run_to_stall(simulate, system, algorithm)
         fmus = {c.name: Path(c.fmu) for c in system.components}
         units = column_units(fmus, recording.dtype.names[1:])
+        study = archive_pedal(system)
         if study is not None:
             controller = system.component(CONTROLLER).parameters
             strategy = strategy_name(
@@ -266,7 +265,12 @@ def report_archive(
     info = {"csv": str(csv), "rows": len(recording), "columns": list(recording.dtype.names)}
     if study is None:
         folder.commit()
-        return json.dumps(info, indent=2) if as_json else f"{info['rows']} rows written to {csv}"
+        stalled = math.isfinite(stall)
+        info |= {"stalled": stalled, "stall_time_s": stall if stalled else None}
+        if as_json:
+            return json.dumps(info, indent=2)
+        note = f"; the plant's engine stalled at {stall:.2f} s" if stalled else ""
+        return f"{info['rows']} rows written to {csv}{note}"
     from cosim.metrics import start_metrics
 
     metrics = [start_metrics(recording, *study, strategy, stall)]

@@ -244,7 +244,7 @@ def read_ssp(
         system = read_ssd(ssd)
     except SspError as err:  # name the archive, not the temporary extraction
         raise SspError(str(err).replace(str(ssd), f"{path}: SystemStructure.ssd")) from err
-    for comp in system.components:
+    for comp in (c for c in system.components if Path(c.fmu).is_file()):  # else: not found
         try:
             check_fmu(comp.fmu, comp.name)
         except ConfigurationError as err:

@@ -416,9 +416,10 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
             [f"FMU not found: {p}" for p in missing]
             + [f"build them with `hmcvt build-fmus{option} --out {fmu_dir}`"]
         )
+    check_fmus(found)
     if fmi is not None:
         other = [
-            f"{p} is not an FMI {fmi}.0 FMU ({f'FMI {v}.0' if v else 'unreadable'})"
+            f"{p} is not an FMI {fmi}.0 FMU (FMI {v}.0)"
             for p in found.values()
             if (v := _fmi_version(p)) != fmi
         ]
@@ -426,7 +427,7 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
             raise ConfigurationError(
                 [*other, f"build FMI {fmi}.0 FMUs with `hmcvt build-fmus{option} --out DIR`"]
             )
-    return check_fmus(found)
+    return found
 
 
 def _fmi_version(fmu: Path) -> int | None:

@@ -1,16 +1,22 @@
 """``hmcvt`` under bad input: one line ``hmcvt <cmd>: error: ...``, exit status 2, nothing written.
 
 The cases the other CLI tests (test_cli.py, test_cli_outputs.py, test_identify_cli.py,
-test_overrides.py) leave out: malformed ``.ssp`` archives, an output path under a regular
-file (unwritable also for root, unlike a chmod), unknown option values, ragged and dangling
-CSV files, non-finite and mistyped ``--set`` values on every command that takes them.
+test_overrides.py) leave out: malformed ``.ssp`` archives, broken FMUs (refused before any of
+their code is loaded) on every command that takes them, also inside an ``.ssp``, an output
+path under a regular file (unwritable also for root, unlike a chmod), unknown option values,
+ragged and dangling CSV files, non-finite and mistyped ``--set`` values on every command that
+takes them.
 """
 
 import os
+import shutil
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import pytest
+from zip_archives import edit_zip, make_zip
 
 from cosim.cli import main
 
@@ -69,10 +75,106 @@ def test_simulate_ssp_malformed_archive_exits_2_and_writes_nothing(capsys, tmp_p
     assert not out.exists() and _listing(tmp_path) == ["broken.ssp"]
 
 
-# -- an output path under a regular file --------------------------------------------------------
 @pytest.fixture(scope="module")
 def fmu_dir(built_fmus) -> Path:
     return Path(built_fmus["HmcvtPlant"]).parent
+
+
+# -- broken FMUs --------------------------------------------------------------------------------
+LIBRARY = "binaries/linux64/HmcvtPlant.so"
+BROKEN = {
+    "truncated library": f"{LIBRARY} is truncated or damaged",
+    "garbage library": f"{LIBRARY} is not an ELF shared library",
+    "FMI 3.0 library": f"{LIBRARY} does not export fmi2Instantiate, fmi2DoStep",
+    "another model's library": "binaries/linux64/ holds FuzzyStartController.so",
+    "no library for this platform": f"no {LIBRARY} (the library of modelIdentifier",
+    "not a zip": "not a valid FMI 2.0 or 3.0 FMU (File is not a zip file)",
+    "no modelDescription.xml": "There is no item named 'modelDescription.xml'",
+}
+
+
+def _break(kind: str, good: Path, target: Path, fmi3_library: bytes) -> None:
+    if kind == "not a zip":  # a download cut short
+        target.write_bytes(good.read_bytes()[:4096])
+    elif kind == "no modelDescription.xml":
+        make_zip(target, {"readme.txt": b"an archive, not an FMU"})
+    else:
+        library = {
+            "truncated library": lambda b: b[: len(b) // 2],
+            "garbage library": lambda b: bytes(len(b)),
+            "FMI 3.0 library": lambda b: fmi3_library,
+        }.get(kind, lambda b: None)
+        add = {"binaries/linux64/FuzzyStartController.so": b""}
+        edit_zip(good, target, {LIBRARY: library}, add if kind == "another model's library" else {})
+
+
+@pytest.fixture(scope="module")
+def broken(fmu_dir, built_fmus3, tmp_path_factory) -> dict[str, Path]:
+    """Kind -> a copy of the FMU folder whose HmcvtPlant.fmu is broken that way."""
+    with zipfile.ZipFile(built_fmus3["HmcvtPlant"]) as fmu3:
+        fmi3_library = fmu3.read("binaries/x86_64-linux/HmcvtPlant.so")
+    folders = {}
+    for k, kind in enumerate(BROKEN):
+        folders[kind] = folder = tmp_path_factory.mktemp(f"broken{k}")
+        for fmu in fmu_dir.glob("*.fmu"):
+            shutil.copy(fmu, folder)
+        _break(kind, fmu_dir / "HmcvtPlant.fmu", folder / "HmcvtPlant.fmu", fmi3_library)
+    return folders
+
+
+def _fmu_commands(fmus: Path, out: Path) -> dict[str, list[str]]:
+    dirs, short = ["--fmu-dir", str(fmus)], ["--stop-time", "0.1"]
+    return {
+        "simulate": ["simulate", "--pedal", "0.5", *short, "--out", str(out / "r"), *dirs],
+        "export-ssp": ["export-ssp", "--out", str(out / "study.ssp"), *dirs],
+        "export-fmu": ["export-fmu", "--out", str(out / "start.fmu"), *dirs],
+        "sweep": ["sweep", "--pedal", "0.5", *short, "--out", str(out / "sweep.csv"), *dirs],
+        "sensitivity": [
+            *("sensitivity", "--param", "plant.vehicle_mass=5000:7000", "--samples", "2"),
+            *("--method", "morris", "--out", str(out / "runs.csv"), *short, *dirs),
+        ],
+        "identify": ["identify", "--out", str(out / "i"), *dirs],
+    }
+
+
+@pytest.mark.integration
+def test_truncated_library_is_one_line_not_a_bus_error(broken, tmp_path):
+    """The process itself: a library the loader maps would die of SIGBUS (exit 135)."""
+    argv = _fmu_commands(broken["truncated library"], tmp_path)["simulate"]
+    done = subprocess.run(
+        [sys.executable, "-m", "cosim", *argv], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and BROKEN["truncated library"] in done.stderr
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("kind", BROKEN)
+@pytest.mark.parametrize("command", _fmu_commands(Path(), Path()))
+def test_broken_fmu_exits_2_on_every_command_before_loading_it(
+    capsys, broken, tmp_path, command, kind
+):
+    plant = broken[kind] / "HmcvtPlant.fmu"
+    _fails(capsys, _fmu_commands(broken[kind], tmp_path)[command], f"{plant}: ", BROKEN[kind])
+    assert _listing(tmp_path) == []
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("kind", ["truncated library", "not a zip"])
+def test_ssp_with_a_broken_fmu_inside_exits_2_naming_the_archive(
+    capsys, fmu_dir, broken, tmp_path, kind
+):
+    good = tmp_path / "good.ssp"
+    assert main(["export-ssp", "--out", str(good), "--fmu-dir", str(fmu_dir)]) == 0
+    inside = (broken[kind] / "HmcvtPlant.fmu").read_bytes()
+    bad = edit_zip(good, tmp_path / "bad.ssp", {"resources/HmcvtPlant.fmu": lambda b: inside})
+    capsys.readouterr()
+    argv = ["simulate", "--ssp", str(bad), "--out", str(tmp_path / "r")]
+    err = _fails(capsys, argv, f"{bad}: resources/HmcvtPlant.fmu: ", BROKEN[kind])
+    assert "hmcvt_ssp_" not in err and not (tmp_path / "r").exists()
+
+
+# -- an output path under a regular file --------------------------------------------------------
 
 
 def _outputs(fmu_dir: Path, blocker: Path) -> dict[str, list[str]]:

@@ -13,8 +13,10 @@ pytestmark = pytest.mark.integration
 
 SHORT = StudySettings(stop_time_s=2.0)
 STALL = {"plant.engine_accessory_torque": 600.0}  # the engine stalls at t = 1.29 s
+FAIL = {"plant.numerics_max_communication_step": 0.001}  # below the step: every step refused
 RUNS = (
     (0.75, STALL),
+    (0.5, FAIL),
     (0.5, {}),
     (0.75, {"controller.control_sample_period": 0.06}),  # another controller step
     (0.3, {"plant.vehicle_mass": 7000.0}),
@@ -34,7 +36,7 @@ def test_pool_runs_equal_fresh_runs_bit_for_bit(built_fmus):
             fresh = _outcome(built_fmus, pedal, overrides, None)
             reused = _outcome(built_fmus, pedal, overrides, pool)
             if isinstance(fresh, str):
-                assert "engine stalled" in fresh
+                assert "exceeds numerics_max_communication_step" in fresh
                 assert reused == fresh
                 continue
             assert reused.dtype == fresh.dtype
@@ -44,11 +46,21 @@ def test_pool_runs_equal_fresh_runs_bit_for_bit(built_fmus):
         assert pool.resets == 3 * (len(RUNS) - 1)
 
 
+def test_pool_stalled_run_ends_at_the_stall_with_the_metrics_up_to_it(built_fmus):
+    with InstancePool() as pool:
+        result = run_start(built_fmus, 0.75, SHORT, overrides=STALL, pool=pool)
+    assert result.metrics.stalled and result.metrics.stall_time_s == pytest.approx(1.29, abs=0.01)
+    assert result.recording["time"][-1] == result.metrics.stall_time_s  # the last whole step
+    assert not result.metrics.start_complete
+    stall_speed = 450.0 * 2 * np.pi / 60  # engine_stall_speed [rad/s]
+    assert result.recording["plant.engine_speed"][-1] < 1.1 * stall_speed
+
+
 def test_pool_reports_the_failing_run_with_only_its_own_log(built_fmus):
     with InstancePool() as pool:
-        _outcome(built_fmus, 0.75, STALL, pool)
-        message = _outcome(built_fmus, 0.75, STALL, pool)
-    assert message.count("engine stalled") == 1
+        _outcome(built_fmus, 0.75, FAIL, pool)
+        message = _outcome(built_fmus, 0.75, FAIL, pool)
+    assert message.count("exceeds numerics_max_communication_step") == 1
 
 
 def test_pool_refuses_to_run_after_close(built_fmus):

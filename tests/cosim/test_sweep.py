@@ -21,6 +21,7 @@ from cosim.study import StudySettings, run_start, summary_rows
 from cosim.sweep import DEFAULT_PEDAL, Dimension, SweepSpec, load_study, parse_param, run_sweep
 
 STALL = 600.0  # plant.engine_accessory_torque [N*m] that stalls the engine at t = 1.29 s
+LIMIT, REFUSED = "plant.numerics_max_communication_step", 0.001  # every 5 ms step refused
 SHORT = StudySettings(stop_time_s=2.0)
 
 
@@ -266,18 +267,22 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
     fmu_dir = built_fmus["HmcvtPlant"].parent
     spec = SweepSpec.from_options(
         pedals=[0.5, 0.75],
-        params=[f"plant.engine_accessory_torque=15,{STALL}"],
+        params=[f"plant.engine_accessory_torque=15,{STALL}", f"{LIMIT}=600,{REFUSED}"],
         stop_time_s=SHORT.stop_time_s,
     )
     out = tmp_path / "sweep.parquet"
     table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
-    assert list(table["scenario"]) == [0, 1, 2, 3]
-    stalled = table["plant.engine_accessory_torque"] == STALL
-    assert table.loc[stalled, "error"].str.contains("engine stalled").all()
-    assert table.loc[stalled, list(METRICS)].isna().all().all()
-    assert (table.loc[~stalled, "error"] == "").all()
+    assert list(table["scenario"]) == list(range(8))
+    failed = table[LIMIT] == REFUSED
+    assert table.loc[failed, "error"].str.contains(f"exceeds {LIMIT.partition('.')[2]}").all()
+    assert table.loc[failed, list(METRICS)].isna().all().all()
+    assert (table.loc[~failed, "error"] == "").all()
+    stalled = ~failed & (table["plant.engine_accessory_torque"] == STALL)
+    assert (table.loc[stalled, "stalled"] == 1.0).all()  # an outcome: a row with metrics
+    assert table.loc[stalled, "stall_time_s"].between(0.0, SHORT.stop_time_s).all()
+    assert (table.loc[~failed & ~stalled, "stalled"] == 0.0).all()
     for scenario in spec.scenarios():
-        if dict(scenario.overrides)["plant.engine_accessory_torque"] == STALL:
+        if dict(scenario.overrides)[LIMIT] == REFUSED:
             continue
         got = table.loc[scenario.index, list(METRICS)].to_numpy(dtype=float)
         np.testing.assert_array_equal(got, _serial_metrics(built_fmus, scenario, SHORT))

@@ -1,10 +1,12 @@
-"""A helper writing small zip archives for the archive and SSP tests."""
+"""Helpers writing small zip archives and edited copies of FMUs for the archive tests."""
 
+import fnmatch
 import stat
 import zipfile
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
-__all__ = ["make_zip"]
+__all__ = ["edit_zip", "make_zip"]
 
 
 def make_zip(path: Path, members: dict[str, bytes], symlink: str | None = None) -> Path:
@@ -17,3 +19,26 @@ def make_zip(path: Path, members: dict[str, bytes], symlink: str | None = None) 
             info.external_attr = (stat.S_IFLNK | 0o777) << 16
             zf.writestr(info, "/etc/passwd")
     return path
+
+
+def edit_zip(
+    src: Path,
+    dest: Path,
+    edits: Mapping[str, Callable[[bytes], bytes | None]] | None = None,
+    add: Mapping[str, bytes] | None = None,
+) -> Path:
+    """Copy the archive ``src`` to ``dest`` with members changed.
+
+    ``edits`` maps a glob pattern of member names to a function of the member's bytes that
+    returns its new bytes (None drops it); ``add`` adds members.
+    """
+    with zipfile.ZipFile(src) as zf:
+        members = {name: zf.read(name) for name in zf.namelist()}
+    for pattern, edit in (edits or {}).items():
+        matched = fnmatch.filter(members, pattern)
+        assert matched, f"{src} has no member {pattern!r}"
+        for name in matched:
+            data = edit(members.pop(name))
+            if data is not None:
+                members[name] = data
+    return make_zip(dest, {**members, **(add or {})})
