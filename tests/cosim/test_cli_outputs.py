@@ -67,6 +67,24 @@ def test_an_incomplete_start_is_reported_as_such(capsys, fmu_dir, tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())[0]["start_complete"] is False
 
 
+def test_a_stall_is_an_outcome_with_the_metrics_up_to_it(capsys, fmu_dir, tmp_path):
+    stall = ["--pedal", "0.75", "--set", "plant.engine_accessory_torque=600", *SHORT]
+    out, _ = _simulate(capsys, fmu_dir, tmp_path / "json", *stall, "--json")  # status 0
+    (row,) = json.loads(out)
+    assert row["stalled"] is True and row["stall_time_s"] == pytest.approx(1.29, abs=0.01)
+    assert row["start_complete"] is False and row["start_time_s"] is None
+    rec = read_csv(tmp_path / "json" / "start_pedal75.csv")
+    assert rec["time"][-1] == row["stall_time_s"]  # the run ends at the stall
+    lowest = rec["plant.engine_speed"].min() * 30 / 3.141592653589793  # [r/min]
+    assert row["min_engine_speed_rpm"] == pytest.approx(lowest, rel=1e-12)
+    assert row["engine_speed_drop_rpm"] == pytest.approx(row["engine_speed_before_rpm"] - lowest)
+    table, _ = _simulate(capsys, fmu_dir, tmp_path / "table", *stall)
+    lines = table.splitlines()
+    assert lines[2].split()[2:4] == ["stall", "n/c"]
+    assert f"stall: at pedal 75 % the engine stalled at {row['stall_time_s']:.2f} s" in table
+    assert "n/c: start not complete" not in table  # the stall says why
+
+
 def test_duplicate_pedals_and_a_file_as_folder_are_refused(capsys, fmu_dir, tmp_path):
     argv = ["simulate", "--fmu-dir", str(fmu_dir), *SHORT]
     assert main([*argv, "--out", str(tmp_path), "--pedal", "0.5", "0.5"]) == 2

@@ -233,6 +233,15 @@ def test_bad_param_exits_2_naming_the_value(tmp_path, capsys, monkeypatch, args,
     assert not (tmp_path / "results").exists()
 
 
+def test_an_error_of_many_scenarios_is_reported_once_with_their_count(tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert main(["sweep", "--param", "plant.vehicle_mas=5000:9000:10", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.count("has no parameter 'vehicle_mas'") == 1, err
+    assert err.rstrip().endswith("(10 scenarios: 0-9)") and len(err) < 200
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [
@@ -299,6 +308,25 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
     pd.testing.assert_frame_equal(
         fresh.drop(columns="wall_time_s"), table.drop(columns="wall_time_s")
     )
+
+
+@pytest.mark.integration
+def test_failed_scenarios_exit_1_each_error_once_unless_failures_are_allowed(
+    built_fmus, dask_cluster, tmp_path, capsys
+):
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", "--pedal", "0.3", "0.5", "0.7", "--param", f"{LIMIT}=600,{REFUSED}"]
+    argv += ["--stop-time", "0.5", "--scheduler", dask_cluster, "--no-progress"]
+    argv += ["--fmu-dir", str(built_fmus["HmcvtPlant"].parent), "--out", str(out)]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    summary = captured.out.splitlines()[-1]
+    assert summary.startswith("6 scenarios: 6 run") and ", 3 failed (see the error" in summary
+    (line,) = captured.err.splitlines()  # the same error of three scenarios: once
+    assert line.startswith("hmcvt sweep: 3 scenarios failed: CosimStepError: component 'plant'")
+    assert f"exceeds {LIMIT.partition('.')[2]} = {REFUSED} s" in line
+    assert main([*argv, "--resume", "--allow-failures"]) == 0
+    assert ", 3 failed" in capsys.readouterr().out
 
 
 @pytest.mark.integration
