@@ -851,7 +851,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _failure(command: str, err: Exception) -> int:
-    """Report a failed command in one line; return its status (re-raise an unexpected error)."""
+    """Report why a command failed; return its status (an unexpected error is re-raised)."""
     if isinstance(err, RunError):
         print(f"{command}: error: {err}", file=sys.stderr)
         return RUN_FAILED

@@ -42,7 +42,7 @@ def watching() -> Iterator[Watch]:
 
     report = sys.unraisablehook
 
-    def unraisable(info: object) -> None:
+    def unraisable(info: sys.UnraisableHookArgs) -> None:
         if not (watch.pressed and isinstance(info.exc_value, KeyboardInterrupt)):
             report(info)
 

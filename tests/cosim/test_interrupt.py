@@ -27,7 +27,8 @@ def test_held_defers_ctrl_c_to_the_end_of_the_block():
 def test_held_blocks_ctrl_c_in_the_threads_the_block_starts():
     masks = []
     with held():
-        thread = threading.Thread(target=lambda: masks.append(signal.pthread_sigmask(0, [])))
+        mask = lambda: masks.append(signal.pthread_sigmask(signal.SIG_BLOCK, []))  # noqa: E731
+        thread = threading.Thread(target=mask)
         thread.start()
         thread.join()
     assert signal.SIGINT in masks[0]
