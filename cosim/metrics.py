@@ -263,6 +263,9 @@ class StartMetrics:
         ``hmcvt_plant.driver.PROFILE_NAMES``), "" if not known.
     pedal_profile_parameters : mapping
         The parameters that profile uses (``hmcvt_plant.driver.profile_parameters``).
+    stall_time_s : float
+        From the pedal step until the engine stalled and the run ended [s] (nan: no
+        stall); the other metrics are then those of the recording up to the stall.
     """
 
     pedal: float
@@ -282,6 +285,7 @@ class StartMetrics:
     strategy: str = ""
     pedal_profile: str = ""
     pedal_profile_parameters: Mapping[str, float | int | list[float]] = field(default_factory=dict)
+    stall_time_s: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         """Return the fields as a plain dict (SI units)."""
@@ -292,11 +296,16 @@ class StartMetrics:
         """Whether the start completed within the recording (a finite start time)."""
         return math.isfinite(self.start_time_s)
 
+    @property
+    def stalled(self) -> bool:
+        """Whether the engine stalled, ending the run (a finite stall time)."""
+        return math.isfinite(self.stall_time_s)
+
     def display(self) -> dict[str, float | bool | None]:
         """Return the metrics in display units; the one conversion for tables and JSON.
 
         Keys: ``pedal`` [1], ``pedal_profile``, ``pedal_profile_parameters`` (a dict),
-        ``strategy``, ``start_complete``, ``start_time_s``,
+        ``strategy``, ``start_complete``, ``start_time_s``, ``stalled``, ``stall_time_s``,
         ``engine_speed_drop_rpm``, ``max_jerk_mps3``, ``engine_speed_before_rpm``,
         ``min_engine_speed_rpm``, ``min_engine_speed_time_s``, ``engine_speed_recovery_rpm``,
         ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
@@ -310,6 +319,8 @@ class StartMetrics:
             "strategy": self.strategy,
             "start_complete": self.start_complete,
             "start_time_s": self.start_time_s,
+            "stalled": self.stalled,
+            "stall_time_s": self.stall_time_s,
             "engine_speed_drop_rpm": rad_s_to_rpm(self.engine_speed_drop_rad_s),
             "max_jerk_mps3": self.max_jerk_mps3,
             "engine_speed_before_rpm": rad_s_to_rpm(self.engine_speed_before_rad_s),
@@ -332,6 +343,8 @@ class StartMetrics:
             if d["start_complete"]
             else "start not complete within the run"
         )
+        if self.stalled:
+            start = f"engine stalled at {self.stall_time_s:.2f} s (metrics up to the stall)"
         return (
             f"pedal {100 * self.pedal:g} %: {start}; engine speed drop "
             f"{d['engine_speed_drop_rpm']:.1f} r/min ({d['engine_speed_before_rpm']:.0f} -> "
@@ -345,6 +358,7 @@ def start_metrics(
     pedal: float,
     pedal_step_time_s: float,
     strategy: str = "",
+    stall_time_s: float = math.nan,
     *,
     pedal_profile: str = "",
     pedal_profile_parameters: Mapping[str, float | int | list[float]] | None = None,
@@ -367,6 +381,8 @@ def start_metrics(
         Instant of the pedal step [s].
     strategy : str
         The controller's strategy, reported as is.
+    stall_time_s : float
+        The instant the engine stalled, ending ``recording`` there [s]; nan: no stall.
     pedal_profile : str
         The pedal's profile, reported as is.
     pedal_profile_parameters : mapping or None
@@ -413,4 +429,5 @@ def start_metrics(
         strategy=strategy,
         pedal_profile=pedal_profile,
         pedal_profile_parameters=dict(pedal_profile_parameters or {}),
+        stall_time_s=stall_time_s - pedal_step_time_s,
     )

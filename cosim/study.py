@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cosim.errors import ConfigurationError, CosimError
+from cosim.errors import ConfigurationError, CosimStepError, RunError
+from cosim.fmu_check import check_fmus
 from cosim.master import ALGORITHMS, simulate
 from cosim.metrics import StartMetrics, start_metrics
 from cosim.results import ResultsFolder, column_units, replace_atomically
@@ -62,6 +63,7 @@ __all__ = [
     "run_file_name",
     "run_start",
     "run_study",
+    "run_to_stall",
     "scenario_system",
     "simulate_study",
     "strategies",
@@ -402,7 +404,8 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
     Raises
     ------
     ConfigurationError
-        Naming every missing file and how to build it, or an FMU of another FMI version.
+        Naming every missing file and how to build it, an FMU of another FMI version, or
+        one that is not safe to load (:func:`cosim.fmu_check.check_fmus`).
     """
     from fmus.build import version_folder
 
@@ -414,7 +417,7 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
         if not present or {_fmi_version(p) for p in present} != {wanted}:
             from fmus.cache import cached_fmus
 
-            return cached_fmus(fmi=wanted)
+            return check_fmus(cached_fmus(fmi=wanted))
         fmu_dir = Path("fmus")
         fmi = wanted
     root = folder = Path(fmu_dir)
@@ -432,9 +435,10 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
             [f"FMU not found: {p}" for p in missing]
             + [f"build them with `hmcvt build-fmus{option} --out {root}`"]
         )
+    check_fmus(found)
     if fmi is not None:
         other = [
-            f"{p} is not an FMI {fmi}.0 FMU ({f'FMI {v}.0' if v else 'unreadable'})"
+            f"{p} is not an FMI {fmi}.0 FMU (FMI {v}.0)"
             for p in found.values()
             if (v := _fmi_version(p)) != fmi
         ]
@@ -680,7 +684,7 @@ def _run_start(
 
     system = _scenario_system(fmus, pedal, settings, overrides)
     run = simulate if pool is None else pool.simulate
-    recording = run(system, algorithm=settings.algorithm)
+    recording, stall = run_to_stall(run, system, settings.algorithm)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
     profile, parameters = pedal_profile(system)
     metrics = start_metrics(
@@ -688,6 +692,7 @@ def _run_start(
         pedal,
         PEDAL_STEP_TIME_S,
         strategy_name(overrides),
+        stall,
         pedal_profile=profile,
         pedal_profile_parameters=parameters,
     )
@@ -699,6 +704,43 @@ def _run_start(
         flat,
         provenance(system),
     )
+
+
+_STALL = "engine stalled"
+"""What the plant FMU logs when its engine falls below the stall speed (hmcvt_plant.model)."""
+
+
+def run_to_stall(
+    run: Callable[..., np.ndarray], system: System, algorithm: str
+) -> tuple[np.ndarray, float]:
+    """Run the study's system; a stall of the plant's engine is an outcome, not an error.
+
+    Parameters
+    ----------
+    run : callable
+        :func:`cosim.master.simulate` or :meth:`cosim.pool.InstancePool.simulate`.
+    system : System
+    algorithm : str
+
+    Returns
+    -------
+    recording : numpy.ndarray
+        To the stop time, or after a stall to the last macro step before it.
+    stall_time_s : float
+        The instant of the step in which the engine stalled [s]; nan without a stall.
+
+    Raises
+    ------
+    CosimStepError
+        For every other failure of an FMU call.
+    """
+    try:
+        return run(system, algorithm=algorithm), math.nan
+    except CosimStepError as err:
+        stalled = err.instance == PLANT and any(_STALL in line for line in err.log)
+        if not stalled or err.recording is None:
+            raise
+        return err.recording, err.time_s
 
 
 def default_label(pedal: float, overrides: Mapping[str, object]) -> str:
@@ -769,7 +811,7 @@ def _run_study(
             try:
                 results.append(future.result())
             except BrokenProcessPool as err:
-                raise CosimError(
+                raise RunError(
                     f"the worker process of pedal {pedal} died (an FMU crashed the process); "
                     "run it alone with cosim.study.run_start to see the FMU's log"
                 ) from err
@@ -836,12 +878,7 @@ def _pedal_cell(row: Mapping[str, object]) -> str:
 _COLUMNS = (
     ("pedal", "[%]", 5, _pedal_cell),
     ("start", "paper [s]", 9, lambda r: _fmt(r["paper_start_time_s"], ".1f")),
-    (
-        "start",
-        "sim [s]",
-        8,
-        lambda r: _fmt(r["start_time_s"], ".2f") if r["start_complete"] else _INCOMPLETE,
-    ),
+    ("start", "sim [s]", 8, lambda r: _start_cell(r)),
     ("start", "error", 7, lambda r: _err(r, "start_time_s", "paper_start_time_s")),
     ("drop", "paper [r/min]", 13, lambda r: _fmt(r["paper_engine_speed_drop_rpm"], ".0f")),
     ("drop", "sim [r/min]", 11, lambda r: _fmt(r["engine_speed_drop_rpm"], ".1f")),
@@ -853,6 +890,15 @@ _COLUMNS = (
     ("E range", "[-5..5]", 12, lambda r: _span(r["deviation_min"], r["deviation_max"])),
     ("rules", "fired", 5, lambda r: str(len(r["rules_fired"]))),
 )
+
+
+def _start_cell(row: dict) -> str:
+    if row["stalled"]:
+        return _STALLED
+    return _fmt(row["start_time_s"], ".2f") if row["start_complete"] else _INCOMPLETE
+
+
+_STALLED = "stall"  # the engine stalled: the run ended there, the metrics are up to the stall
 
 
 def _span(low: float | None, high: float | None) -> str:
@@ -867,6 +913,8 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     simulation / error [s]; engine speed drop paper / simulation / error [r/min]; peak jerk
     [m/s^3]; peak dp [MPa]; time to the HM0 end (c0 release) [s]; minimum engine speed
     [r/min]; the range of the controller's deviation E; the number of Table 1 rules fired.
+    A start that did not complete shows ``n/c``, one whose engine stalled ``stall`` and a
+    line with the stall time.
     """
     rows = summary_rows(metrics)
     cells = [[cell(row) for *_, cell in _COLUMNS] for row in rows]
@@ -876,8 +924,14 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
         "  ".join(u.rjust(w) for (_, u, *_), w in zip(_COLUMNS, widths, strict=True)),
         *("  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells),
     ]
-    if not all(r["start_complete"] for r in rows):
+    if not all(r["start_complete"] or r["stalled"] for r in rows):
         lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
+    for row in rows:
+        if row["stalled"]:
+            lines.append(
+                f"{_STALLED}: at pedal {100 * row['pedal']:g} % the engine stalled at "
+                f"{row['stall_time_s']:.2f} s; the run ended there, its metrics are up to the stall"
+            )
     return "\n".join(lines)
 
 
@@ -935,11 +989,11 @@ def simulate_study(
     """Run the study and write its results.
 
     Writes into ``out_dir`` (a :class:`cosim.results.ResultsFolder`: each run's files
-    replace the last run's, written atomically): per pedal :func:`run_file_name` (FMPy
-    CSV, every output in SI units; a pedal profile other than the study's step named by
-    its :func:`profile_tag`) with its ``.units.json`` sidecar, ``metrics.json``
-    (:func:`json_rows`), ``provenance.json`` (their ``provenance``), and with ``plots``
-    the figures of :func:`cosim.plots.study_figures` as ``<stem>.png``.
+    replace the last run's as one set, once all are written): per pedal
+    :func:`run_file_name` (FMPy CSV, every output in SI units; a pedal profile other than
+    the study's step named by its :func:`profile_tag`) with its ``.units.json`` sidecar,
+    ``metrics.json`` (:func:`json_rows`), ``provenance.json`` (their ``provenance``), and
+    with ``plots`` the figures of :func:`cosim.plots.study_figures` as ``<stem>.png``.
 
     Parameters
     ----------
@@ -989,6 +1043,7 @@ def simulate_study(
 
         for stem, figure in study_figures(results).items():
             folder.save_figure(f"{stem}.png", figure)
+    folder.commit()
     return results
 
 

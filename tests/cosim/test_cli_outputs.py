@@ -68,6 +68,24 @@ def test_an_incomplete_start_is_reported_as_such(capsys, fmu_dir, tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())[0]["start_complete"] is False
 
 
+def test_a_stall_is_an_outcome_with_the_metrics_up_to_it(capsys, fmu_dir, tmp_path):
+    stall = ["--pedal", "0.75", "--set", "plant.engine_accessory_torque=600", *SHORT]
+    out, _ = _simulate(capsys, fmu_dir, tmp_path / "json", *stall, "--json")  # status 0
+    (row,) = json.loads(out)
+    assert row["stalled"] is True and row["stall_time_s"] == pytest.approx(1.29, abs=0.01)
+    assert row["start_complete"] is False and row["start_time_s"] is None
+    rec = read_csv(tmp_path / "json" / "start_pedal75.csv")
+    assert rec["time"][-1] == row["stall_time_s"]  # the run ends at the stall
+    lowest = rec["plant.engine_speed"].min() * 30 / 3.141592653589793  # [r/min]
+    assert row["min_engine_speed_rpm"] == pytest.approx(lowest, rel=1e-12)
+    assert row["engine_speed_drop_rpm"] == pytest.approx(row["engine_speed_before_rpm"] - lowest)
+    table, _ = _simulate(capsys, fmu_dir, tmp_path / "table", *stall)
+    lines = table.splitlines()
+    assert lines[2].split()[2:4] == ["stall", "n/c"]
+    assert f"stall: at pedal 75 % the engine stalled at {row['stall_time_s']:.2f} s" in table
+    assert "n/c: start not complete" not in table  # the stall says why
+
+
 def test_duplicate_pedals_and_a_file_as_folder_are_refused(capsys, fmu_dir, tmp_path):
     argv = ["simulate", "--fmu-dir", str(fmu_dir), *SHORT]
     assert main([*argv, "--out", str(tmp_path), "--pedal", "0.5", "0.5"]) == 2
@@ -118,20 +136,41 @@ def test_version_and_os_errors_are_one_line(capsys, fmu_dir, tmp_path):
     assert code == 2 and err.count("\n") == 1 and "Errno" not in err and "Traceback" not in err
 
 
-def test_results_folder_writes_atomically_and_keeps_foreign_files(tmp_path):
-    folder = ResultsFolder(tmp_path)
-    folder.write_json("a.json", {"x": 1})
+def _visible(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_results_folder_replaces_the_last_runs_files_as_a_set(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep")  # another command's file
+    first = ResultsFolder(tmp_path)
+    first.write_json("a.json", 1)
+    first.write_json("old.json", 1)
     with pytest.raises(ValueError, match="written twice"):
-        folder.write_json("a.json", {})
+        first.write_json("a.json", {})
+    staged = [p for p in tmp_path.iterdir() if p.name.startswith(".hmcvt-run-")]
+    assert len(staged) == 1 and sorted(p.name for p in staged[0].iterdir()) == [
+        "a.json",
+        "old.json",
+    ]
+    assert first.commit() == [tmp_path / "a.json", tmp_path / "old.json"]
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt", "old.json"]
 
     class Broken:
         def savefig(self, path, **kwargs):
             Path(path).write_bytes(b"half")
             raise OSError("disk full")
 
+    failed = ResultsFolder(tmp_path)
+    failed.write_json("a.json", 2)
     with pytest.raises(OSError, match="disk full"):
-        folder.save_figure("b.png", Broken())
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", MANIFEST]
-    (tmp_path / "mine.txt").write_text("keep")
-    ResultsFolder(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+        failed.save_figure("b.png", Broken())
+    del failed  # a run that stops before its commit leaves the folder as it was
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt", "old.json"]
+    assert json.loads((tmp_path / "a.json").read_text()) == 1
+
+    third = ResultsFolder(tmp_path)
+    third.write_json("a.json", 3)
+    third.commit()
+    assert _visible(tmp_path) == ["a.json", MANIFEST, "mine.txt"]
+    assert json.loads((tmp_path / "a.json").read_text()) == 3
+    assert (tmp_path / "mine.txt").read_text() == "keep"

@@ -21,6 +21,7 @@ from cosim.study import StudySettings, run_start, summary_rows
 from cosim.sweep import DEFAULT_PEDAL, Dimension, SweepSpec, load_study, parse_param, run_sweep
 
 STALL = 600.0  # plant.engine_accessory_torque [N*m] that stalls the engine at t = 1.29 s
+LIMIT, REFUSED = "plant.numerics_max_communication_step", 0.001  # every 5 ms step refused
 SHORT = StudySettings(stop_time_s=2.0)
 
 
@@ -232,6 +233,15 @@ def test_bad_param_exits_2_naming_the_value(tmp_path, capsys, monkeypatch, args,
     assert not (tmp_path / "results").exists()
 
 
+def test_an_error_of_many_scenarios_is_reported_once_with_their_count(tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert main(["sweep", "--param", "plant.vehicle_mas=5000:9000:10", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.count("has no parameter 'vehicle_mas'") == 1, err
+    assert err.rstrip().endswith("(10 scenarios: 0-9)") and len(err) < 200
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [
@@ -266,18 +276,22 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
     fmu_dir = built_fmus["HmcvtPlant"].parent
     spec = SweepSpec.from_options(
         pedals=[0.5, 0.75],
-        params=[f"plant.engine_accessory_torque=15,{STALL}"],
+        params=[f"plant.engine_accessory_torque=15,{STALL}", f"{LIMIT}=600,{REFUSED}"],
         stop_time_s=SHORT.stop_time_s,
     )
     out = tmp_path / "sweep.parquet"
     table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
-    assert list(table["scenario"]) == [0, 1, 2, 3]
-    stalled = table["plant.engine_accessory_torque"] == STALL
-    assert table.loc[stalled, "error"].str.contains("engine stalled").all()
-    assert table.loc[stalled, list(METRICS)].isna().all().all()
-    assert (table.loc[~stalled, "error"] == "").all()
+    assert list(table["scenario"]) == list(range(8))
+    failed = table[LIMIT] == REFUSED
+    assert table.loc[failed, "error"].str.contains(f"exceeds {LIMIT.partition('.')[2]}").all()
+    assert table.loc[failed, list(METRICS)].isna().all().all()
+    assert (table.loc[~failed, "error"] == "").all()
+    stalled = ~failed & (table["plant.engine_accessory_torque"] == STALL)
+    assert (table.loc[stalled, "stalled"] == 1.0).all()  # an outcome: a row with metrics
+    assert table.loc[stalled, "stall_time_s"].between(0.0, SHORT.stop_time_s).all()
+    assert (table.loc[~failed & ~stalled, "stalled"] == 0.0).all()
     for scenario in spec.scenarios():
-        if dict(scenario.overrides)["plant.engine_accessory_torque"] == STALL:
+        if dict(scenario.overrides)[LIMIT] == REFUSED:
             continue
         got = table.loc[scenario.index, list(METRICS)].to_numpy(dtype=float)
         np.testing.assert_array_equal(got, _serial_metrics(built_fmus, scenario, SHORT))
@@ -294,6 +308,25 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
     pd.testing.assert_frame_equal(
         fresh.drop(columns="wall_time_s"), table.drop(columns="wall_time_s")
     )
+
+
+@pytest.mark.integration
+def test_failed_scenarios_exit_1_each_error_once_unless_failures_are_allowed(
+    built_fmus, dask_cluster, tmp_path, capsys
+):
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", "--pedal", "0.3", "0.5", "0.7", "--param", f"{LIMIT}=600,{REFUSED}"]
+    argv += ["--stop-time", "0.5", "--scheduler", dask_cluster, "--no-progress"]
+    argv += ["--fmu-dir", str(built_fmus["HmcvtPlant"].parent), "--out", str(out)]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    summary = captured.out.splitlines()[-1]
+    assert summary.startswith("6 scenarios: 6 run") and ", 3 failed (see the error" in summary
+    (line,) = captured.err.splitlines()  # the same error of three scenarios: once
+    assert line.startswith("hmcvt sweep: 3 scenarios failed: CosimStepError: component 'plant'")
+    assert f"exceeds {LIMIT.partition('.')[2]} = {REFUSED} s" in line
+    assert main([*argv, "--resume", "--allow-failures"]) == 0
+    assert ", 3 failed" in capsys.readouterr().out
 
 
 @pytest.mark.integration
