@@ -141,7 +141,9 @@ def test_written_files_have_the_mode_of_the_users_umask(tmp_path, umask, mask, f
     umask(mask)
     replace_atomically(tmp_path / "a.txt", lambda p: p.write_text("x"))
     folder = ResultsFolder(tmp_path / "results")
-    written = [tmp_path / "a.txt", folder.write_json("b.json", {}), folder.path / "manifest.json"]
+    folder.write_json("b.json", {})
+    folder.commit()
+    written = [tmp_path / "a.txt", folder.path / "b.json", folder.path / "manifest.json"]
     for path in written:
         assert stat.S_IMODE(path.stat().st_mode) == file_mode, path
     made = new_temporary(tmp_path, ".staging-", directory=True)
