@@ -140,6 +140,8 @@ def main(argv: list[str]) -> int:
         ensure_debian_packages()
         run(BIN / "ruff", "check", ".")
         run(BIN / "ruff", "format", "--check", ".")
+        if extra[:1] == ["--quick"]:  # the inner loop: no FMU-building or slow tier
+            extra = ["-m", "not slow and not integration", *extra[1:]]
         run(BIN / "python", "-m", "pytest", "-q", *extra)
     elif job == "bench":
         with tempfile.TemporaryDirectory(prefix="hmcvt_bench_fmus_") as fmu_dir:

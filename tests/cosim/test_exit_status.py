@@ -58,6 +58,7 @@ ONE_CASE = ["--strategy", "fuzzy", "--drawbar", "1", "--mass", "1", "--no-plots"
 Case = Callable[[Folders], list[str]]
 RUNS: dict[tuple[int, str], Case] = {
     (0, "table"): lambda f: ["table", "--csv"],
+    (0, "host-env"): lambda f: ["host-env"],
     (0, "build-fmus"): lambda f: ["build-fmus", "--out", str(f.out)],
     (0, "simulate"): lambda f: [
         *("simulate", "--pedal", "0.75", "--stop-time", "2", "--no-plots", *STALL),
@@ -96,6 +97,7 @@ RUNS: dict[tuple[int, str], Case] = {
         *f.fmus(faulty=True),
     ],
     (2, "table"): lambda f: ["table", "--format", "xml"],
+    (2, "host-env"): lambda f: ["host-env", "--shell", "fish"],
     (2, "build-fmus"): lambda f: ["build-fmus", "--fmi", "4"],
     (2, "simulate"): lambda f: ["simulate", "--pedal", "2", *f.fmus()],
     (2, "export-ssp"): lambda f: ["export-ssp", "--out", "s.ssp", "--pedal", "2", *f.fmus()],

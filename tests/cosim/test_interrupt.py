@@ -1,7 +1,6 @@
 """Ctrl-C noticed whatever it hits (``watching``) and held over what it must not cut (``held``)."""
 
 import ctypes
-import os
 import signal
 import threading
 
@@ -11,7 +10,8 @@ from cosim.interrupt import held, watching
 
 
 def _ctrl_c() -> None:
-    os.kill(os.getpid(), signal.SIGINT)
+    """SIGINT to this thread: a process-directed one may land on another thread, late."""
+    signal.pthread_kill(threading.get_ident(), signal.SIGINT)
 
 
 def test_held_defers_ctrl_c_to_the_end_of_the_block():
