@@ -47,7 +47,7 @@ def _changed(flat: dict, default: dict) -> dict:
 
 def _system(fmus: dict, h_s: float):
     """PedalSource (the ramp) -> plant.sigma_cmd; plant.pedal held at PEDAL."""
-    from cosim.system import PLANT, Component, Connection, Experiment, System
+    from cosim.engine.system import PLANT, Component, Connection, Experiment, System
     from hmcvt_plant import Plant, default_params, params_to_flat
     from hmcvt_plant.driver import PedalProfile, default_pedal_params, pedal_params_to_flat
 
@@ -66,7 +66,7 @@ def _system(fmus: dict, h_s: float):
 
 
 def _record() -> list[str]:
-    from cosim.system import PLANT
+    from cosim.engine.system import PLANT
     from hmcvt_plant import Plant
 
     return [f"{PLANT}.{Plant.ports.engine_speed.name}", f"{PLANT}.{Plant.ports.output_speed.name}"]
@@ -74,7 +74,7 @@ def _record() -> list[str]:
 
 def _open_loop(ctx: Context, fmus: dict) -> tuple[list[list[str]], dict[str, float], int]:
     """Errors and walls of the open-loop runs; the reference timed beside them."""
-    from cosim.master import simulate
+    from cosim.engine.master import simulate
     from hmcvt_plant.driver import PedalProfile
 
     reference = repository_module("tests/hmcvt_plant/plant_reference.py")
@@ -146,7 +146,8 @@ def _open_loop(ctx: Context, fmus: dict) -> tuple[list[list[str]], dict[str, flo
 
 def _closed_loop(fmus: dict) -> tuple[list[list[str]], dict[str, float]]:
     """The study's 50 % start at macro steps of 1, 2.5 and 5 ms (controller at 60 ms)."""
-    from cosim.study import StudySettings, run_start
+    from cosim.study.runs import run_start
+    from cosim.study.settings import StudySettings
     from hmcvt_plant.units import rad_s_to_rpm
 
     results = {}
@@ -185,7 +186,7 @@ def _closed_loop(fmus: dict) -> tuple[list[list[str]], dict[str, float]]:
 
 def run(ctx: Context) -> Section:
     """Open loop (ramp) error and order vs step; the closed loop at three macro steps."""
-    from cosim.study import find_fmus
+    from cosim.study.locate import find_fmus
 
     fmus = find_fmus(ctx.fmu_dir, 2)
     rows, figures, rounds = _open_loop(ctx, fmus)
@@ -225,7 +226,7 @@ engine speed {figures["order of convergence, engine speed (fit)"]:.2f}, output s
 (at most `numerics_max_step` = 5 ms, so h itself for h <= 5 ms) add a fourth-order error
 that stays far below it.
 
-**Closed loop.** The study's 50 % start (`cosim.study.run_start`, the controller at its 60 ms
+**Closed loop.** The study's 50 % start (`cosim.study.runs.run_start`, the controller at its 60 ms
 period) at macro steps of 1, 2.5 and 5 ms, against the 1 ms run (one round; wall relative to
 the 5 ms run):
 

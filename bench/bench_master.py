@@ -16,7 +16,9 @@ ROUNDS = 3
 
 def run(ctx: Context) -> Section:
     """Time ``run_study`` with 1 and 2 workers on 3 and 12 starts, side by side."""
-    from cosim.study import PAPER_PEDALS, find_fmus, run_study
+    from cosim.study.locate import find_fmus
+    from cosim.study.runs import run_study
+    from cosim.study.settings import PAPER_PEDALS
 
     fmus = find_fmus(ctx.fmu_dir, 2)
     workers = min(2, os.cpu_count() or 1)
@@ -46,7 +48,7 @@ def run(ctx: Context) -> Section:
             )
     body = f"""
 The study's starts (pedal, controller and plant FMUs, {len(PAPER_PEDALS)} or
-{len(MANY_PEDALS)} pedal openings, 30 s each at 5 ms) through `cosim.study.run_study`:
+{len(MANY_PEDALS)} pedal openings, 30 s each at 5 ms) through `cosim.study.runs.run_study`:
 `workers=1` runs the starts one after the other in this process, `workers={workers}` in
 {workers} spawned worker processes (start-up of a worker and FMU loading included). Medians of
 {rounds} interleaved rounds, no warm-up round.
@@ -56,6 +58,6 @@ The study's starts (pedal, controller and plant FMUs, {len(PAPER_PEDALS)} or
 Most of a start's time is Python inside the FMUs (the plant's RK4 sub-steps, the controller's
 intention inference) and fmpy's call wrappers; the peers section compares it with the
 libraries alone. Profile with `python -m cProfile -s cumtime` on a script calling
-`cosim.study.run_start`.
+`cosim.study.runs.run_start`.
 """
     return Section(TITLE, body, figures)

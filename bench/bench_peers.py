@@ -29,7 +29,7 @@ TRANSPORT_CALLS = 20_000
 
 def _columns() -> dict[str, tuple[str, str]]:
     """The compared signals: label -> (instance, output), from the port declarations."""
-    from cosim.system import PLANT
+    from cosim.engine.system import PLANT
     from hmcvt_plant import Plant
 
     ports = Plant.ports
@@ -128,7 +128,7 @@ def _in_process(ctx: Context, ssp: Path, fmu: Path) -> tuple[dict, dict, _Checks
     """Time the in-process contenders (one warm-up round); check their results."""
     from fmpy import simulate_fmu
 
-    from cosim.ssp import simulate_ssp
+    from cosim.exchange.ssp import simulate_ssp
 
     libcosim = repository_module("examples/libcosim_ssp.py")
     fmpy_ssp = repository_module("examples/fmpy_ssp.py")
@@ -257,7 +257,7 @@ def _profile(ssp: Path) -> list[list[str]]:
     import cProfile
     import pstats
 
-    from cosim.ssp import simulate_ssp
+    from cosim.exchange.ssp import simulate_ssp
 
     profiler = cProfile.Profile()
     profiler.runcall(simulate_ssp, ssp)
@@ -282,8 +282,9 @@ def _transport(ctx: Context) -> dict[str, float]:
     source's one output through the master's prebuilt reader (ctypes -> pythonfmu's C++
     wrapper -> the adapter's getter -> back), best of the rounds.
     """
-    from cosim.instance import FmuInstance
-    from cosim.study import find_fmus, run_start
+    from cosim.engine.instance import FmuInstance
+    from cosim.study.locate import find_fmus
+    from cosim.study.runs import run_start
 
     fmus = find_fmus(ctx.fmu_dir, 2)
     original, count = FmuInstance.call, [0]
@@ -357,7 +358,7 @@ def run(ctx: Context) -> Section:
     }
     rows_out = _rows(walls_out, ours_out, commands, written, lambda n: f"{gaps_out[n]:.1e}")
     calls = {
-        "ours, Gauss-Seidel": "`cosim.ssp.simulate_ssp(X.ssp)`",
+        "ours, Gauss-Seidel": "`cosim.exchange.ssp.simulate_ssp(X.ssp)`",
         "ours, Jacobi": '`simulate_ssp(X.ssp, algorithm="jacobi")`',
         "libcosim": "`run_ssp` of `examples/libcosim_ssp.py`",
         "fmpy.ssp": "`run_ssp` of `examples/fmpy_ssp.py`",

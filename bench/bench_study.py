@@ -15,7 +15,7 @@ AIM_WALL_S = 3.0
 
 def run(ctx: Context) -> Section:
     """Time ``hmcvt simulate --no-plots`` against the bare start-up of ``hmcvt``."""
-    from cosim.study import PAPER_PEDALS, StudySettings
+    from cosim.study.settings import PAPER_PEDALS, StudySettings
 
     hmcvt, out = ctx.tool("hmcvt"), ctx.work_dir / "results"
     contenders = {

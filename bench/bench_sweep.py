@@ -27,7 +27,7 @@ AIM_SCALING = 1.8
 
 
 def _spec(count: int, stop_time_s: float | None = None):
-    from cosim.sweep import SweepSpec
+    from cosim.batch.sweep import SweepSpec
 
     drawbar = f"plant.vehicle_drawbar_force=23000:29000:{count}"
     return SweepSpec.from_options(params=[drawbar], stop_time_s=stop_time_s)
@@ -40,8 +40,8 @@ def _cpu(processes) -> float:
 def _in_process(fmus, spec, reuse: bool) -> dict[str, float]:
     import psutil
 
-    from cosim.pool import InstancePool
-    from cosim.study import run_start
+    from cosim.engine.pool import InstancePool
+    from cosim.study.runs import run_start
 
     me = [psutil.Process()]
     cpu, began = _cpu(me), time.perf_counter()
@@ -61,7 +61,7 @@ def _on_cluster(cluster, fmu_dir, spec, reuse: bool) -> dict[str, float]:
     import psutil
     from distributed import Client
 
-    from cosim.sweep import run_sweep
+    from cosim.batch.sweep import run_sweep
 
     with Client(cluster) as client:
         workers = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
@@ -81,8 +81,8 @@ def run(ctx: Context) -> Section:
     """Time the same sweep in process and on local clusters, configurations interleaved."""
     from distributed import LocalCluster
 
-    from cosim.cluster import local_cluster
-    from cosim.study import find_fmus
+    from cosim.batch.cluster import local_cluster
+    from cosim.study.locate import find_fmus
 
     fmus = find_fmus(ctx.fmu_dir, 2)
     spec, rounds = _spec(SCENARIOS), min(ctx.rounds, ROUNDS)
@@ -141,8 +141,9 @@ def run(ctx: Context) -> Section:
     per_1000_min = 1000 / dedicated["2 workers", 1] / 60
     body = f"""
 The same sweep ({SCENARIOS} scenarios: 30 s starts at pedal 0.5, drawbar pull 23-29 kN) in
-this process without Dask (`cosim.study.run_start`, one after the other) and through
-`cosim.sweep.run_sweep` on local clusters of 1 and 2 workers (`cosim.cluster.local_cluster`,
+this process without Dask (`cosim.study.runs.run_start`, one after the other) and through
+`cosim.batch.sweep.run_sweep` on local clusters of 1 and 2 workers
+(`cosim.batch.cluster.local_cluster`,
 started and warmed up before the timing) and on a 1-worker cluster with Dask's default
 worker settings; each with the FMUs reloaded per run or reused (`InstancePool`). Best of
 {rounds} interleaved rounds. Besides the wall rate, columns that other jobs on a shared machine

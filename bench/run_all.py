@@ -5,7 +5,7 @@ Usage::
     python bench/run_all.py [--fmu-dir DIR] [--rounds N] [--only NAME ...]
 
 ``python3 tasks.py bench`` builds the FMUs into a temporary folder and runs this. Without
-``--fmu-dir`` the FMUs come from :func:`cosim.study.find_fmus` (``./fmus``, else the user
+``--fmu-dir`` the FMUs come from :func:`cosim.study.locate.find_fmus` (``./fmus``, else the user
 cache). A run of all benchmarks rewrites BENCHMARKS.md; with ``--only`` the named ones run
 and replace their sections and their rows of the summary, and the header lists them.
 
@@ -244,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
-    from cosim.study import find_fmus
+    from cosim.study.locate import find_fmus
 
     compile_project()
     fmus = find_fmus(args.fmu_dir, 2)

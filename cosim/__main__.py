@@ -1,7 +1,7 @@
 """The ``hmcvt`` command and ``python -m cosim``: Ctrl-C at any moment exits 130, one line.
 
 The command line and everything it imports load inside the guard below, so a Ctrl-C while
-they are imported ends like any other (:func:`cosim.cli.main` handles the rest).
+they are imported ends like any other (:func:`cosim.cli.main.main` handles the rest).
 """
 
 import signal
@@ -15,7 +15,7 @@ def main() -> int:
     status = 130
     try:
         try:
-            from cosim.cli import main as run
+            from cosim.cli.main import main as run
 
             status = run()
         finally:  # done: a Ctrl-C while the interpreter exits changes nothing

@@ -4,14 +4,15 @@ Usage: ``python examples/bench_identification.py``. For each calibration of V0 a
 (the two numbers fitted to eq. 9, docs/plant.md section 5) it identifies the plant FMU on
 the simulated bench with the engine held and free (:func:`cosim.identify.identify_bench`,
 what ``hmcvt identify --bench held|free --set ...`` runs) and runs the paper's start study
-(:func:`cosim.study.run_study`); it prints the tables of docs/identify.md section 5.
+(:func:`cosim.study.runs.run_study`); it prints the tables of docs/identify.md section 5.
 """
 
 import math
 
 from cosim.identify import identify_bench
 from cosim.identify.bench import BenchConditions
-from cosim.study import find_fmus, run_study
+from cosim.study.locate import find_fmus
+from cosim.study.runs import run_study
 from hmcvt_plant.units import rad_s_to_rpm
 
 CALIBRATIONS = {

@@ -4,7 +4,7 @@ Usage: ``python examples/ecos_ssp.py results/hmcvt_start.ssp [OUT.csv]``
 (write the archive first with ``hmcvt export-ssp --out results/hmcvt_start.ssp``; ecospy
 needs Debian's ``libtbb12``). ecos applies the archive's parameter values only when
 ``init(parameter_set=...)`` names their ParameterSet: ours is ``"parameters"``
-(``cosim.ssp.PARAMETER_SET``). Its fixed-step algorithm is Jacobi with every component at
+(``cosim.exchange.ssp.PARAMETER_SET``). Its fixed-step algorithm is Jacobi with every component at
 the one step size given here (a component's osp:StepSizeHint is not used).
 """
 
@@ -15,7 +15,7 @@ from zipfile import ZipFile
 import numpy as np
 from ecospy import EcosSimulation
 
-from cosim.ssp import PARAMETER_SET
+from cosim.exchange.ssp import PARAMETER_SET
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -12,9 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.study import PAPER_PEDALS
-from cosim.sweep import SweepSpec, run_sweep
-from cosim.sweep_plots import plot_sweep
+from cosim.batch.plots import plot_sweep
+from cosim.batch.sweep import SweepSpec, run_sweep
+from cosim.study.settings import PAPER_PEDALS
 
 DRAWBAR = "plant.vehicle_drawbar_force=20000:32000:7"
 """The drawbar pulls [N]: the calibrated 26.5 kN in the middle."""

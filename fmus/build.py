@@ -355,7 +355,7 @@ def build_fmu(
         add_bytecode(fmu, Path(tmp) / "bytecode")
         patch_fmu(fmu)
         # complete in the temporary folder, then renamed into place: never a partial FMU
-        from cosim.results import replace_atomically
+        from cosim.study.results import replace_atomically
 
         target = out_dir / f"{name}.fmu"
         replace_atomically(target, lambda path: shutil.copyfile(fmu, path))
@@ -501,7 +501,7 @@ def build_all(
                 write_reference(name, build_fmu(name, tmp, embed_reference=False))
     built = {name: build_fmu(name, out_dir, fmi=fmi) for name in selected}
     if update_reference and set(built) == set(MODELS):
-        from cosim.study import write_closed_loop_reference  # the study wires the three
+        from cosim.study.reference import write_closed_loop_reference
 
         write_closed_loop_reference(built, REFERENCE_DIR / "HmcvtStart")
     return built

@@ -77,7 +77,7 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     say = notify or (lambda line: print(line, file=sys.stderr, flush=True))
     say(f"building the FMI {fmi}.0 FMUs once into {folder} (reused by later runs)")
     root.mkdir(parents=True, exist_ok=True)
-    from cosim.results import new_temporary  # the umask's mode, not mkdtemp's 0700
+    from cosim.study.results import new_temporary  # the umask's mode, not mkdtemp's 0700
 
     staging = new_temporary(root, ".build-", directory=True)
     try:

@@ -233,7 +233,7 @@ def test_installed_simulate_builds_its_fmus_and_matches_the_checkout(
     Its metrics equal those of the checkout's CLI on the session's FMUs (same machine, same
     sources and versions: bit for bit).
     """
-    from cosim.cli import main
+    from cosim.cli.main import main
     from fmus.build import MODELS
 
     folder = plain_install.workdir / "simulate"

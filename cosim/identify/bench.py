@@ -5,8 +5,8 @@ conditions): the vehicle is replaced at the output shaft by a constant load torq
 flywheel, the engine is held at its governed speed (``engine_bench_mode`` 1, as a
 dynamometer would) or left free on its governor. Two PedalSource FMUs drive it: one holds
 the pedal, the other (profile 2, a table) ramps the pump command ``sigma_cmd`` to its
-initial value, holds it and steps it. Everything runs through :func:`cosim.master.simulate`
-over a :class:`cosim.system.System`; the bench sets FMU parameters only.
+initial value, holds it and steps it. Everything runs through :func:`cosim.engine.master.simulate`
+over a :class:`cosim.engine.system.System`; the bench sets FMU parameters only.
 """
 
 from __future__ import annotations
@@ -19,10 +19,18 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.engine.master import simulate
+from cosim.engine.system import (
+    PEDAL,
+    PLANT,
+    STUDY_INSTANCES,
+    Component,
+    Connection,
+    Experiment,
+    System,
+)
 from cosim.errors import ConfigurationError
 from cosim.identify.data import StepTest
-from cosim.master import simulate
-from cosim.system import PEDAL, PLANT, STUDY_INSTANCES, Component, Connection, Experiment, System
 from hmcvt_plant import PlantParams, default_params, params_from_flat, params_to_flat
 from hmcvt_plant.driver import PIECEWISE_LINEAR, STEP, PedalProfile, pedal_params_to_flat
 from hmcvt_plant.driver import default_pedal_params as _default_pedal_params
@@ -187,7 +195,7 @@ class BenchConditions:
         """Return conditions with the given fields; a None value keeps the default.
 
         The command line passes every option, None where the user gave none (as
-        :meth:`cosim.study.StudySettings.from_options`).
+        :meth:`cosim.study.settings.StudySettings.from_options`).
         """
         return cls(**{k: v for k, v in options.items() if v is not None})
 
@@ -263,7 +271,7 @@ def bench_plant_parameters(
     ----------
     conditions : BenchConditions
     plant_overrides : mapping or None
-        Checked plant FMU parameters (``cosim.study.check_overrides(...)["plant"]``)
+        Checked plant FMU parameters (``cosim.study.overrides.check_overrides(...)["plant"]``)
         describing the tractor, applied before the bench replaces the vehicle;
         ``plant_model`` passes through. ``engine_bench_mode`` and ``initial_pedal``
         are set by the conditions and refused here.
@@ -322,7 +330,7 @@ def bench_system(
     Parameters
     ----------
     fmus : mapping of str to Path
-        FMU file by model identifier (``cosim.study.find_fmus``).
+        FMU file by model identifier (``cosim.study.locate.find_fmus``).
     conditions : BenchConditions
     step : BenchStep
     plant_parameters : mapping
@@ -402,7 +410,7 @@ def run_bench(
     Parameters
     ----------
     fmus : mapping of str to Path
-        FMU file by model identifier (``cosim.study.find_fmus``).
+        FMU file by model identifier (``cosim.study.locate.find_fmus``).
     conditions : BenchConditions or None
         Default: ``BenchConditions()`` (engine held, 50 % pedal).
     plant_overrides : mapping or None

@@ -10,7 +10,7 @@ from scipy import signal
 
 from cosim.errors import IdentificationError
 from cosim.identify.data import UNIFORM_RTOL
-from cosim.metrics import settling_time
+from cosim.study.metrics import settling_time
 from hmcvt_plant.identified import expm
 
 __all__ = ["ContinuousModel", "StepMetrics", "json_complex", "json_float", "step_metrics"]

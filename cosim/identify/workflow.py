@@ -16,6 +16,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from cosim.engine.recorder import write_csv
+from cosim.engine.system import PLANT
 from cosim.errors import ConfigurationError, IdentificationError
 from cosim.identify.bench import BenchConditions, BenchRun, bench_plant_parameters, run_bench
 from cosim.identify.check import pole_error
@@ -25,9 +27,7 @@ from cosim.identify.plots import plot_identification
 from cosim.identify.pretreat import lowpass, remove_offsets, resample
 from cosim.identify.select import IdentificationResult, identify
 from cosim.identify.structures import Structure
-from cosim.recorder import write_csv
-from cosim.results import replace_atomically
-from cosim.system import PLANT
+from cosim.study.results import replace_atomically
 from hmcvt_plant import ParameterError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 from hmcvt_plant.model import MODEL_PARAMETER, MODELS
@@ -231,7 +231,7 @@ class Identification:
             replace_atomically(written[key], lambda path, data=run.data: write_csv(path, data))
         report = self.as_dict()
         if report["parameters"] is not None:
-            from cosim.study import write_overrides
+            from cosim.study.overrides import write_overrides
 
             written["parameters"] = write_overrides(
                 out / FILES["parameters"],
@@ -266,7 +266,7 @@ class Identification:
 
 
 def _check_plant_overrides(overrides: Mapping[str, object] | None) -> dict[str, object]:
-    from cosim.study import check_overrides
+    from cosim.study.overrides import check_overrides
 
     checked = check_overrides(overrides)
     other = sorted(set(checked) - {PLANT})
@@ -298,7 +298,7 @@ def identify_bench(
     conditions : BenchConditions or None
         Default: engine held, 50 % pedal, docs/identify.md.
     fmu_dir : path or None
-        Folder holding the FMUs (``cosim.study.find_fmus``).
+        Folder holding the FMUs (``cosim.study.locate.find_fmus``).
     overrides : mapping or None
         Plant FMU parameters by ``"plant.variable"`` (the tractor put on the bench,
         e.g. ``plant.hydraulic_volume``; ``plant.plant_model`` 1 identifies the plant's
@@ -310,7 +310,7 @@ def identify_bench(
     -------
     Identification
     """
-    from cosim.study import find_fmus
+    from cosim.study.locate import find_fmus
 
     cond = conditions or BenchConditions()
     plant = _check_plant_overrides(overrides)

@@ -13,7 +13,7 @@ from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 def dask_cluster():
     """A local Dask cluster of two worker processes, once per session; its address."""
     pytest.importorskip("distributed")
-    from cosim.cluster import local_cluster
+    from cosim.batch.cluster import local_cluster
 
     with local_cluster(2) as cluster:
         yield cluster.scheduler_address
@@ -27,8 +27,8 @@ def toys(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmi2_study(built_fmus):
-    """The paper's study (``cosim.study.run_study``) on the FMI 2.0 FMUs, once per session."""
-    from cosim.study import run_study
+    """The paper's study (``cosim.study.runs.run_study``) on the FMI 2.0 FMUs, once per session."""
+    from cosim.study.runs import run_study
 
     return run_study(built_fmus)
 

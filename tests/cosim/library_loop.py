@@ -4,7 +4,7 @@ Every macro step t -> t + H is stepped exactly as the study's Gauss-Seidel maste
 three FMUs (docs/conventions.md): the pedal steps to t + H; the controller, at its sample
 instants, reads the pedal now and the plant outputs from t and steps; then the plant steps
 with the new sigma_cmd. The library results therefore equal the FMU study's. Defaults mirror
-cosim.study: pedal held from t = 0 (step profile at 0 s), plant started at the no-load speed
+cosim.study.runs: pedal held from t = 0 (step profile at 0 s), plant started at the no-load speed
 of that pedal, H = StudySettings().step_size_s, run length StudySettings().stop_time_s.
 """
 
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.metrics import engine_speed_drop, peak_abs, start_time
-from cosim.study import PEDAL_STEP_TIME_S, StudySettings
+from cosim.study.metrics import engine_speed_drop, peak_abs, start_time
+from cosim.study.settings import PEDAL_STEP_TIME_S, StudySettings
 from fuzzy_ctrl import ControllerParams, StartController, default_controller_params, rules_fired
 from hmcvt_plant import InitialParams, Plant, PlantError, PlantParams, default_params
 from hmcvt_plant.driver import STEP, PedalParams, PedalProfile

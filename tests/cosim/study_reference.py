@@ -70,8 +70,8 @@ def differences(results) -> list[str]:
 
     Parameters
     ----------
-    results : list of cosim.study.StartResult
-        The study of every pedal of the reference (:func:`cosim.study.run_study`).
+    results : list of cosim.study.runs.StartResult
+        The study of every pedal of the reference (:func:`cosim.study.runs.run_study`).
     """
     with np.load(REFERENCE) as stored:
         reference = {key: stored[key] for key in stored.files}
@@ -90,7 +90,8 @@ def differences(results) -> list[str]:
 
 def main(argv: list[str]) -> int:
     """Rewrite the reference from the study run with the FMUs in ``argv[1]``."""
-    from cosim.study import find_fmus, run_study
+    from cosim.study.locate import find_fmus
+    from cosim.study.runs import run_study
 
     results = run_study(find_fmus(argv[1]))
     if REFERENCE.is_file():

@@ -1,4 +1,4 @@
-"""Tests of cosim.archive: the safe extraction of untrusted archives."""
+"""Tests of cosim.engine.archive: the safe extraction of untrusted archives."""
 
 import os
 from pathlib import Path
@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from zip_archives import make_zip
 
-from cosim.archive import safe_extract
+from cosim.engine.archive import safe_extract
 from cosim.errors import ArchiveError, UnsafeArchiveError
 
 
@@ -63,7 +63,7 @@ def test_safe_extract_extracts_normal_archive(tmp_path):
 def test_an_fmu_is_extracted_once_per_content(toys, tmp_path):
     import shutil
 
-    from cosim.instance import extracted
+    from cosim.engine.instance import extracted
 
     fmu = Path(toys["CosimToyGain"])
     first = extracted(fmu)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
-from cosim.ssp import write_ssp
-from cosim.system import Component, Connection, Experiment, System
+from cosim.cli.main import main
+from cosim.engine.system import Component, Connection, Experiment, System
+from cosim.exchange.ssp import write_ssp
 
 
 def _fail(capsys, argv) -> str:
@@ -165,7 +165,7 @@ def test_cli_console_entry_ends_with_the_exit_status_of_main():
 def test_the_cli_builds_its_parser_without_scipy_signal_or_matplotlib():
     """`hmcvt --help` and every handler's parser stay light: heavy modules load on use."""
     code = (
-        "import sys; from cosim.cli import _build_parser; _build_parser(); "
+        "import sys; from cosim.cli.main import _build_parser; _build_parser(); "
         "heavy = ('scipy.signal', 'matplotlib', 'scipy.stats'); "
         "print(sorted(m for m in heavy if m in sys.modules))"
     )

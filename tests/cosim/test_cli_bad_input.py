@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from zip_archives import edit_zip, make_zip
 
-from cosim.cli import main
+from cosim.cli.main import main
 
 
 def _fails(capsys, argv: list[str], *names: str) -> str:

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 from fmpy.util import read_csv
 
-from cosim.cli import main
-from cosim.results import MANIFEST, ResultsFolder
+from cosim.cli.main import main
+from cosim.study.results import MANIFEST, ResultsFolder
 
 pytestmark = pytest.mark.integration
 

@@ -12,20 +12,14 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
-from cosim.metrics import StartMetrics
-from cosim.provenance import ENVIRONMENT_KEYS, _commit, environment, provenance
-from cosim.results import ResultsFolder, new_temporary, replace_atomically
-from cosim.study import (
-    JSON_SCHEMA_VERSION,
-    _study_step,
-    comparison_table,
-    json_rows,
-    profile_tag,
-    run_file_name,
-    summary_rows,
-)
-from cosim.system import CONTROLLER, STUDY_INSTANCES, Experiment, hmcvt_system
+from cosim.cli.main import main
+from cosim.engine.system import CONTROLLER, STUDY_INSTANCES, Experiment, hmcvt_system
+from cosim.study.metrics import StartMetrics
+from cosim.study.profiles import profile_tag, study_step
+from cosim.study.provenance import ENVIRONMENT_KEYS, _commit, environment, provenance
+from cosim.study.report import run_file_name
+from cosim.study.results import ResultsFolder, new_temporary, replace_atomically
+from cosim.study.tables import JSON_SCHEMA_VERSION, comparison_table, json_rows, summary_rows
 from fmus.build import BUILD_INFO_ARCNAME
 from hmcvt_plant.driver import RAMP, TIP_IN, PedalParams, profile_parameters
 
@@ -61,7 +55,7 @@ def test_json_keys_table_in_docs_lists_every_key_of_a_row_in_order(tmp_path):
     text = DOC.read_text()
     table = text[text.index("<!-- json-keys: begin -->") : text.index("<!-- json-keys: end -->")]
     documented = re.findall(r"^\| `([a-z_0-9.]+)` \|", table, flags=re.MULTILINE)
-    (row,) = json_rows([_metrics(0.5, _study_step(0.5))], [provenance(_system(tmp_path))])
+    (row,) = json_rows([_metrics(0.5, study_step(0.5))], [provenance(_system(tmp_path))])
     keys = [k for k in row if k != "provenance"]
     keys[keys.index("paper_engine_speed_drop_rpm") + 1 : 0] = ["provenance"]
     assert documented == [*keys, *(f"provenance.{k}" for k in row["provenance"])]
@@ -156,26 +150,26 @@ def test_written_files_have_the_mode_of_the_users_umask(tmp_path, umask, mask, f
 
 def test_profile_tag_names_every_profile_but_the_studys_step():
     ramp = PedalParams(profile=RAMP)
-    assert profile_tag(0.5, "step", profile_parameters(_study_step(0.5))) == ""
+    assert profile_tag(0.5, "step", profile_parameters(study_step(0.5))) == ""
     assert profile_tag(0.5, "", {}) == ""  # unknown: as before
     assert profile_tag(0.5, "ramp", profile_parameters(ramp)) == "ramp0to60"
     tipin = profile_parameters(PedalParams(profile=TIP_IN))
     assert profile_tag(0.5, "tipin", tipin) == "tipin0to80to50"
     pwl = profile_parameters(PedalParams(profile=2, pwl_points=4))
     assert profile_tag(0.5, "pwl", pwl) == "pwl0to0to50to50"
-    other = profile_parameters(replace(_study_step(0.5), step_opening=0.6))
+    other = profile_parameters(replace(study_step(0.5), step_opening=0.6))
     assert profile_tag(0.5, "step", other) == "step0to60"
-    later = profile_parameters(replace(_study_step(0.5), step_time=1.0))
+    later = profile_parameters(replace(study_step(0.5), step_time=1.0))
     assert profile_tag(0.5, "step", later) == "step0to50"  # not the study's step either
     assert run_file_name(0.5) == "start_pedal50.csv"
     assert run_file_name(0.331, "ramp0to60") == "start_pedal33.1_ramp0to60.csv"
 
 
 def test_table_and_paper_values_name_a_profile_that_is_not_the_studys_step():
-    rows = summary_rows([_metrics(0.5, _study_step(0.5)), _metrics(0.5, PedalParams(profile=1))])
+    rows = summary_rows([_metrics(0.5, study_step(0.5)), _metrics(0.5, PedalParams(profile=1))])
     assert [r["paper_start_time_s"] for r in rows] == [11.0, None]  # the paper's are steps
     assert [r["pedal_profile"] for r in rows] == ["step", "ramp"]
-    lines = comparison_table([_metrics(0.5, _study_step(0.5)), _metrics(0.5, PedalParams())])
+    lines = comparison_table([_metrics(0.5, study_step(0.5)), _metrics(0.5, PedalParams())])
     cells = [re.split(r"\s{2,}", line.strip()) for line in lines.splitlines()[2:4]]
     assert cells[0][:2] == ["50", "11.0"] and cells[1][:2] == ["50 ramp0to60", "-"]
     assert len({len(line) for line in lines.splitlines()[:4]}) == 1  # still aligned
@@ -270,9 +264,10 @@ def test_export_fmu_writes_the_container_with_the_users_mode(fmu_dir, tmp_path, 
 
 @pytest.mark.integration
 def test_sweep_rows_carry_the_provenance_of_their_run(built_fmus, fmu_dir, dask_cluster, tmp_path):
-    from cosim.batch import PROVENANCE_COLUMNS, read_table
-    from cosim.study import StudySettings, run_start
-    from cosim.sweep import SweepSpec, run_sweep
+    from cosim.batch.scenarios import PROVENANCE_COLUMNS, read_table
+    from cosim.batch.sweep import SweepSpec, run_sweep
+    from cosim.study.runs import run_start
+    from cosim.study.settings import StudySettings
 
     spec = SweepSpec.from_options(pedals=[0.5], stop_time_s=2.0)
     out = tmp_path / "sweep.csv"
@@ -288,8 +283,8 @@ def test_sweep_rows_carry_the_provenance_of_their_run(built_fmus, fmu_dir, dask_
 
 
 def test_a_failed_sweep_row_names_the_machine_that_ran_it(tmp_path):
-    from cosim.batch import PROVENANCE_COLUMNS, Scenario, scenario_row
-    from cosim.study import StudySettings
+    from cosim.batch.scenarios import PROVENANCE_COLUMNS, Scenario, scenario_row
+    from cosim.study.settings import StudySettings
 
     missing = {model: tmp_path / f"{model}.fmu" for model in STUDY_INSTANCES.values()}
     row = scenario_row(Scenario(0, 0.5), StudySettings(stop_time_s=2.0), missing)
@@ -299,8 +294,8 @@ def test_a_failed_sweep_row_names_the_machine_that_ran_it(tmp_path):
 
 
 def test_a_commit_of_digits_stays_text_in_a_sweep_table(tmp_path):
-    from cosim.batch import PROVENANCE_COLUMNS, read_table, table_columns
-    from cosim.journal import Journal
+    from cosim.batch.journal import Journal
+    from cosim.batch.scenarios import PROVENANCE_COLUMNS, read_table, table_columns
 
     columns = table_columns(["pedal"])
     row = {"scenario": 0, "pedal": 0.5, "stop_time_s": 2.0, "step_size_s": 0.005}

@@ -1,4 +1,4 @@
-from cosim.cli import main
+from cosim.cli.main import main
 from fuzzy_ctrl import io_fcl, io_fis, rate_fis
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from library_loop import held_pedal, run
 
-from cosim.study import PAPER_PEDALS, PAPER_RESULTS
+from cosim.study.settings import PAPER_PEDALS, PAPER_RESULTS
 from fuzzy_ctrl import default_controller_params, params_from_flat
 
 RPM = 30.0 / math.pi

@@ -5,10 +5,11 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
-from cosim.compare import compare_strategies, comparison_figure, comparison_summary
+from cosim.cli.main import main
 from cosim.errors import ConfigurationError
-from cosim.study import StudySettings, strategy_override
+from cosim.study.compare import compare_strategies, comparison_figure, comparison_summary
+from cosim.study.settings import StudySettings
+from cosim.study.strategies import strategy_override
 
 pytestmark = pytest.mark.integration
 

@@ -14,18 +14,19 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from cosim.cli import main  # noqa: E402
-from cosim.container import (  # noqa: E402
+from cosim.cli.main import main  # noqa: E402
+from cosim.engine.master import simulate  # noqa: E402
+from cosim.engine.system import Component, Experiment, System  # noqa: E402
+from cosim.errors import ConfigurationError  # noqa: E402
+from cosim.exchange.container import (  # noqa: E402
     CONTAINER_OUTPUTS,
     CONTAINER_PARAMETERS,
     EXPORT_EXTRA,
     container_description,
     embedded_start_values,
 )
-from cosim.errors import ConfigurationError  # noqa: E402
-from cosim.master import simulate  # noqa: E402
-from cosim.study import StudySettings, scenario_system  # noqa: E402
-from cosim.system import Component, Experiment, System  # noqa: E402
+from cosim.study.runs import scenario_system  # noqa: E402
+from cosim.study.settings import StudySettings  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 from hmcvt_process import HmcvtProcess
 
-from cosim.batch import read_table
-from cosim.cli import main
-from cosim.results import MANIFEST
+from cosim.batch.scenarios import read_table
+from cosim.cli.main import main
+from cosim.study.results import MANIFEST
 
 pytestmark = pytest.mark.integration
 FMUS = ("HmcvtPlant.fmu", "FuzzyStartController.fmu", "PedalSource.fmu")

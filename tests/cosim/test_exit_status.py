@@ -13,7 +13,7 @@ import pytest
 from hmcvt_process import HmcvtProcess
 from zip_archives import edit_zip
 
-from cosim.cli import _build_parser, main
+from cosim.cli.main import _build_parser, main
 
 pytestmark = pytest.mark.integration
 

@@ -14,8 +14,8 @@ import pytest
 from zip_archives import edit_zip
 
 from cosim import fmu_check
+from cosim.engine.fmu_check import check_fmu, library_problem
 from cosim.errors import ConfigurationError
-from cosim.fmu_check import check_fmu, library_problem
 
 linux = pytest.mark.skipif(
     platform.system() != "Linux" or platform.machine().lower() not in ("x86_64", "amd64"),

@@ -9,6 +9,7 @@ import pytest
 from conftest import EQ9_SAMPLE_S, eq9_step
 from scipy import signal
 
+from cosim.engine.recorder import write_csv
 from cosim.errors import CosimError, IdentificationError, StepDataError
 from cosim.identify import (
     PAPER_STRUCTURE,
@@ -27,7 +28,6 @@ from cosim.identify import (
     step_metrics,
     trim,
 )
-from cosim.recorder import write_csv
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 EQ9 = np.array([EQ9_GAIN, *EQ9_DENOMINATOR[:3]])  # K, a3, a2, a1

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from printed import assert_printed_in
 
-from cosim.cli import main
+from cosim.cli.main import main
+from cosim.engine.recorder import read_csv
 from cosim.errors import ConfigurationError
 from cosim.identify import (
     EQ9_MODEL,
@@ -23,8 +24,7 @@ from cosim.identify import (
     run_bench,
 )
 from cosim.identify.workflow import report_text
-from cosim.recorder import read_csv
-from cosim.study import read_overrides
+from cosim.study.overrides import read_overrides
 from hmcvt_plant import Plant, default_params
 from hmcvt_plant.dynamics import ModelConstants
 from hmcvt_plant.identified import EQ9_GAIN

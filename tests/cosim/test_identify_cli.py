@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import eq9_step
 
-from cosim.cli import main
+from cosim.cli.main import main
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 
 HEADER = "t,u,y\n"

@@ -2,8 +2,8 @@
 
 import pytest
 
+from cosim.batch.journal import Journal, journal_path, read_journal
 from cosim.errors import ConfigurationError
-from cosim.journal import Journal, journal_path, read_journal
 
 COLUMNS = ("scenario", "pedal", "error")
 

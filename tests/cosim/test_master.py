@@ -1,12 +1,12 @@
-"""Tests of cosim.master: ordering, loop detection, and runs of toy FMUs."""
+"""Tests of cosim.engine.master: ordering, loop detection, and runs of toy FMUs."""
 
 import numpy as np
 import pytest
 
+from cosim.engine.master import Master, simulate
+from cosim.engine.schedule import find_algebraic_loop, step_order
+from cosim.engine.system import STUDY_CONNECTIONS, Component, Connection, Experiment, System
 from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
-from cosim.master import Master, simulate
-from cosim.schedule import find_algebraic_loop, step_order
-from cosim.system import STUDY_CONNECTIONS, Component, Connection, Experiment, System
 
 pytest.importorskip("fmpy")
 

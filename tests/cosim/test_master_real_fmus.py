@@ -5,9 +5,9 @@ import gc
 import numpy as np
 import pytest
 
+from cosim.engine.master import simulate
+from cosim.engine.system import Component, Connection, Experiment, System
 from cosim.errors import CosimStepError
-from cosim.master import simulate
-from cosim.system import Component, Connection, Experiment, System
 
 pytest.importorskip("fmpy")
 
@@ -84,8 +84,8 @@ def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatc
     """Every FMI call goes through FmuInstance.call; unchanged inputs are not set again."""
     from pathlib import Path
 
-    from cosim.instance import FmuInstance
-    from cosim.study import run_start
+    from cosim.engine.instance import FmuInstance
+    from cosim.study.runs import run_start
 
     calls = {"all": 0}
     original = FmuInstance.call
@@ -107,8 +107,8 @@ def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatc
 
 def test_master_refuses_values_the_fmi_types_cannot_hold(built_fmus):
     """An Integer beyond 32 bits would wrap silently in the C call; a huge int is no Real."""
+    from cosim.engine.master import Master
     from cosim.errors import ConfigurationError
-    from cosim.master import Master
 
     bad = {"engine_bench_mode": 2**32 + 1, "vehicle_mass": 10**400, "vehicle_gravity": -(2**31)}
     with pytest.raises(ConfigurationError) as info:

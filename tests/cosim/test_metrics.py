@@ -1,11 +1,11 @@
-"""Tests of cosim.metrics against synthetic signals with analytic answers."""
+"""Tests of cosim.study.metrics against synthetic signals with analytic answers."""
 
 import math
 
 import numpy as np
 import pytest
 
-from cosim.metrics import (
+from cosim.study.metrics import (
     engine_speed_drop,
     first_time_at_or_above,
     first_true_time,

@@ -2,15 +2,10 @@
 
 import pytest
 
-from cosim.cli import main
+from cosim.cli.main import main
 from cosim.errors import ConfigurationError
-from cosim.study import (
-    check_overrides,
-    default_label,
-    read_overrides,
-    scenario_system,
-    write_overrides,
-)
+from cosim.study.overrides import check_overrides, read_overrides, write_overrides
+from cosim.study.runs import default_label, scenario_system
 
 
 @pytest.mark.parametrize(
@@ -189,7 +184,7 @@ def test_cli_set_file_and_ssp_exclude_each_other(capsys, tmp_path):
 
 @pytest.mark.integration
 def test_cli_set_wins_over_set_file(built_fmus, tmp_path):
-    from cosim.ssp import read_ssp
+    from cosim.exchange.ssp import read_ssp
 
     path = write_overrides(
         tmp_path / "p.txt", {"plant.vehicle_mass": 7000.0, "plant.vehicle_drawbar_force": 25000.0}

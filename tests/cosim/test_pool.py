@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
+from cosim.engine.instance import FmuInstance
+from cosim.engine.master import Master
+from cosim.engine.pool import InstancePool
 from cosim.errors import ConfigurationError, CosimError, CosimStepError
-from cosim.instance import FmuInstance
-from cosim.master import Master
-from cosim.pool import InstancePool
-from cosim.study import StudySettings, run_start, scenario_system
+from cosim.study.runs import run_start, scenario_system
+from cosim.study.settings import StudySettings
 
 pytestmark = pytest.mark.integration
 

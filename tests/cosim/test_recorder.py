@@ -1,11 +1,11 @@
-"""Tests of cosim.recorder."""
+"""Tests of cosim.engine.recorder."""
 
 import numpy as np
 import pytest
 from fmpy.util import read_csv as fmpy_read_csv
 from fmpy.util import write_csv as fmpy_write_csv
 
-from cosim.recorder import Recorder, read_csv, write_csv
+from cosim.engine.recorder import Recorder, read_csv, write_csv
 
 
 def test_recorder_rows_types_and_growth():

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from library_loop import held_pedal, plant_params, run
 
-from cosim.study import PAPER_PEDALS, StudySettings
+from cosim.study.settings import PAPER_PEDALS, StudySettings
 from fuzzy_ctrl import ControllerParams, default_controller_params, params_from_flat, params_to_flat
 from hmcvt_plant import PlantParams, engine
 from hmcvt_plant.driveline import resistance_torque

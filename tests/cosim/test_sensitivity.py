@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("SALib")
 
-from cosim.cli import main
+from cosim.batch.sensitivity import sensitivity_design, sensitivity_indices, sensitivity_table
+from cosim.batch.sweep import Dimension
+from cosim.cli.main import main
 from cosim.errors import ConfigurationError
-from cosim.sensitivity import sensitivity_design, sensitivity_indices, sensitivity_table
-from cosim.sweep import Dimension
 
 ISHIGAMI_A, ISHIGAMI_B = 7.0, 0.1
 

@@ -1,4 +1,4 @@
-"""Tests of cosim.ssp: SSD writing (checked against FMPy's XSDs) and reading."""
+"""Tests of cosim.exchange.ssp: SSD writing (checked against FMPy's XSDs) and reading."""
 
 import importlib.util
 import zipfile
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from zip_archives import make_zip
 
+from cosim.engine.master import simulate
+from cosim.engine.system import Component, Connection, Experiment, System
 from cosim.errors import SspError
-from cosim.master import simulate
-from cosim.ssp import read_ssd, read_ssp, ssd_xml, write_ssp
-from cosim.system import Component, Connection, Experiment, System
+from cosim.exchange.ssp import read_ssd, read_ssp, ssd_xml, write_ssp
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -19,10 +19,12 @@ import pytest
 from printed import assert_printed_in
 from study_reference import REFERENCE, RTOL, column_differences, differences
 
-from cosim.cli import main
+from cosim.cli.main import main
+from cosim.engine.recorder import read_csv
 from cosim.errors import ConfigurationError
-from cosim.recorder import read_csv
-from cosim.study import PAPER_RESULTS, StudySettings, run_file_name, run_study
+from cosim.study.report import run_file_name
+from cosim.study.runs import run_study
+from cosim.study.settings import PAPER_RESULTS, StudySettings
 from fuzzy_ctrl import default_controller_params
 
 pytestmark = pytest.mark.integration
@@ -220,7 +222,7 @@ def test_run_study_rejects_bad_worker_count(workers):
 
 SCRIPT = """
 import sys
-from cosim.study import find_fmus, run_study, StudySettings
+from cosim.study.runs import find_fmus, run_study, StudySettings
 
 for r in run_study(find_fmus(sys.argv[1]), [0.4, 0.7], StudySettings(stop_time_s=1.0)):
     print(r.pedal, len(r.recording))
@@ -256,7 +258,8 @@ def test_overrides_take_effect_through_the_fmus(fmu_dir):
 def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
     from fmpy.util import validate_result
 
-    from cosim.study import CLOSED_LOOP_PEDAL, closed_loop_reference_columns
+    from cosim.study.reference import closed_loop_reference_columns
+    from cosim.study.settings import CLOSED_LOOP_PEDAL
     from fmus.build import REFERENCE_DIR
 
     reference = read_csv(REFERENCE_DIR / "HmcvtStart" / "HmcvtStart_out.csv")
@@ -288,7 +291,7 @@ def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp
     It loses the controller's t = 0 sample, so the start ends one period later; the engine
     speed drop agrees within 0.05 r/min; docs/cosim.md's table is what this measures.
     """
-    from cosim.metrics import start_metrics
+    from cosim.study.metrics import start_metrics
 
     run_ssp = _example("fmpy_ssp").run_ssp
     out, rows, _ = study
@@ -330,8 +333,8 @@ def test_ecos_runs_exported_ssp_like_our_jacobi_master_at_the_base_step(fmu_dir,
     """
     import dataclasses
 
-    from cosim.master import simulate
-    from cosim.ssp import read_ssp
+    from cosim.engine.master import simulate
+    from cosim.exchange.ssp import read_ssp
 
     try:
         import ecospy  # noqa: F401  (loads libecos, which needs Debian's libtbb12)

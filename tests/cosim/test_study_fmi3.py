@@ -12,19 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.cli import main
+from cosim.cli.main import main
+from cosim.engine.master import simulate
+from cosim.engine.system import PLANT
 from cosim.errors import ConfigurationError
-from cosim.master import simulate
-from cosim.ssp import read_ssp, simulate_ssp
-from cosim.study import (
-    StudySettings,
-    export_study_ssp,
-    find_fmus,
-    run_start,
-    run_study,
-    scenario_system,
-)
-from cosim.system import PLANT
+from cosim.exchange.ssp import read_ssp, simulate_ssp
+from cosim.study.export import export_study_ssp
+from cosim.study.locate import find_fmus
+from cosim.study.runs import run_start, run_study, scenario_system
+from cosim.study.settings import StudySettings
 
 pytestmark = pytest.mark.integration
 

@@ -13,12 +13,21 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from cosim.batch import METRICS, Scenario, read_table, scenario_row
-from cosim.cli import main
-from cosim.cluster import FmuFiles
+from cosim.batch.cluster import FmuFiles
+from cosim.batch.scenarios import METRICS, Scenario, read_table, scenario_row
+from cosim.batch.sweep import (
+    DEFAULT_PEDAL,
+    Dimension,
+    SweepSpec,
+    load_study,
+    parse_param,
+    run_sweep,
+)
+from cosim.cli.main import main
 from cosim.errors import ConfigurationError, CosimError
-from cosim.study import StudySettings, run_start, summary_rows
-from cosim.sweep import DEFAULT_PEDAL, Dimension, SweepSpec, load_study, parse_param, run_sweep
+from cosim.study.runs import run_start
+from cosim.study.settings import StudySettings
+from cosim.study.tables import summary_rows
 
 STALL = 600.0  # plant.engine_accessory_torque [N*m] that stalls the engine at t = 1.29 s
 LIMIT, REFUSED = "plant.numerics_max_communication_step", 0.001  # every 5 ms step refused
@@ -384,7 +393,7 @@ def test_worker_files_outlive_a_teardown_until_the_run_on_loan_ends(built_fmus, 
 def test_resume_after_ctrl_c_completes_without_repeating_work(built_fmus, tmp_path):
     out = tmp_path / "sweep.csv"
     command = [
-        *(sys.executable, "-c", "import sys; from cosim.cli import main; sys.exit(main())"),
+        *(sys.executable, "-c", "import sys; from cosim.cli.main import main; sys.exit(main())"),
         *("sweep", "--param", "plant.vehicle_mass=5000:7000:10", "--stop-time", "4"),
         *("--workers", "2", "--fmu-dir", str(built_fmus["HmcvtPlant"].parent), "--out", str(out)),
     ]

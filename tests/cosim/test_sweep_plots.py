@@ -7,8 +7,8 @@ pytest.importorskip("pandas")
 
 import pandas as pd
 
+from cosim.batch.plots import column_label, plot_sensitivity, plot_sweep
 from cosim.errors import ConfigurationError
-from cosim.sweep_plots import column_label, plot_sensitivity, plot_sweep
 
 
 def _table(masses, pedals):

@@ -1,11 +1,10 @@
-"""Tests of cosim.system: structure checks that need no FMU."""
+"""Tests of cosim.engine.system: structure checks that need no FMU."""
 
 from pathlib import Path
 
 import pytest
 
-from cosim.errors import ConfigurationError
-from cosim.system import (
+from cosim.engine.system import (
     STUDY_CONNECTIONS,
     Component,
     Connection,
@@ -14,6 +13,7 @@ from cosim.system import (
     hmcvt_system,
     to_ticks,
 )
+from cosim.errors import ConfigurationError
 
 
 def _system(tmp_path: Path, **kw) -> System:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
+from cosim.cli.main import main
 from fmus.build import MODELS, rewrite_imports
 from fmus.errors import FmuBuildError
 

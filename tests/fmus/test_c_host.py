@@ -200,9 +200,10 @@ def test_c_host_nan_input_is_logged_and_step_discarded(host_report, name, fmi):
 def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
     # the closed loop as one FMU (`hmcvt export-fmu`), the FMI 2.0 host returning from main
     pytest.importorskip("fmu_manipulation_toolbox")
-    from cosim.container import CONTAINER_OUTPUTS, export_study_fmu
-    from cosim.master import simulate
-    from cosim.study import StudySettings, scenario_system
+    from cosim.engine.master import simulate
+    from cosim.exchange.container import CONTAINER_OUTPUTS, export_study_fmu
+    from cosim.study.runs import scenario_system
+    from cosim.study.settings import StudySettings
 
     folder = Path(built_fmus["HmcvtPlant"]).parent
     container = export_study_fmu(tmp_path / "HmcvtStart.fmu", fmu_dir=folder)
@@ -249,7 +250,7 @@ LOADS = {"drawbar_force": 20000.0, "vehicle_mass": 5500.0}
 def start_container(built_fmus, tmp_path_factory) -> tuple[Path, dict[str, int]]:
     """The extracted ``hmcvt export-fmu`` (pedal 0.5) and its value references by name."""
     pytest.importorskip("fmu_manipulation_toolbox")
-    from cosim.container import export_study_fmu
+    from cosim.exchange.container import export_study_fmu
 
     folder = tmp_path_factory.mktemp("start_container")
     container = export_study_fmu(
@@ -266,8 +267,9 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
 ):
     # "before": fmusim's order (set right after fmi2Instantiate); "after": fmpy's order.
     # The start time, derived from the outputs as the study does, equals `hmcvt simulate`'s.
-    from cosim.metrics import start_time
-    from cosim.study import PEDAL_STEP_TIME_S, run_start
+    from cosim.study.metrics import start_time
+    from cosim.study.runs import run_start
+    from cosim.study.settings import PEDAL_STEP_TIME_S
 
     unzipdir, vr = start_container
     exe = compile_host(2, tmp_path)

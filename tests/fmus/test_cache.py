@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _hmcvt(cwd: Path, cache: Path, *argv: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PYTHONPATH": str(ROOT)}
-    code = "import sys; from cosim.cli import main; sys.argv[0] = 'hmcvt'; sys.exit(main())"
+    code = "import sys; from cosim.cli.main import main; sys.argv[0] = 'hmcvt'; sys.exit(main())"
     return subprocess.run(
         [sys.executable, "-c", code, *argv], cwd=cwd, env=env, capture_output=True, text=True
     )

@@ -229,7 +229,8 @@ def test_ecos_then_fmpy_process_exits_with_a_sound_heap(built_fmus, tmp_path):
         import ecospy  # noqa: F401  (loads libecos, which needs Debian's libtbb12)
     except (ImportError, OSError) as err:
         pytest.skip(f"ecospy or libtbb12 is not installable here: {err}")
-    from cosim.study import StudySettings, export_study_ssp
+    from cosim.study.export import export_study_ssp
+    from cosim.study.settings import StudySettings
 
     folder = Path(built_fmus["HmcvtPlant"]).parent
     ssp = export_study_ssp(

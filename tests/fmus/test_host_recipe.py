@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli import main
-from cosim.system import STUDY_CONNECTIONS, STUDY_INSTANCES
+from cosim.cli.main import main
+from cosim.engine.system import STUDY_CONNECTIONS, STUDY_INSTANCES
 from fmus.host_env import HOST_VARIABLES
 from hmcvt_plant import Plant, default_params
 

@@ -108,16 +108,16 @@ def _string_constants(path: Path) -> set[str]:
 
 #: Files of fmus/ and cosim/ that may spell a port name, and why.
 SPELLED = {
-    "cosim/system.py": "the study's wiring",
-    "cosim/metrics.py": "the columns the study measures",
+    "cosim/engine/system.py": "the study's wiring",
+    "cosim/study/metrics.py": "the columns the study measures",
 }
 
 
 def _metric_keys() -> set[str]:
-    """The keys of the start metrics in display units: words of cosim/metrics.py, not ports."""
+    """The keys of the start metrics in display units: words of the metrics module, not ports."""
     import dataclasses
 
-    from cosim.metrics import StartMetrics
+    from cosim.study.metrics import StartMetrics
 
     nan = float("nan")
     required = (
@@ -131,8 +131,11 @@ def _metric_keys() -> set[str]:
 
 #: The same words used for something else than a port.
 HOMONYMS = {
-    ("cosim/batch.py", "pedal"): "the pedal opening's name among a batch study's dimensions",
-    ("cosim/sensitivity.py", "sigma"): "the standard deviation of Morris' elementary effects",
+    (
+        "cosim/batch/scenarios.py",
+        "pedal",
+    ): "the pedal opening's name among a batch study's dimensions",
+    ("cosim/batch/sensitivity.py", "sigma"): "the standard deviation of Morris' elementary effects",
 }
 
 

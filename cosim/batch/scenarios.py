@@ -12,13 +12,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cosim.errors import ConfigurationError, SweepInterrupted
-from cosim.metrics import StartMetrics
-from cosim.study import StudySettings, run_start, summary_rows
+from cosim.study.metrics import StartMetrics
+from cosim.study.runs import run_start
+from cosim.study.settings import StudySettings
+from cosim.study.tables import summary_rows
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from cosim.pool import InstancePool
+    from cosim.engine.pool import InstancePool
 
 __all__ = [
     "METRICS",
@@ -44,7 +46,8 @@ PEDAL = "pedal"
 ParameterValue = float | int | bool | str
 
 SETTINGS_COLUMNS = ("stop_time_s", "step_size_s", "algorithm")
-"""The run settings in each row (:class:`cosim.study.StudySettings`), so a row names its run."""
+"""The run settings in each row (:class:`cosim.study.settings.StudySettings`): a row names its
+run."""
 
 
 def _metric_names() -> tuple[str, ...]:
@@ -61,20 +64,20 @@ def _metric_names() -> tuple[str, ...]:
 
 METRICS = _metric_names()
 """Metric columns: the numeric keys of ``hmcvt simulate --json``
-(:func:`cosim.study.summary_rows`) without the pedal and the paper's values (so not the
+(:func:`cosim.study.tables.summary_rows`) without the pedal and the paper's values (so not the
 strategy's name, a parameter of the sweep, nor the list of rules fired); empty when the run
 failed or, for the times, when the start did not complete within the stop time."""
 
 
 def _provenance_columns() -> tuple[str, ...]:
-    from cosim.provenance import provenance_keys
-    from cosim.system import STUDY_INSTANCES
+    from cosim.engine.system import STUDY_INSTANCES
+    from cosim.study.provenance import provenance_keys
 
     return tuple(k for k in provenance_keys(STUDY_INSTANCES) if k not in SETTINGS_COLUMNS)
 
 
 PROVENANCE_COLUMNS = _provenance_columns()
-"""What made each row (:func:`cosim.provenance.provenance` of its run, without the settings
+"""What made each row (:func:`cosim.study.provenance.provenance` of its run, without the settings
 columns): the project's version and commit, the CPU, the Python and numpy versions, the
 FMUs' build key, each instance's step [s]; of the worker that ran it."""
 
@@ -92,7 +95,7 @@ class Scenario:
     pedal : float within [0, 1]
     overrides : tuple of (str, value)
         ``("component.variable", value)`` in the dimensions' order, values typed as the
-        FMU parameter (:func:`cosim.sweep.check_scenarios`).
+        FMU parameter (:func:`cosim.batch.sweep.check_scenarios`).
     """
 
     index: int
@@ -128,7 +131,7 @@ def check_runs(
     """Refuse, before any run, scenarios whose system the master would refuse.
 
     The run length and the steps (the macro step, the controller's sample period, which
-    a scenario may change) are checked as :meth:`cosim.system.System.problems` checks
+    a scenario may change) are checked as :meth:`cosim.engine.system.System.problems` checks
     them, once per distinct controller period.
 
     Raises
@@ -136,8 +139,9 @@ def check_runs(
     ConfigurationError
         Naming each refused scenario and the problem.
     """
-    from cosim.study import CONTROLLER_PERIOD_PARAMETER, scenario_system
-    from cosim.system import CONTROLLER
+    from cosim.engine.system import CONTROLLER
+    from cosim.study.runs import scenario_system
+    from cosim.study.settings import CONTROLLER_PERIOD_PARAMETER
 
     period = f"{CONTROLLER}.{CONTROLLER_PERIOD_PARAMETER}"
     first: dict[object, Scenario] = {}
@@ -181,7 +185,7 @@ def scenario_row(
     fmus : mapping of str to Path
         FMU by model identifier.
     pool : InstancePool or None
-        Run on reused instances (:class:`cosim.pool.InstancePool`).
+        Run on reused instances (:class:`cosim.engine.pool.InstancePool`).
 
     Returns
     -------
@@ -194,7 +198,7 @@ def scenario_row(
             fmus, scenario.pedal, settings, overrides=dict(scenario.overrides), pool=pool
         )
     except Exception as err:  # a failing scenario is a result: recorded, never raised
-        from cosim.provenance import environment
+        from cosim.study.provenance import environment
 
         failed = failed_row(scenario, settings, _one_line(err), time.perf_counter() - start)
         return failed | environment()
@@ -269,7 +273,7 @@ def run_scenarios(
 ) -> tuple[pd.DataFrame, RunStats]:
     """Run scenarios on dask.distributed, writing each row as it completes.
 
-    The engine of :func:`run_sweep` and :func:`cosim.sensitivity.run_sensitivity`.
+    The engine of :func:`run_sweep` and :func:`cosim.batch.sensitivity.run_sensitivity`.
 
     Parameters
     ----------
@@ -279,7 +283,7 @@ def run_scenarios(
     names : sequence of str
         Parameter columns (``pedal`` first).
     fmu_dir : path or None
-        Folder with the three FMUs (:func:`cosim.study.find_fmus`); they are shipped to
+        Folder with the three FMUs (:func:`cosim.study.locate.find_fmus`); they are shipped to
         every worker.
     out : path or None
         Result file, ``.csv`` or ``.parquet``; each row is appended to the CSV (for
@@ -316,9 +320,9 @@ def run_scenarios(
         On Ctrl-C, after the cluster is shut down; the finished rows are in ``out``.
     """
     require_extra("distributed", "pandas", "tqdm")
-    from cosim.cluster import execute, worker_count
-    from cosim.journal import Journal, journal_path, write_parquet
-    from cosim.study import find_fmus
+    from cosim.batch.cluster import execute, worker_count
+    from cosim.batch.journal import Journal, journal_path, write_parquet
+    from cosim.study.locate import find_fmus
 
     begin = time.perf_counter()
     columns = table_columns(names)
@@ -388,7 +392,7 @@ def _resumed_rows(
     path: Path,
 ) -> list[dict[str, Any]]:
     """Return the rows of a resumed output, refusing one that is not of this study."""
-    from cosim.journal import cell_text
+    from cosim.batch.journal import cell_text
 
     by_index = {s.index: s for s in scenarios}
     rows, problems = [], []
@@ -471,7 +475,7 @@ def read_table(path: str | Path) -> pd.DataFrame:
     path = Path(path)
     if path.suffix == ".parquet":
         return pd.read_parquet(path)
-    from cosim.journal import read_journal
+    from cosim.batch.journal import read_journal
 
     columns, rows = read_journal(path)
     return _table(rows, columns)

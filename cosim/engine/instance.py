@@ -2,7 +2,7 @@
 
 The master speaks FMI through this class only; what differs between the FMI versions
 (the fmpy class, the instantiation, the start time, the names of the typed accessors) is
-decided here once per instance, so the run loop in ``cosim/master.py`` is the same for
+decided here once per instance, so the run loop in ``cosim/engine/master.py`` is the same for
 both and a system may mix them.
 """
 
@@ -37,10 +37,10 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 from fmpy.model_description import ModelDescription
 
-from cosim.archive import safe_extract
+from cosim.engine.archive import safe_extract
+from cosim.engine.fmu_check import check_fmu, file_digest
+from cosim.engine.system import TICKS_PER_SECOND
 from cosim.errors import ConfigurationError, CosimStepError
-from cosim.fmu_check import check_fmu, file_digest
-from cosim.system import TICKS_PER_SECOND
 
 __all__ = ["FmuInstance", "Variable", "base_type", "extracted"]
 
@@ -66,7 +66,7 @@ def extracted(fmu_path: Path) -> Path:
     """Return a folder holding the extracted FMU, extracted once per content and process.
 
     Runs one after the other (a study, a sweep) reuse the extraction of an FMU whose bytes
-    are the same; extraction is :func:`cosim.archive.safe_extract` (the FMU is untrusted)
+    are the same; extraction is :func:`cosim.engine.archive.safe_extract` (the FMU is untrusted)
     into a temporary folder of this process, removed when the process exits.
 
     Raises
@@ -207,7 +207,7 @@ class FmuInstance:
         ------
         ConfigurationError
             If the file is not such an FMU or its library is not safe to load here
-            (:func:`cosim.fmu_check.check_fmu`).
+            (:func:`cosim.engine.fmu_check.check_fmu`).
         """
         return cls(name, check_fmu(path, name), path)
 
@@ -441,7 +441,8 @@ class FmuInstance:
         """Return the instance to its state right after instantiation (``fmi2Reset``).
 
         Its log is cleared; parameters and inputs are back at their start values, so a run
-        set up again from here is a run of a fresh instance (:class:`cosim.pool.InstancePool`).
+        set up again from here is a run of a fresh instance
+        (:class:`cosim.engine.pool.InstancePool`).
 
         Raises
         ------

@@ -8,10 +8,10 @@ from types import TracebackType
 
 import numpy as np
 
+from cosim.engine.instance import FmuInstance
+from cosim.engine.master import Master
+from cosim.engine.system import System
 from cosim.errors import CosimError
-from cosim.instance import FmuInstance
-from cosim.master import Master
-from cosim.system import System
 
 __all__ = ["InstancePool"]
 
@@ -20,10 +20,10 @@ class InstancePool:
     """Run systems of the same FMUs one after the other on instances kept loaded.
 
     The first run of a component instantiates its FMU (extracted once per process,
-    :func:`cosim.instance.extracted`); every later run of
+    :func:`cosim.engine.instance.extracted`); every later run of
     a component of the same name and FMU file resets the instance (``fmi2Reset``) and sets
     it up again (``fmi2SetupExperiment``, the parameters, initialization), instead of
-    extracting and instantiating anew (:func:`cosim.master.simulate`). The FMUs of this
+    extracting and instantiating anew (:func:`cosim.engine.master.simulate`). The FMUs of this
     project rebuild their simulation object on reset, so a run on a reused instance is bit
     for bit the run of a fresh one (``tests/cosim/test_pool.py``). An instance whose run
     failed is reset as well; one that reported ``fmi2Fatal`` or whose reset failed is
@@ -54,7 +54,7 @@ class InstancePool:
         algorithm: str = "gauss-seidel",
         record: Sequence[str] | None = None,
     ) -> np.ndarray:
-        """Run ``system`` on the pool's instances; as :func:`cosim.master.simulate`.
+        """Run ``system`` on the pool's instances; as :func:`cosim.engine.master.simulate`.
 
         Parameters
         ----------

@@ -1,8 +1,8 @@
 """Fuzzy vs ramp vs PI over drawbar pull, vehicle mass and pedal: the comparison of issue 9.
 
-Every case is a full co-simulation of the three FMUs (:func:`cosim.study.run_start`), with
+Every case is a full co-simulation of the three FMUs (:func:`cosim.study.runs.run_start`), with
 the strategy and the plant's drawbar pull and mass set as FMU parameters. A stall is an
-outcome of a run (:func:`cosim.study.run_to_stall`), recorded with the metrics up to it.
+outcome of a run (:func:`cosim.study.runs.run_to_stall`), recorded with the metrics up to it.
 ``hmcvt compare`` runs it and writes the rows, the summary table and the figure.
 """
 
@@ -14,15 +14,10 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cosim.study import (
-    PAPER_PEDALS,
-    StudySettings,
-    check_overrides,
-    check_pedals,
-    run_start,
-    strategies,
-    strategy_override,
-)
+from cosim.study.overrides import check_overrides
+from cosim.study.runs import check_pedals, run_start
+from cosim.study.settings import PAPER_PEDALS, StudySettings
+from cosim.study.strategies import strategies, strategy_override
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -59,9 +54,9 @@ def compare_strategies(
     Parameters
     ----------
     fmus : mapping of str to Path
-        The study's FMUs (:func:`cosim.study.find_fmus`).
+        The study's FMUs (:func:`cosim.study.locate.find_fmus`).
     strategy_names : sequence of str or None
-        Names of :func:`cosim.study.strategies`; None: all.
+        Names of :func:`cosim.study.strategies.strategies`; None: all.
     drawbar_factors, mass_factors : sequence of float, > 0
         Drawbar pull and vehicle mass relative to the plant's defaults [1].
     pedals : sequence of float within [0, 1]
@@ -73,7 +68,7 @@ def compare_strategies(
     -------
     list of dict
         ``strategy``, ``drawbar_factor``, ``mass_factor``, the keys of
-        :meth:`cosim.metrics.StartMetrics.display` (with ``stalled`` and ``stall_time_s``;
+        :meth:`cosim.study.metrics.StartMetrics.display` (with ``stalled`` and ``stall_time_s``;
         after a stall the metrics are those up to it).
     """
     from hmcvt_plant import default_params
@@ -244,13 +239,13 @@ def comparison_report(
 ) -> str:
     """Run :func:`compare_strategies`, write ``compare.json`` (and ``compare.png``), report.
 
-    The folder is a :class:`cosim.results.ResultsFolder`. Returns the summary table
+    The folder is a :class:`cosim.study.results.ResultsFolder`. Returns the summary table
     (:func:`comparison_summary`), or the rows as JSON.
     """
     import json
 
-    from cosim.results import ResultsFolder
-    from cosim.study import find_fmus
+    from cosim.study.locate import find_fmus
+    from cosim.study.results import ResultsFolder
 
     folder = ResultsFolder(out_dir)  # a bad folder is refused before the runs
     rows = compare_strategies(

@@ -127,7 +127,7 @@ def _table(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        from cosim.results import replace_atomically
+        from cosim.study.results import replace_atomically
 
         replace_atomically(Path(args.out), lambda path: path.write_text(text, encoding="utf-8"))
     return 0
@@ -179,7 +179,7 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
 
 def _add_strategy(parser: argparse.ArgumentParser) -> None:
     """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp): the controller's law."""
-    from cosim.study import STRATEGY_PARAMETER, strategies
+    from cosim.study.strategies import STRATEGY_PARAMETER, strategies
 
     parser.add_argument(
         "--strategy",
@@ -194,7 +194,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, str | int]:
 
     As ``{"component.variable": value}``.
     """
-    from cosim.study import read_overrides, strategy_override
+    from cosim.study.overrides import read_overrides
+    from cosim.study.strategies import strategy_override
 
     found: dict[str, str | int] = {}
     if args.set_file is not None:
@@ -211,7 +212,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, str | int]:
 
 def _add_experiment(parser: argparse.ArgumentParser) -> None:
     """Add ``--stop-time`` and ``--step`` (simulate, export-ssp); defaults: StudySettings."""
-    from cosim.study import StudySettings
+    from cosim.study.settings import StudySettings
 
     parser.add_argument(
         "--stop-time",
@@ -230,8 +231,8 @@ def _add_experiment(parser: argparse.ArgumentParser) -> None:
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt simulate [--pedal P ...] [--out DIR] [--json] ...``."""
-    from cosim.master import ALGORITHMS
-    from cosim.study import PAPER_PEDALS, StudySettings
+    from cosim.engine.master import ALGORITHMS
+    from cosim.study.settings import PAPER_PEDALS, StudySettings
 
     parser = sub.add_parser(
         "simulate",
@@ -280,7 +281,8 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     if args.ssp is not None:
         return _simulate_ssp(args)
-    from cosim.study import StudySettings, study_report
+    from cosim.study.report import study_report
+    from cosim.study.settings import StudySettings
 
     settings = StudySettings.from_options(
         stop_time_s=args.stop_time,
@@ -308,8 +310,8 @@ def _progress(line: str) -> None:
 
 
 def _simulate_ssp(args: argparse.Namespace) -> int:
-    """``hmcvt simulate --ssp FILE``: an archive with our master (cosim.results.report_archive)."""
-    from cosim.results import report_archive
+    """``hmcvt simulate --ssp FILE``: an archive with our master (``report_archive``)."""
+    from cosim.study.results import report_archive
 
     refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
     refused["--set-file"] = args.set_file is not None
@@ -338,7 +340,7 @@ _SUBCOMMANDS.append(_add_simulate)
 
 def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt export-ssp --out FILE.ssp [--pedal P] ...``."""
-    from cosim.study import EXPORT_PEDAL
+    from cosim.study.settings import EXPORT_PEDAL
 
     parser = sub.add_parser(
         "export-ssp",
@@ -364,7 +366,8 @@ def _add_export_ssp(sub: argparse._SubParsersAction) -> None:
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
-    from cosim.study import StudySettings, export_study_ssp
+    from cosim.study.export import export_study_ssp
+    from cosim.study.settings import StudySettings
 
     settings = StudySettings.from_options(
         stop_time_s=args.stop_time, step_size_s=args.step, fmi_version=args.fmi
@@ -499,7 +502,7 @@ _SUBCOMMANDS.append(_add_identify)
 
 def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt export-fmu --out FILE.fmu [--pedal P] ...``."""
-    from cosim.study import EXPORT_PEDAL
+    from cosim.study.settings import EXPORT_PEDAL
 
     parser = sub.add_parser(
         "export-fmu",
@@ -532,8 +535,8 @@ def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
-    from cosim.container import export_study_fmu
-    from cosim.study import StudySettings
+    from cosim.exchange.container import export_study_fmu
+    from cosim.study.settings import StudySettings
 
     settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
     path = export_study_fmu(
@@ -579,8 +582,9 @@ _SUBCOMMANDS.append(_add_host_env)
 
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
-    from cosim.compare import DRAWBAR_FACTORS, MASS_FACTORS
-    from cosim.study import PAPER_PEDALS, strategies
+    from cosim.study.compare import DRAWBAR_FACTORS, MASS_FACTORS
+    from cosim.study.settings import PAPER_PEDALS
+    from cosim.study.strategies import strategies
 
     parser = sub.add_parser(
         "compare",
@@ -622,8 +626,8 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from cosim.compare import comparison_report
-    from cosim.study import StudySettings
+    from cosim.study.compare import comparison_report
+    from cosim.study.settings import StudySettings
 
     for name, values in (("--drawbar", args.drawbar), ("--mass", args.mass)):
         bad = [v for v in values if not (v > 0 and v < 100)]
@@ -687,8 +691,8 @@ def _progress_bar(args: argparse.Namespace) -> bool:
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt sweep [STUDY] [--pedal P ...] [--strategy S ...] [--param ...] ...``."""
-    from cosim.study import STRATEGY_PARAMETER, strategies
-    from cosim.sweep import METHODS
+    from cosim.batch.sweep import METHODS
+    from cosim.study.strategies import STRATEGY_PARAMETER, strategies
 
     parser = sub.add_parser(
         "sweep",
@@ -744,7 +748,7 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from cosim.sweep import SweepSpec, sweep_report
+    from cosim.batch.sweep import SweepSpec, sweep_report
 
     spec = SweepSpec.from_options(
         args.study,
@@ -778,7 +782,7 @@ _SUBCOMMANDS.append(_add_sweep)
 
 def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
     """Register ``hmcvt sensitivity --param NAME=LO:HI ... --samples N [--method M] ...``."""
-    from cosim.sensitivity import SENSITIVITY_METHODS
+    from cosim.batch.sensitivity import SENSITIVITY_METHODS
 
     parser = sub.add_parser(
         "sensitivity",
@@ -820,10 +824,10 @@ def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
 
 
 def _sensitivity(args: argparse.Namespace) -> int:
-    from cosim.batch import PEDAL
-    from cosim.sensitivity import sensitivity_report
-    from cosim.study import StudySettings
-    from cosim.sweep import Dimension, parse_param
+    from cosim.batch.scenarios import PEDAL
+    from cosim.batch.sensitivity import sensitivity_report
+    from cosim.batch.sweep import Dimension, parse_param
+    from cosim.study.settings import StudySettings
 
     dimensions = [parse_param(item) for item in args.param]
     if args.pedal is not None:

@@ -4,7 +4,7 @@ A run's files are written into a staging folder beside them and renamed into pla
 once all exist, so a reader never sees a half-written file nor a mix of two runs, also after
 Ctrl-C. The folder's ``manifest.json`` lists what the last run wrote; the next run replaces
 exactly those files (nothing else). Each CSV (FMPy's convention, see
-:func:`cosim.recorder.write_csv`) gets a sidecar ``<stem>.units.json`` naming every
+:func:`cosim.engine.recorder.write_csv`) gets a sidecar ``<stem>.units.json`` naming every
 column's unit, display unit (with its factor) and meaning, from the FMUs' modelDescriptions.
 """
 
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from cosim.engine.recorder import write_csv
 from cosim.errors import ConfigurationError
 from cosim.interrupt import held
-from cosim.recorder import write_csv
 
 __all__ = [
     "MANIFEST",
@@ -236,7 +236,7 @@ def report_archive(
     of our three FMUs and a step profile of the pedal), also ``metrics.json`` and the
     figures, and the report is the paper-vs-simulation table (or its JSON rows), as for
     ``hmcvt simulate``. A stall of the plant's engine ends the run there: an outcome
-    (:func:`cosim.study.run_to_stall`).
+    (:func:`cosim.study.runs.run_to_stall`).
 
     Parameters
     ----------
@@ -247,7 +247,7 @@ def report_archive(
     stop_time_s, step_size_s : float or None
         Replace the archive's stop time and macro step [s]; None keeps them.
     algorithm : {"gauss-seidel", "jacobi"} or None
-        None: the study's default (:class:`cosim.study.StudySettings`).
+        None: the study's default (:class:`cosim.study.settings.StudySettings`).
     plots : bool
         Write the figures of a study archive.
     as_json : bool
@@ -259,21 +259,16 @@ def report_archive(
     """
     from dataclasses import replace
 
-    from cosim.master import simulate
-    from cosim.provenance import provenance
-    from cosim.ssp import open_system
-    from cosim.study import (
-        JSON_SCHEMA_VERSION,
-        StudySettings,
-        archive_pedal,
-        check_overrides,
-        comparison_table,
-        json_rows,
-        pedal_profile,
-        run_to_stall,
-        strategy_name,
-    )
-    from cosim.system import CONTROLLER
+    from cosim.engine.master import simulate
+    from cosim.engine.system import CONTROLLER
+    from cosim.exchange.ssp import open_system
+    from cosim.study.overrides import check_overrides
+    from cosim.study.profiles import pedal_profile
+    from cosim.study.provenance import provenance
+    from cosim.study.runs import archive_pedal, run_to_stall
+    from cosim.study.settings import StudySettings
+    from cosim.study.strategies import strategy_name
+    from cosim.study.tables import JSON_SCHEMA_VERSION, comparison_table, json_rows
 
     algorithm = StudySettings.from_options(algorithm=algorithm).algorithm
     with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
@@ -306,7 +301,7 @@ def report_archive(
             return json.dumps(info, indent=2)
         note = f"; the plant's engine stalled at {stall:.2f} s" if stalled else ""
         return f"{info['rows']} rows written to {csv}{note}"
-    from cosim.metrics import start_metrics
+    from cosim.study.metrics import start_metrics
 
     profile, parameters = pedal_profile(system)
     metrics = [
@@ -322,7 +317,7 @@ def report_archive(
     rows = json_rows(metrics, [made])
     folder.write_json("metrics.json", rows)
     if plots:
-        from cosim.plots import study_figures
+        from cosim.study.plots import study_figures
 
         label = f"pedal {100 * study[0]:g} %"
         for stem, figure in study_figures([(label, recording)]).items():

@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING, Any
 
 from distributed import WorkerPlugin
 
-from cosim.batch import Scenario, failed_row, scenario_row
+from cosim.batch.scenarios import Scenario, failed_row, scenario_row
+from cosim.engine.pool import InstancePool
 from cosim.errors import ConfigurationError, CosimError
 from cosim.interrupt import held
-from cosim.pool import InstancePool
-from cosim.study import StudySettings
+from cosim.study.settings import StudySettings
 
 if TYPE_CHECKING:
     from distributed import Client, Future, LocalCluster, Worker
@@ -51,14 +51,14 @@ class FmuFiles(WorkerPlugin):
     Dask sends the plugin, FMU bytes included (about 2.6 MB for the three), to each worker
     when it is registered and to each worker that joins later; :meth:`setup` writes the
     files into the worker's local directory. Each thread of a worker runs its scenarios on
-    its own :class:`cosim.pool.InstancePool`, so the FMUs are extracted and instantiated
+    its own :class:`cosim.engine.pool.InstancePool`, so the FMUs are extracted and instantiated
     once per worker thread. :func:`execute` unregisters the plugin when the study ends:
     :meth:`teardown` frees the instances and deletes the files.
 
     Parameters
     ----------
     fmus : mapping of str to Path
-        FMU file by model identifier (:func:`cosim.study.find_fmus`).
+        FMU file by model identifier (:func:`cosim.study.locate.find_fmus`).
     """
 
     def __init__(self, fmus: Mapping[str, Path]) -> None:
@@ -211,7 +211,7 @@ def _row(future: Future, scenario: Scenario, settings: StudySettings) -> dict[st
             scenario,
             settings,
             f"KilledWorker: every worker that ran this scenario died ({err}); an FMU may "
-            "crash the process: run it alone with cosim.study.run_start",
+            "crash the process: run it alone with cosim.study.runs.run_start",
         )
     except Exception as err:  # a task that could not run is a failed scenario, not a stop
         return failed_row(scenario, settings, f"{type(err).__name__}: {err}")
@@ -237,7 +237,7 @@ def execute(
     fmus : mapping of str to Path
         FMU by model identifier; shipped to the workers (:class:`FmuFiles`).
     on_row : callable
-        Called in this process with each row (:func:`cosim.sweep.scenario_row`), in the
+        Called in this process with each row (:func:`cosim.batch.sweep.scenario_row`), in the
         order the runs end.
     workers : int or None
         Worker processes of a new local cluster; None: one per CPU.

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 
 from fmpy.model_description import ModelDescription
 
-from cosim.system import Connection
+from cosim.engine.system import Connection
 
 __all__ = ["find_algebraic_loop", "output_dependencies", "step_order"]
 

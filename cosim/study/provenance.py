@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from cosim.system import System
+    from cosim.engine.system import System
 
 __all__ = ["ENVIRONMENT_KEYS", "cpu_model", "environment", "provenance", "provenance_keys"]
 

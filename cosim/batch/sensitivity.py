@@ -1,9 +1,9 @@
 """Global sensitivity of the start metrics to FMU parameters: Sobol indices, Morris screening.
 
 SALib draws the runs (Saltelli's extension of the Sobol' sequence, or Morris trajectories)
-over the dimensions given (:class:`cosim.sweep.Dimension`: a range is a uniform
+over the dimensions given (:class:`cosim.batch.sweep.Dimension`: a range is a uniform
 distribution, listed values a uniform choice among them, one value is held fixed), the
-runs go through the batch engine of ``hmcvt sweep`` (:func:`cosim.batch.run_scenarios`),
+runs go through the batch engine of ``hmcvt sweep`` (:func:`cosim.batch.scenarios.run_scenarios`),
 and SALib computes the indices of each metric. The command is ``hmcvt sensitivity``
 (docs/sweep.md).
 """
@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.batch import PEDAL, RunStats, require_extra, run_scenarios
+from cosim.batch.scenarios import PEDAL, RunStats, require_extra, run_scenarios
+from cosim.batch.sweep import Dimension, check_scenarios
 from cosim.errors import ConfigurationError
-from cosim.study import StudySettings
-from cosim.sweep import Dimension, check_scenarios
+from cosim.study.settings import StudySettings
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -233,7 +233,7 @@ class SensitivityResult:
         Metric -> number of runs without a value (failed, or no start within the stop
         time), for the metrics left out of ``indices``.
     runs : pandas.DataFrame
-        The runs' table (:func:`cosim.batch.table_columns`), by scenario.
+        The runs' table (:func:`cosim.batch.scenarios.table_columns`), by scenario.
     stats : RunStats
     """
 
@@ -266,7 +266,7 @@ def run_sensitivity(
 ) -> SensitivityResult:
     """Run a global sensitivity analysis of the start metrics on dask.distributed.
 
-    The pedal is one of the dimensions or :data:`cosim.sweep.DEFAULT_PEDAL`. Every run's
+    The pedal is one of the dimensions or :data:`cosim.batch.sweep.DEFAULT_PEDAL`. Every run's
     parameters are checked before any run. A script that calls this needs
     ``if __name__ == "__main__":`` (spawned workers).
 
@@ -279,7 +279,7 @@ def run_sensitivity(
     settings : StudySettings or None
         Run length, macro step, algorithm.
     fmu_dir, out, resume, overwrite, workers, scheduler, progress, reuse
-        As for :func:`cosim.batch.run_scenarios`; ``out`` keeps the runs' table.
+        As for :func:`cosim.batch.scenarios.run_scenarios`; ``out`` keeps the runs' table.
 
     Returns
     -------
@@ -372,7 +372,7 @@ def sensitivity_report(
         Return the indices as JSON (:meth:`SensitivityResult.to_json`) instead of the
         table and the run summary.
     plot : path or None
-        Also write the bar chart (:func:`cosim.sweep_plots.plot_sensitivity`) there.
+        Also write the bar chart (:func:`cosim.batch.plots.plot_sensitivity`) there.
     **options
         Passed to :func:`run_sensitivity`.
 
@@ -380,10 +380,11 @@ def sensitivity_report(
     -------
     text : str
     notes : list of str
-        One per distinct error of the failed runs (:func:`cosim.batch.failure_lines`), then
+        One per distinct error of the failed runs
+        (:func:`cosim.batch.scenarios.failure_lines`), then
         one per metric that could not be analysed (empty when all were).
     """
-    from cosim.batch import failure_lines, run_summary
+    from cosim.batch.scenarios import failure_lines, run_summary
 
     result = run_sensitivity(dimensions, **options)
     notes = failure_lines(result.stats) + [
@@ -392,7 +393,7 @@ def sensitivity_report(
         for metric, n in result.missing.items()
     ]
     if plot is not None and result.indices:
-        from cosim.sweep_plots import plot_sensitivity
+        from cosim.batch.plots import plot_sensitivity
 
         plot_sensitivity(result.indices).savefig(plot, dpi=110)
     if as_json:

@@ -14,12 +14,19 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from cosim.archive import MAX_UNPACKED_BYTES, safe_extract
+from cosim.engine.archive import MAX_UNPACKED_BYTES, safe_extract
+from cosim.engine.fmu_check import check_fmu
+from cosim.engine.instance import base_type
+from cosim.engine.system import (
+    TICKS_PER_SECOND,
+    Component,
+    Connection,
+    Experiment,
+    System,
+    to_ticks,
+)
 from cosim.errors import ConfigurationError, SspError
-from cosim.fmu_check import check_fmu
-from cosim.instance import base_type
-from cosim.results import replace_atomically
-from cosim.system import TICKS_PER_SECOND, Component, Connection, Experiment, System, to_ticks
+from cosim.study.results import replace_atomically
 
 __all__ = [
     "NAMESPACES",
@@ -234,7 +241,7 @@ def read_ssp(
     ------
     SspError
         For a bad archive or SystemStructure.ssd, or an FMU in it that is not safe to load
-        (:func:`cosim.fmu_check.check_fmu`), naming the archive and the member.
+        (:func:`cosim.engine.fmu_check.check_fmu`), naming the archive and the member.
     """
     folder = safe_extract(path, dest, max_bytes=max_bytes)
     ssd = folder / "SystemStructure.ssd"
@@ -462,7 +469,7 @@ def simulate_ssp(
     numpy.ndarray
         Structured array, ``time`` first.
     """
-    from cosim.master import simulate
+    from cosim.engine.master import simulate
 
     with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
         system = open_system(path, tmp, max_bytes=max_bytes)

@@ -9,9 +9,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cosim.batch import PEDAL
+from cosim.batch.scenarios import PEDAL
+from cosim.batch.sensitivity import INDEX_LABELS, METRIC_LABELS, SHOWN, method_of
 from cosim.errors import ConfigurationError
-from cosim.sensitivity import INDEX_LABELS, METRIC_LABELS, SHOWN, method_of
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -41,7 +41,7 @@ def column_label(name: str) -> str:
 
 
 def _parameter_unit(component: str, variable: str) -> str:
-    from cosim.system import STUDY_INSTANCES
+    from cosim.engine.system import STUDY_INSTANCES
     from fmus.build import adapter_class
 
     if component not in STUDY_INSTANCES:
@@ -57,7 +57,8 @@ def plot_sweep(table: pd.DataFrame, metric: str, x: str, y: str | None = None) -
     Parameters
     ----------
     table : pandas.DataFrame
-        A sweep's table (:func:`cosim.sweep.run_sweep`, :func:`cosim.batch.read_table`).
+        A sweep's table (:func:`cosim.batch.sweep.run_sweep`,
+        :func:`cosim.batch.scenarios.read_table`).
     metric : str
         A metric column, e.g. ``engine_speed_drop_rpm``.
     x : str
@@ -115,7 +116,7 @@ def plot_sensitivity(indices: Mapping[str, Mapping[str, Mapping[str, float | Non
     ----------
     indices : mapping
         Metric -> parameter -> index -> value
-        (:attr:`cosim.sensitivity.SensitivityResult.indices`).
+        (:attr:`cosim.batch.sensitivity.SensitivityResult.indices`).
 
     Returns
     -------

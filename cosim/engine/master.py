@@ -10,11 +10,11 @@ from typing import Protocol
 
 import numpy as np
 
+from cosim.engine.instance import FmuInstance, Variable
+from cosim.engine.recorder import Recorder
+from cosim.engine.schedule import find_algebraic_loop, output_dependencies, step_order
+from cosim.engine.system import TICKS_PER_SECOND, Connection, System, to_ticks
 from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
-from cosim.instance import FmuInstance, Variable
-from cosim.recorder import Recorder
-from cosim.schedule import find_algebraic_loop, output_dependencies, step_order
-from cosim.system import TICKS_PER_SECOND, Connection, System, to_ticks
 
 __all__ = ["ALGORITHMS", "Master", "Observer", "StepPlan", "Transfer", "simulate"]
 
@@ -154,7 +154,7 @@ class Master:
     instances : mapping of str to FmuInstance or None
         Instances to run, by component name, already instantiated (and reset if they ran
         before) by their owner, which also frees them: :meth:`run_loaded` runs them and
-        :meth:`run` must not be called (:class:`cosim.pool.InstancePool`). None: the
+        :meth:`run` must not be called (:class:`cosim.engine.pool.InstancePool`). None: the
         master opens its own and :meth:`run` loads and frees them.
 
     Raises

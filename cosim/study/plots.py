@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cosim.system import CONTROLLER, PLANT
+from cosim.engine.system import CONTROLLER, PLANT
 from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
@@ -69,7 +69,7 @@ def labelled_runs(runs: Iterable[Any]) -> list[tuple[str, np.ndarray]]:
     Parameters
     ----------
     runs : iterable
-        :class:`cosim.study.StudyResult` objects (their ``label`` and ``recording``) or
+        :class:`cosim.study.settings.StudyResult` objects (their ``label`` and ``recording``) or
         ``(label, recording)`` pairs; a recording is a structured array with ``time``.
     """
     pairs = []

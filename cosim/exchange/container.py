@@ -24,13 +24,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 from xml.etree import ElementTree as ET
 
+from cosim.engine.instance import FmuInstance
+from cosim.engine.master import Master
+from cosim.engine.system import CONTROLLER, PEDAL, PLANT, System
 from cosim.errors import ConfigurationError, MissingExtraError
-from cosim.instance import FmuInstance
-from cosim.master import Master
-from cosim.system import CONTROLLER, PEDAL, PLANT, System
 
 if TYPE_CHECKING:
-    from cosim.study import StudySettings
+    from cosim.study.settings import StudySettings
 
 __all__ = [
     "CONTAINER_OUTPUTS",
@@ -116,7 +116,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
     Parameters
     ----------
     system : System
-        The study's system (:func:`cosim.study.scenario_system`) of FMI 2.0 FMUs.
+        The study's system (:func:`cosim.study.runs.scenario_system`) of FMI 2.0 FMUs.
     name : str
         File name of the container.
 
@@ -244,7 +244,7 @@ def write_container(system: System, out_path: str | Path) -> Path:
     ConfigurationError
         For a bad output path or system, or when the toolbox refuses the description.
     """
-    from cosim.results import replace_atomically
+    from cosim.study.results import replace_atomically
     from fmus.wrapper_patch import patch_fmu
 
     out_path = Path(out_path)
@@ -352,25 +352,23 @@ def export_study_fmu(
         The ``.fmu`` file (e.g. ``HmcvtStart.fmu``).
     pedal : float within [0, 1] or None
         Start value of the container parameter ``pedal_opening``; None:
-        :data:`cosim.study.EXPORT_PEDAL`.
+        :data:`cosim.study.settings.EXPORT_PEDAL`.
     fmu_dir : path or None
-        Folder holding the three FMI 2.0 FMUs; None: see :func:`cosim.study.find_fmus`.
-    settings : cosim.study.StudySettings or None
+        Folder holding the three FMI 2.0 FMUs; None: see :func:`cosim.study.locate.find_fmus`.
+    settings : cosim.study.settings.StudySettings or None
         Stop time and macro step (the container's step and DefaultExperiment).
     overrides : mapping or None
-        FMU parameter values by ``"component.variable"`` (:func:`cosim.study.check_overrides`).
+        FMU parameter values by ``"component.variable"``
+        (:func:`cosim.study.overrides.check_overrides`).
 
     Returns
     -------
     Path
     """
-    from cosim.study import (
-        EXPORT_PEDAL,
-        StudySettings,
-        check_overrides,
-        find_fmus,
-        scenario_system,
-    )
+    from cosim.study.locate import find_fmus
+    from cosim.study.overrides import check_overrides
+    from cosim.study.runs import scenario_system
+    from cosim.study.settings import EXPORT_PEDAL, StudySettings
 
     _toolbox()  # fail early, before any FMU is built
     settings = settings or StudySettings()

@@ -2,8 +2,8 @@
 
 A study is a list of :class:`Dimension` (the pedal or an FMU parameter ``component.variable``
 with its values or its range) and, for Monte Carlo, a number of samples; every scenario is a
-full co-simulation of the three FMUs (:func:`cosim.study.run_start`), run on dask.distributed
-(:mod:`cosim.cluster`), and gives one row of the result table (:func:`run_sweep`). The
+full co-simulation of the three FMUs (:func:`cosim.study.runs.run_start`), run on dask.distributed
+(:mod:`cosim.batch.cluster`), and gives one row of the result table (:func:`run_sweep`). The
 command is ``hmcvt sweep`` (docs/sweep.md).
 """
 
@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.batch import (
+from cosim.batch.scenarios import (
     PEDAL,
     ParameterValue,
     Scenario,
@@ -29,13 +29,10 @@ from cosim.batch import (
     run_summary,
 )
 from cosim.errors import ConfigurationError
-from cosim.study import (
-    STRATEGY_PARAMETER,
-    StudySettings,
-    check_overrides,
-    check_pedals,
-    strategy_override,
-)
+from cosim.study.overrides import check_overrides
+from cosim.study.runs import check_pedals
+from cosim.study.settings import StudySettings
+from cosim.study.strategies import STRATEGY_PARAMETER, strategy_override
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -69,7 +66,7 @@ class Dimension:
     ----------
     name : str
         ``"pedal"`` (:data:`PEDAL`) or ``"component.variable"`` (an FMU parameter,
-        :func:`cosim.study.check_overrides`), values in the parameter's SI unit.
+        :func:`cosim.study.overrides.check_overrides`), values in the parameter's SI unit.
     values : tuple
         The values a grid runs (each one, crossed with the other dimensions) or Monte Carlo
         and sensitivity draw from (uniformly); one value: fixed. Empty for a range.
@@ -572,10 +569,10 @@ def sweep_report(
     Returns
     -------
     summary : str
-        The line :func:`cosim.batch.run_summary` (the count of failed scenarios in it).
+        The line :func:`cosim.batch.scenarios.run_summary` (the count of failed scenarios in it).
     failures : list of str
         One line per distinct error of the failed scenarios, with their number (empty:
-        none failed; :func:`cosim.batch.failure_lines`).
+        none failed; :func:`cosim.batch.scenarios.failure_lines`).
     """
     _, stats = run_scenarios(
         spec.scenarios(),

@@ -35,7 +35,7 @@ def journal_path(out: str | Path) -> Path:
             [f"the output file must end in {' or '.join(OUT_SUFFIXES)}, got {str(out)!r}"]
         )
     if out.suffix == ".parquet":
-        from cosim.batch import require_extra
+        from cosim.batch.scenarios import require_extra
 
         require_extra("pyarrow", extra="parquet")
     return out.with_suffix(".csv")
@@ -201,7 +201,7 @@ def write_parquet(journal: str | Path, out: str | Path) -> Path:
     Path
         ``out``.
     """
-    from cosim.batch import read_table
+    from cosim.batch.scenarios import read_table
 
     out = Path(out)
     partial = out.with_name(out.name + ".partial")

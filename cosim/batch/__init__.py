@@ -1,0 +1,1 @@
+"""Batch runs: scenarios, sweeps and sensitivity on dask.distributed."""

@@ -1,0 +1,1 @@
+"""The ``hmcvt`` command line."""

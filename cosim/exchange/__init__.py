@@ -1,0 +1,1 @@
+"""Exchange formats: SSP files and the closed loop as one FMU container."""

@@ -1,0 +1,1 @@
+"""The paper's start study: settings, runs, metrics, tables, figures, results."""

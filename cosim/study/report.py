@@ -1,0 +1,158 @@
+"""The study as a command: run, write the results folder, print the table."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from cosim.engine.system import (
+    PEDAL,
+    STUDY_INSTANCES,
+)
+from cosim.errors import ConfigurationError
+from cosim.study.locate import find_fmus
+from cosim.study.overrides import Overrides, check_overrides
+from cosim.study.profiles import profile_of, profile_tag, study_step
+from cosim.study.results import ResultsFolder, column_units
+from cosim.study.runs import _run_start, check_pedals
+from cosim.study.settings import PAPER_PEDALS, StudyResult, StudySettings
+from cosim.study.tables import comparison_table, json_rows
+
+__all__ = [
+    "run_file_name",
+    "simulate_study",
+    "study_report",
+]
+
+
+def run_file_name(pedal: float, tag: str = "") -> str:
+    """Return the CSV name of a run: ``start_pedal25.csv``, ``start_pedal33.1.csv``, ...
+
+    A run whose pedal profile is not the study's step has its :func:`profile_tag` after
+    the pedal: ``start_pedal50_ramp0to60.csv``.
+    """
+    return f"start_pedal{100 * pedal:.10g}{f'_{tag}' if tag else ''}.csv"
+
+
+def simulate_study(
+    pedals: Sequence[float] = PAPER_PEDALS,
+    *,
+    out_dir: str | Path = "results",
+    fmu_dir: str | Path | None = None,
+    settings: StudySettings | None = None,
+    plots: bool = True,
+    overrides: Overrides | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[StudyResult]:
+    """Run the study and write its results.
+
+    Writes into ``out_dir`` (a :class:`cosim.study.results.ResultsFolder`: each run's files
+    replace the last run's as one set, once all are written): per pedal
+    :func:`run_file_name` (FMPy CSV, every output in SI units; a pedal profile other than
+    the study's step named by its :func:`profile_tag`) with its ``.units.json`` sidecar,
+    ``metrics.json`` (:func:`json_rows`), ``provenance.json`` (their ``provenance``), and
+    with ``plots`` the figures of :func:`cosim.study.plots.study_figures` as ``<stem>.png``.
+
+    Parameters
+    ----------
+    pedals : sequence of float within [0, 1]
+        Pedal openings, each once.
+    out_dir : path
+        Results folder (created with its parents).
+    fmu_dir : path or None
+        Folder holding the three FMUs; None: see :func:`find_fmus`.
+    settings : StudySettings or None
+    plots : bool
+        Also write the figures.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
+    progress : callable or None
+        Called with one line after each start, e.g. ``"[2/3] pedal 50 %: 0.72 s"``.
+
+    Returns
+    -------
+    list of StudyResult
+    """
+    checked, changes = check_pedals(pedals), check_overrides(overrides)
+    profiles = [profile_of(study_step(p), changes.get(PEDAL, {})) for p in checked]
+    names = [run_file_name(p, profile_tag(p, *f)) for p, f in zip(checked, profiles, strict=True)]
+    doubles = sorted({n for n in names if names.count(n) > 1})
+    if doubles:
+        raise ConfigurationError([f"each pedal opening once: {', '.join(doubles)} twice"])
+    settings = settings or StudySettings()
+    fmus = find_fmus(fmu_dir, settings.fmi_version)
+    folder = ResultsFolder(out_dir)
+    results = []
+    for k, pedal in enumerate(checked, 1):
+        began = time.perf_counter()
+        results.append(_run_start(fmus, pedal, settings, changes, None))
+        if progress is not None:
+            took = time.perf_counter() - began
+            progress(f"[{k}/{len(checked)}] {results[-1].label}: {took:.2f} s")
+    instances = {instance: fmus[model] for instance, model in STUDY_INSTANCES.items()}
+    units = column_units(instances, results[0].recording.dtype.names[1:])
+    for name, res in zip(names, results, strict=True):
+        folder.write_csv(name, res.recording, units)
+    rows = json_rows([r.metrics for r in results], [r.provenance for r in results])
+    folder.write_json("metrics.json", rows)
+    folder.write_json("provenance.json", results[0].provenance)
+    if plots:
+        from cosim.study.plots import study_figures
+
+        for stem, figure in study_figures(results).items():
+            folder.save_figure(f"{stem}.png", figure)
+    folder.commit()
+    return results
+
+
+def study_report(
+    pedals: Sequence[float] | None = None,
+    *,
+    out_dir: str | Path = "results",
+    fmu_dir: str | Path | None = None,
+    settings: StudySettings | None = None,
+    plots: bool = True,
+    as_json: bool = False,
+    overrides: Overrides | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> str:
+    """Run the study and return the ``hmcvt simulate`` report.
+
+    Parameters
+    ----------
+    pedals : sequence of float within [0, 1] or None
+        Pedal openings; None: the paper's 0.25, 0.5, 0.75.
+    out_dir, fmu_dir : path
+        See :func:`simulate_study`.
+    settings : StudySettings or None
+        Run length, macro step and algorithm.
+    plots : bool
+        Also write the figures.
+    as_json : bool
+        Return a JSON list (one object per pedal, :func:`json_rows`) instead of the
+        paper-vs-simulation table.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
+    progress : callable or None
+        See :func:`simulate_study`.
+
+    Returns
+    -------
+    str
+    """
+    results = simulate_study(
+        PAPER_PEDALS if pedals is None else pedals,
+        out_dir=out_dir,
+        fmu_dir=fmu_dir,
+        settings=settings,
+        plots=plots,
+        overrides=overrides,
+        progress=progress,
+    )
+    metrics = [r.metrics for r in results]
+    if as_json:
+        return json.dumps(json_rows(metrics, [r.provenance for r in results]), indent=2)
+    written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
+    return f"{comparison_table(metrics)}\n({written} in {out_dir})"

@@ -1,0 +1,346 @@
+"""Runs of the start study: one start, the three paper starts, the scenario systems."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cosim.engine.master import simulate
+from cosim.engine.system import (
+    CONTROLLER,
+    PEDAL,
+    PLANT,
+    STUDY_INSTANCES,
+    Experiment,
+    System,
+    hmcvt_system,
+)
+from cosim.errors import ConfigurationError, CosimStepError, RunError
+from cosim.study.locate import _controller_period_s
+from cosim.study.metrics import start_metrics
+from cosim.study.overrides import Overrides, _changed, check_overrides
+from cosim.study.profiles import pedal_profile, study_step
+from cosim.study.settings import (
+    CONTROLLER_PERIOD_PARAMETER,
+    PAPER_PEDALS,
+    PEDAL_STEP_TIME_S,
+    StudyResult,
+    StudySettings,
+)
+from cosim.study.strategies import strategy_name
+
+__all__ = [
+    "archive_pedal",
+    "check_pedals",
+    "default_label",
+    "run_start",
+    "run_study",
+    "run_to_stall",
+    "scenario_system",
+]
+
+if TYPE_CHECKING:
+    from cosim.engine.pool import InstancePool
+
+
+def archive_pedal(system: System) -> tuple[float, float] | None:
+    """Return (pedal opening [1], step time [s]) if ``system`` is the study's, else None.
+
+    The study's system has the instances of :data:`STUDY_INSTANCES` with those FMUs and
+    the pedal source's step profile (as :func:`scenario_system` and ``hmcvt export-ssp``
+    write it).
+    """
+    from fmpy import read_model_description
+
+    from hmcvt_plant.driver import STEP, default_pedal_params
+
+    models = {}
+    for comp in system.components:
+        models[comp.name] = read_model_description(str(comp.fmu)).coSimulation.modelIdentifier
+    if models != STUDY_INSTANCES:
+        return None
+    values, default = system.component(PEDAL).parameters, default_pedal_params()
+    if values.get("profile", default.profile) != STEP:
+        return None
+    opening = values.get("step_opening", default.step_opening)
+    return float(opening), float(values.get("step_time", default.step_time))
+
+
+def _check_pedal(pedal: object) -> float:
+    if (
+        isinstance(pedal, bool)
+        or not isinstance(pedal, int | float)
+        or not math.isfinite(pedal)
+        or not 0.0 <= pedal <= 1.0
+    ):
+        raise ConfigurationError([f"pedal opening must be within [0, 1], got {pedal!r}"])
+    return float(pedal)
+
+
+def check_pedals(pedals: Sequence[float]) -> tuple[float, ...]:
+    """Return the pedal openings as floats; the study's one check of them.
+
+    Raises
+    ------
+    ConfigurationError
+        If there is none or one is not a number within [0, 1].
+    """
+    if isinstance(pedals, str) or not isinstance(pedals, Sequence) or not pedals:
+        raise ConfigurationError([f"give at least one pedal opening, got {pedals!r}"])
+    return tuple(_check_pedal(p) for p in pedals)
+
+
+def scenario_system(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings | None = None,
+    *,
+    overrides: Overrides | None = None,
+) -> System:
+    """Return the study's system for one pedal opening.
+
+    The pedal steps to ``pedal`` at :data:`PEDAL_STEP_TIME_S`; the plant starts at the
+    no-load governed speed of that pedal; the controller steps at its sample period,
+    the plant and the pedal at the macro step.
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+        FMU by model identifier (:func:`find_fmus` or ``fmus.build.build_all``).
+    pedal : float within [0, 1]
+        Pedal opening.
+    settings : StudySettings or None
+        Default: ``StudySettings()``.
+    overrides : mapping or None
+        FMU parameter values by ``"component.variable"`` (:func:`check_overrides`); they
+        are set after the scenario's own values, so they win.
+
+    Returns
+    -------
+    System
+    """
+    return _scenario_system(
+        fmus, _check_pedal(pedal), settings or StudySettings(), check_overrides(overrides)
+    )
+
+
+def _scenario_system(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
+) -> System:
+    from hmcvt_plant.driver import default_pedal_params, pedal_params_to_flat
+    from hmcvt_plant.params import InitialParams, default_params, params_to_flat
+
+    pedal_default = default_pedal_params()
+    pedal_params = study_step(pedal)
+    plant_default = default_params()
+    plant_params = replace(plant_default, initial=InitialParams(pedal=pedal))
+    parameters = {
+        PEDAL: _changed(pedal_params_to_flat(pedal_params), pedal_params_to_flat(pedal_default)),
+        PLANT: _changed(params_to_flat(plant_params), params_to_flat(plant_default)),
+    }
+    for instance, values in overrides.items():
+        parameters[instance] = {**parameters.get(instance, {}), **values}
+    period = overrides.get(CONTROLLER, {}).get(CONTROLLER_PERIOD_PARAMETER)
+    controller_fmu = Path(fmus.get("FuzzyStartController", ""))
+    if period is None and controller_fmu.is_file():
+        period = _controller_period_s(controller_fmu)
+    return hmcvt_system(
+        fmus,
+        Experiment(stop_time_s=settings.stop_time_s, step_size_s=settings.step_size_s),
+        parameters=parameters,
+        step_sizes_s={} if period is None else {CONTROLLER: period},
+        name=f"hmcvt_start_pedal{round(100 * pedal)}",
+    )
+
+
+def run_start(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings | None = None,
+    *,
+    overrides: Overrides | None = None,
+    label: str | None = None,
+    pool: InstancePool | None = None,
+) -> StudyResult:
+    """Simulate one start and compute its metrics.
+
+    Every output of the three FMUs is recorded.
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+    pedal : float within [0, 1]
+    settings : StudySettings or None
+    overrides : mapping or None
+        FMU parameter values by ``"component.variable"``, e.g.
+        ``{"plant.vehicle_drawbar_force": 29150.0}`` (:func:`check_overrides`).
+    label : str or None
+        Name of the run in tables and plots; None: made from the pedal and the overrides.
+    pool : InstancePool or None
+        Run on the instances kept loaded by this pool (:class:`cosim.engine.pool.InstancePool`,
+        bit-identical results); None: load the FMUs for this run and free them after.
+
+    Returns
+    -------
+    StudyResult
+    """
+    checked = check_overrides(overrides)
+    settings = settings or StudySettings()
+    return _run_start(fmus, _check_pedal(pedal), settings, checked, label, pool)
+
+
+def _run_start(
+    fmus: Mapping[str, Path],
+    pedal: float,
+    settings: StudySettings,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
+    label: str | None,
+    pool: InstancePool | None = None,
+) -> StudyResult:
+    from cosim.study.provenance import provenance
+
+    system = _scenario_system(fmus, pedal, settings, overrides)
+    run = simulate if pool is None else pool.simulate
+    recording, stall = run_to_stall(run, system, settings.algorithm)
+    flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
+    profile, parameters = pedal_profile(system)
+    metrics = start_metrics(
+        recording,
+        pedal,
+        PEDAL_STEP_TIME_S,
+        strategy_name(overrides),
+        stall,
+        pedal_profile=profile,
+        pedal_profile_parameters=parameters,
+    )
+    return StudyResult(
+        pedal,
+        recording,
+        metrics,
+        label if label is not None else default_label(pedal, flat),
+        flat,
+        provenance(system),
+    )
+
+
+_STALL = "engine stalled"
+"""What the plant FMU logs when its engine falls below the stall speed (hmcvt_plant.model)."""
+
+
+def run_to_stall(
+    run: Callable[..., np.ndarray], system: System, algorithm: str
+) -> tuple[np.ndarray, float]:
+    """Run the study's system; a stall of the plant's engine is an outcome, not an error.
+
+    Parameters
+    ----------
+    run : callable
+        :func:`cosim.engine.master.simulate` or :meth:`cosim.engine.pool.InstancePool.simulate`.
+    system : System
+    algorithm : str
+
+    Returns
+    -------
+    recording : numpy.ndarray
+        To the stop time, or after a stall to the last macro step before it.
+    stall_time_s : float
+        The instant of the step in which the engine stalled [s]; nan without a stall.
+
+    Raises
+    ------
+    CosimStepError
+        For every other failure of an FMU call.
+    """
+    try:
+        return run(system, algorithm=algorithm), math.nan
+    except CosimStepError as err:
+        stalled = err.instance == PLANT and any(_STALL in line for line in err.log)
+        if not stalled or err.recording is None:
+            raise
+        return err.recording, err.time_s
+
+
+def default_label(pedal: float, overrides: Mapping[str, object]) -> str:
+    """Return ``"pedal 60 %"`` followed by the overrides (``", plant.vehicle_mass=7200"``)."""
+    changes = "".join(
+        f", {k}={v:g}" if isinstance(v, float) else f", {k}={v}" for k, v in overrides.items()
+    )
+    return f"pedal {100 * pedal:g} %{changes}"
+
+
+def run_study(
+    fmus: Mapping[str, Path],
+    pedals: Sequence[float] = PAPER_PEDALS,
+    settings: StudySettings | None = None,
+    *,
+    workers: int = 1,
+    overrides: Overrides | None = None,
+) -> list[StudyResult]:
+    """Run :func:`run_start` for each pedal opening.
+
+    By default the runs go one after the other in the calling process, so a plain
+    script or a notebook can call this without an ``if __name__ == "__main__":`` guard.
+    With ``workers`` > 1 they are spread over that many spawned worker processes; that
+    script then needs the guard. It pays off only when the runs outweigh the start-up
+    of a worker: BENCHMARKS.md, "Starts in process and on workers", gives the walls of 3
+    and 12 runs both ways and the CPU they were measured on (``bench/bench_master.py``).
+
+    Parameters
+    ----------
+    fmus : mapping of str to Path
+    pedals : sequence of float within [0, 1]
+        All are checked before any run starts.
+    settings : StudySettings or None
+    workers : int, >= 1
+        Number of processes; 1 runs in this process.
+    overrides : mapping or None
+        FMU parameter values for every run (see :func:`run_start`).
+
+    Returns
+    -------
+    list of StudyResult
+        In the order of ``pedals``.
+    """
+    checked = check_pedals(pedals)
+    return _run_study(
+        fmus, checked, settings or StudySettings(), workers, check_overrides(overrides)
+    )
+
+
+def _run_study(
+    fmus: Mapping[str, Path],
+    pedals: tuple[float, ...],
+    settings: StudySettings,
+    workers: int,
+    overrides: Mapping[str, Mapping[str, float | int | bool]],
+) -> list[StudyResult]:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
+    if workers == 1 or len(pedals) == 1:
+        return [_run_start(fmus, p, settings, overrides, None) for p in pedals]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(min(workers, len(pedals)), mp_context=context) as pool:
+        futures = [
+            pool.submit(_run_start, dict(fmus), p, settings, overrides, None) for p in pedals
+        ]
+        results = []
+        for pedal, future in zip(pedals, futures, strict=True):
+            try:
+                results.append(future.result())
+            except BrokenProcessPool as err:
+                raise RunError(
+                    f"the worker process of pedal {pedal} died (an FMU crashed the process); "
+                    "run it alone with cosim.study.runs.run_start to see the FMU's log"
+                ) from err
+    return results

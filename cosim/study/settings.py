@@ -1,0 +1,128 @@
+"""The study's settings and constants: pedals, paper results, StudySettings, StudyResult."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.engine.master import ALGORITHMS
+from cosim.errors import ConfigurationError
+from cosim.study.metrics import StartMetrics
+from fmus.build import FMI_VERSIONS
+
+__all__ = [
+    "CLOSED_LOOP_PEDAL",
+    "CONTROLLER_PERIOD_PARAMETER",
+    "EXPORT_PEDAL",
+    "PAPER_PEDALS",
+    "PAPER_RESULTS",
+    "PEDAL_STEP_TIME_S",
+    "StudyResult",
+    "StudySettings",
+]
+
+PAPER_PEDALS = (0.25, 0.5, 0.75)
+"""Pedal openings of the paper's study [1]."""
+
+PAPER_RESULTS: dict[float, tuple[float, float]] = {
+    0.25: (21.0, 115.0),
+    0.5: (11.0, 163.0),
+    0.75: (7.0, 240.0),
+}
+"""Paper section 4.2: pedal -> (start time [s], engine speed drop [r/min])."""
+
+EXPORT_PEDAL = 0.5
+"""Pedal opening of the study archive that :func:`export_study_ssp` writes by default [1]."""
+
+PEDAL_STEP_TIME_S = 0.0
+"""The pedal is applied at the start of the run; the plant starts at the no-load governed
+engine speed of that pedal (``initial_pedal``), so that speed is "just before the start"."""
+
+CONTROLLER_PERIOD_PARAMETER = "control_sample_period"
+"""FuzzyStartController parameter holding its sample period [s]; the controller's step."""
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """Experiment settings of the study: the only source of its defaults.
+
+    Parameters
+    ----------
+    stop_time_s : float, > 0
+        Length of each run [s].
+    step_size_s : float, > 0
+        Macro step = the plant's step = the recording interval [s]; it must divide
+        the controller's sample period (read from the controller FMU).
+    algorithm : {"gauss-seidel", "jacobi"}
+        Master algorithm (see :class:`cosim.engine.master.Master`).
+    fmi_version : {2, 3} or None
+        FMI version of the FMUs that :func:`find_fmus` looks for; None: those of the
+        given FMU folder, whichever version, or FMI 2.0 from ``fmus/`` or the user cache.
+    """
+
+    stop_time_s: float = 30.0
+    step_size_s: float = 0.005
+    algorithm: str = "gauss-seidel"
+    fmi_version: int | None = None
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name, label in (("stop_time_s", "stop time"), ("step_size_s", "step")):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                problems.append(f"{label} must be a finite number > 0 s, got {value!r}")
+        if self.algorithm not in ALGORITHMS:
+            problems.append(
+                f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
+            )
+        if self.fmi_version is not None and (
+            isinstance(self.fmi_version, bool) or self.fmi_version not in FMI_VERSIONS
+        ):
+            versions = ", ".join(str(v) for v in FMI_VERSIONS)
+            problems.append(f"FMI version must be one of {versions}, got {self.fmi_version!r}")
+        if problems:
+            raise ConfigurationError(problems)
+
+    @classmethod
+    def from_options(cls, **options: float | str | None) -> StudySettings:
+        """Return settings with the given fields; a None value keeps the default.
+
+        The pattern of FMPy's ``simulate_fmu``: the command line passes every option,
+        None where the user gave none, and the defaults come from this class alone.
+        """
+        return cls(**{k: v for k, v in options.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """One run of the study.
+
+    Parameters
+    ----------
+    pedal : float
+        Pedal opening [1].
+    recording : numpy.ndarray
+        Structured array, ``time`` first, then every output of the three FMUs as
+        ``instance.variable`` (SI units).
+    metrics : StartMetrics
+    label : str
+        Name of the run in tables and plots.
+    overrides : mapping
+        The FMU parameter values it changed, by ``"component.variable"``.
+    provenance : mapping
+        What made it (:func:`cosim.study.provenance.provenance`).
+    """
+
+    pedal: float
+    recording: np.ndarray
+    metrics: StartMetrics
+    label: str = ""
+    overrides: Mapping[str, float | int | bool] = field(default_factory=dict)
+    provenance: Mapping[str, object] = field(default_factory=dict)
+
+
+CLOSED_LOOP_PEDAL = 0.5
+"""Pedal opening of the closed-loop reference result [1]."""
