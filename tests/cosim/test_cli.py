@@ -165,12 +165,26 @@ def test_cli_console_entry_ends_with_the_exit_status_of_main():
 def test_the_cli_builds_its_parser_without_scipy_signal_or_matplotlib():
     """`hmcvt --help` and every handler's parser stay light: heavy modules load on use."""
     code = (
-        "import sys; from cosim.cli.main import _build_parser; _build_parser(); "
+        "import sys; from cosim.cli.main import _build_parser; parser = _build_parser(); "
+        "(sub,) = [a for a in parser._actions if a.dest == 'command']; "
+        "[p.format_help() for p in sub.choices.values()]; "
         "heavy = ('scipy.signal', 'matplotlib', 'scipy.stats'); "
-        "print(sorted(m for m in heavy if m in sys.modules))"
+        "print(sorted(m for m in heavy if m in sys.modules), 'fmpy' in sys.modules)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "[]"
+    assert done.stdout.strip() == "[] True"  # fmpy: the options (and their imports) were built
+
+
+def test_the_cli_adds_a_commands_options_only_once_it_is_chosen():
+    """`hmcvt --help` loads neither numpy nor fmpy; `hmcvt simulate --help` loads what it needs."""
+    code = (
+        "import sys; from cosim.cli.main import _build_parser; parser = _build_parser(); "
+        "loaded = lambda: sorted(m for m in ('numpy', 'fmpy') if m in sys.modules); "
+        "print(loaded()); parser.parse_args(['table']); print(loaded()); "
+        "parser.parse_args(['simulate']); print(loaded())"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split("\n")[:3] == ["[]", "[]", "['fmpy', 'numpy']"]
 
 
 def test_identify_package_names_load_on_first_use():
