@@ -15,6 +15,7 @@ def main() -> int:
     status = 130
     try:
         try:
+            # lazy: start-up time (a Ctrl-C while the command line loads ends in this guard)
             from cosim.cli.main import main as run
 
             status = run()
