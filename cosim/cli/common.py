@@ -32,7 +32,7 @@ __all__ = [
 DONE, RUN_FAILED, BAD_INPUT, INTERRUPTED = 0, 1, 2, 130
 """The exit statuses of every command (the README's table)."""
 
-Options = Callable[[argparse.ArgumentParser], None]
+_Options = Callable[[argparse.ArgumentParser], None]
 
 
 class UsageError(Exception):
@@ -46,7 +46,7 @@ class Parser(argparse.ArgumentParser):
     a command's options, and what their help texts import, load only once it is chosen.
     """
 
-    def __init__(self, *args: Any, options: Options | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, options: _Options | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._options = options
 
