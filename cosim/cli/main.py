@@ -65,18 +65,6 @@ class _Version(argparse.Action):
         print(f"hmcvt {release}")
         parser.exit()
 
-    def parse_args(  # type: ignore[override]
-        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
-    ) -> argparse.Namespace:
-        """Parse; words no parser knows are an error of the command they follow."""
-        parsed, extras = self.parse_known_args(args, namespace)
-        if extras:
-            command = getattr(parsed, "command", None)
-            prog = f"{self.prog} {command}" if command else self.prog
-            message = f"unrecognized arguments: {' '.join(extras)}"
-            self.exit(2, f"{prog}: error: {message} (see {prog} --help)\n")
-        return parsed
-
 
 def _build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="hmcvt", description="HMCVT start-up co-simulation toolkit.")

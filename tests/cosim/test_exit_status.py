@@ -6,6 +6,8 @@ case here that drives the command to it, and a case the README does not claim fa
 
 import re
 import shutil
+import signal
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -134,10 +136,21 @@ def faulty_dir(built_fmus, tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize(("status", "command"), sorted(_claims()))
 def test_each_command_ends_with_each_status_of_the_readme_table(
-    capsys, built_fmus, faulty_dir, dask_cluster, tmp_path, status, command
+    capsys, monkeypatch, built_fmus, faulty_dir, dask_cluster, tmp_path, status, command
 ):
     folders = Folders(built_fmus["HmcvtPlant"].parent, faulty_dir, dask_cluster, tmp_path / "o")
     folders.out.mkdir()
+    if (status, command) == (130, "host-env"):
+        # it loads no numpy and ends in milliseconds: no moment to aim at from outside, so
+        # the Ctrl-C comes while it runs
+        def interrupted() -> dict[str, str]:
+            signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+            return {}
+
+        monkeypatch.setattr("fmus.host_env.host_environment", interrupted)
+        assert main(["host-env"]) == 130
+        assert capsys.readouterr().err.splitlines() == ["hmcvt host-env: interrupted"]
+        return
     if status in (1, 130):
         argv = RUNS[status, command](folders) if status == 1 else [command, "--out", "x"]
         run = HmcvtProcess(argv, tmp_path)
