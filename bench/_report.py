@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
-from cosim import provenance
+from cosim.study import provenance
 
 __all__ = [
     "LOAD",
