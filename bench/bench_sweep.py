@@ -61,12 +61,14 @@ def _on_cluster(cluster, fmu_dir, spec, reuse: bool) -> dict[str, float]:
     import psutil
     from distributed import Client
 
+    from cosim.batch.options import BatchOptions
     from cosim.batch.sweep import run_sweep
 
     with Client(cluster) as client:
         workers = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
+    options = BatchOptions(fmu_dir=fmu_dir, scheduler=cluster.scheduler_address, reuse=reuse)
     cpu, began = _cpu(workers), time.perf_counter()
-    found = run_sweep(spec, fmu_dir=fmu_dir, scheduler=cluster.scheduler_address, reuse=reuse)
+    found = run_sweep(spec, options)
     wall = time.perf_counter() - began
     if (found["error"] != "").any():
         raise BenchError(f"a sweep scenario failed: {found['error'].tolist()}")

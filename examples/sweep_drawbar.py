@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from cosim.batch.options import BatchOptions
 from cosim.batch.plots import plot_sweep
 from cosim.batch.sweep import SweepSpec, run_sweep
 from cosim.study.settings import PAPER_PEDALS
@@ -32,8 +33,7 @@ def main(argv: list[str]) -> int:
         pedals=list(PAPER_PEDALS), params=[DRAWBAR], stop_time_s=args.stop_time
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    table = run_sweep(
-        spec,
+    options = BatchOptions(
         fmu_dir=args.fmu_dir,
         out=args.out / "sweep_drawbar.csv",
         overwrite=True,
@@ -41,6 +41,7 @@ def main(argv: list[str]) -> int:
         scheduler=args.scheduler,
         progress=sys.stderr.isatty(),
     )
+    table = run_sweep(spec, options)
     x = "plant.vehicle_drawbar_force"
     for metric, stem in (("engine_speed_drop_rpm", "drop"), ("start_time_s", "start")):
         plot_sweep(table, metric, x, "pedal").savefig(

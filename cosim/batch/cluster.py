@@ -1,4 +1,9 @@
-"""Scenarios on dask.distributed: a local cluster or an existing one, FMUs shipped to workers."""
+"""Scenarios on dask.distributed: a local cluster or an existing one, FMUs shipped to workers.
+
+The one module of the package that needs the sweep extra to be imported (its plugin is a
+``distributed.WorkerPlugin``); :func:`cosim.batch.runner.run_scenarios` imports it once
+:func:`cosim.batch.options.require_extra` has found the extra.
+"""
 
 from __future__ import annotations
 
@@ -11,11 +16,16 @@ import threading
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from distributed import WorkerPlugin
+import dask
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
+from distributed.scheduler import KilledWorker
+from tqdm import tqdm
 
+from cosim.batch.options import BatchOptions, worker_count
 from cosim.batch.scenarios import Scenario, failed_row, scenario_row
 from cosim.engine.pool import InstancePool
 from cosim.errors import ConfigurationError, CosimError
@@ -23,26 +33,9 @@ from cosim.interrupt import held
 from cosim.study.settings import StudySettings
 
 if TYPE_CHECKING:
-    from distributed import Client, Future, LocalCluster, Worker
+    from distributed import Future, Worker
 
-__all__ = ["WORKER_CONFIG", "FmuFiles", "execute", "local_cluster", "worker_count"]
-
-
-def worker_count(workers: int | None) -> int:
-    """Return the worker processes of a local cluster: ``workers``, or one per CPU.
-
-    Raises
-    ------
-    ConfigurationError
-        If ``workers`` is not an integer >= 1.
-    """
-    if workers is None:
-        if hasattr(os, "sched_getaffinity"):
-            return len(os.sched_getaffinity(0))
-        return os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigurationError([f"workers must be an integer >= 1, got {workers!r}"])
-    return workers
+__all__ = ["WORKER_CONFIG", "FmuFiles", "execute", "local_cluster"]
 
 
 class FmuFiles(WorkerPlugin):
@@ -126,8 +119,6 @@ def _run_on_worker(
     scenario: Scenario, settings: StudySettings, plugin: str, reuse: bool
 ) -> dict[str, Any]:
     """Run one scenario on this worker with its shipped FMUs (the task of each scenario)."""
-    from distributed import get_worker
-
     files = get_worker().plugins[plugin]
     with files.lease(reuse) as pool:
         return scenario_row(scenario, settings, files.paths, pool)
@@ -136,8 +127,6 @@ def _run_on_worker(
 @contextmanager
 def _connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     """Yield a client of an existing scheduler, or of a new local cluster (shut after)."""
-    from distributed import Client
-
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout="10s")
@@ -177,11 +166,6 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
     workers : int or None
         Worker processes; None: one per CPU (:func:`worker_count`).
     """
-    from multiprocessing import resource_tracker
-
-    import dask
-    from distributed import LocalCluster
-
     resource_tracker.ensure_running()  # started later, it would unblock SIGINT in its thread
     cluster = None
     try:
@@ -202,8 +186,6 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
 
 def _row(future: Future, scenario: Scenario, settings: StudySettings) -> dict[str, Any]:
     """Return a finished task's row; a task that Dask gave up on becomes an error row."""
-    from distributed.scheduler import KilledWorker
-
     try:
         return future.result()
     except KilledWorker as err:
@@ -223,10 +205,7 @@ def execute(
     fmus: Mapping[str, Path],
     *,
     on_row: Callable[[dict[str, Any]], None],
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: bool = False,
-    reuse: bool = True,
+    options: BatchOptions,
 ) -> int:
     """Run scenarios on Dask; hand each row to ``on_row`` as its run ends.
 
@@ -237,16 +216,12 @@ def execute(
     fmus : mapping of str to Path
         FMU by model identifier; shipped to the workers (:class:`FmuFiles`).
     on_row : callable
-        Called in this process with each row (:func:`cosim.batch.sweep.scenario_row`), in the
-        order the runs end.
-    workers : int or None
-        Worker processes of a new local cluster; None: one per CPU.
-    scheduler : str or None
-        Address of an existing scheduler instead of a local cluster.
-    progress : bool
-        Show a tqdm bar on stderr: runs done, failed, rate and time left.
-    reuse : bool
-        Run on each worker thread's :class:`InstancePool`; False loads the FMUs per run.
+        Called in this process with each row (:func:`cosim.batch.scenarios.scenario_row`), in
+        the order the runs end.
+    options : BatchOptions
+        Its ``workers`` (a new local cluster) or ``scheduler`` (an existing one), ``progress``
+        (a tqdm bar on stderr: runs done, failed, rate and time left) and ``reuse`` (each
+        worker thread's :class:`InstancePool`; False loads the FMUs per run).
 
     Returns
     -------
@@ -258,10 +233,7 @@ def execute(
     KeyboardInterrupt
         On Ctrl-C, after the pending runs are cancelled and the cluster is shut down.
     """
-    from distributed import as_completed
-    from tqdm import tqdm
-
-    with _connect(workers, scheduler) as client:
+    with _connect(options.workers, options.scheduler) as client:
         plugin = FmuFiles(fmus)
         client.register_plugin(plugin)
         size = len(client.nthreads())
@@ -271,7 +243,7 @@ def execute(
             scenarios,
             settings=settings,
             plugin=plugin.name,
-            reuse=reuse,
+            reuse=options.reuse,
             key=[f"hmcvt-{token}-scenario-{s.index}" for s in scenarios],
         )
         by_key = {f.key: s for f, s in zip(futures, scenarios, strict=True)}
@@ -280,7 +252,7 @@ def execute(
             total=len(scenarios),
             unit="run",
             desc=f"{size} workers",
-            disable=not progress,
+            disable=not options.progress,
             file=sys.stderr,
             dynamic_ncols=True,
         )
@@ -293,7 +265,7 @@ def execute(
                 bar.update()
         except BaseException:
             client.cancel(futures)
-            if scheduler is None:
+            if options.scheduler is None:
                 _quiet_shutdown(client)
             raise
         finally:

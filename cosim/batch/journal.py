@@ -12,33 +12,7 @@ from typing import Any
 
 from cosim.errors import ConfigurationError
 
-__all__ = ["OUT_SUFFIXES", "Journal", "cell_text", "journal_path", "read_journal", "write_parquet"]
-
-OUT_SUFFIXES = (".csv", ".parquet")
-"""Output files a study writes: the CSV journal itself, or Parquet written from it."""
-
-
-def journal_path(out: str | Path) -> Path:
-    """Return the CSV the rows go to for the output file ``out``.
-
-    ``x.csv`` is itself; ``x.parquet`` is ``x.csv`` (the Parquet file is written from it
-    when the study ends or stops).
-
-    Raises
-    ------
-    ConfigurationError
-        For another suffix, or ``.parquet`` without pyarrow.
-    """
-    out = Path(out)
-    if out.suffix not in OUT_SUFFIXES:
-        raise ConfigurationError(
-            [f"the output file must end in {' or '.join(OUT_SUFFIXES)}, got {str(out)!r}"]
-        )
-    if out.suffix == ".parquet":
-        from cosim.batch.scenarios import require_extra
-
-        require_extra("pyarrow", extra="parquet")
-    return out.with_suffix(".csv")
+__all__ = ["Journal", "cell_text", "read_journal"]
 
 
 def cell_text(value: Any) -> str:
@@ -191,20 +165,3 @@ def read_journal(path: str | Path, *, repair: bool = False) -> tuple[list[str], 
                 [f"{path}, line {number}: {len(record)} values for {len(header)} columns"]
             )
     return header, [dict(zip(header, record, strict=True)) for record in body]
-
-
-def write_parquet(journal: str | Path, out: str | Path) -> Path:
-    """Write the rows of a journal as a Parquet file, by scenario; atomically.
-
-    Returns
-    -------
-    Path
-        ``out``.
-    """
-    from cosim.batch.scenarios import read_table
-
-    out = Path(out)
-    partial = out.with_name(out.name + ".partial")
-    read_table(journal).to_parquet(partial, index=False)
-    os.replace(partial, out)
-    return out

@@ -11,7 +11,9 @@ from matplotlib.figure import Figure
 
 from cosim.batch.scenarios import PEDAL
 from cosim.batch.sensitivity import INDEX_LABELS, METRIC_LABELS, SHOWN, method_of
+from cosim.engine.system import STUDY_INSTANCES
 from cosim.errors import ConfigurationError
+from fmus.build import adapter_class
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -41,9 +43,6 @@ def column_label(name: str) -> str:
 
 
 def _parameter_unit(component: str, variable: str) -> str:
-    from cosim.engine.system import STUDY_INSTANCES
-    from fmus.build import adapter_class
-
     if component not in STUDY_INSTANCES:
         return "?"
     slave = adapter_class(STUDY_INSTANCES[component])(instance_name=component)
@@ -58,7 +57,7 @@ def plot_sweep(table: pd.DataFrame, metric: str, x: str, y: str | None = None) -
     ----------
     table : pandas.DataFrame
         A sweep's table (:func:`cosim.batch.sweep.run_sweep`,
-        :func:`cosim.batch.scenarios.read_table`).
+        :func:`cosim.batch.table.read_table`).
     metric : str
         A metric column, e.g. ``engine_speed_drop_rpm``.
     x : str

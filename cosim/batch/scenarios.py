@@ -1,9 +1,8 @@
-"""A batch of scenarios: one row per run, the result table, execution on dask.distributed."""
+"""Scenarios of a batch: the rows they give, the checks before any run, what a run did."""
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -11,18 +10,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cosim.errors import ConfigurationError, SweepInterrupted
+from cosim.engine.system import CONTROLLER, STUDY_INSTANCES
+from cosim.errors import ConfigurationError
 from cosim.study.metrics import StartMetrics
-from cosim.study.runs import run_start
-from cosim.study.settings import StudySettings
+from cosim.study.overrides import check_overrides
+from cosim.study.provenance import environment, provenance_keys
+from cosim.study.runs import check_pedals, run_start, scenario_system
+from cosim.study.settings import CONTROLLER_PERIOD_PARAMETER, StudySettings
 from cosim.study.tables import summary_rows
 
 if TYPE_CHECKING:
-    import pandas as pd
-
     from cosim.engine.pool import InstancePool
 
 __all__ = [
+    "DEFAULT_PEDAL",
     "METRICS",
     "PEDAL",
     "PROVENANCE_COLUMNS",
@@ -30,18 +31,17 @@ __all__ = [
     "RunStats",
     "Scenario",
     "check_runs",
+    "check_scenarios",
     "failed_row",
-    "failure_lines",
-    "read_table",
-    "require_extra",
-    "run_scenarios",
-    "run_summary",
     "scenario_row",
     "table_columns",
 ]
 
 PEDAL = "pedal"
 """Name of the pedal opening [1] among a scenario's parameters (``run_start``'s pedal)."""
+
+DEFAULT_PEDAL = 0.5
+"""Pedal opening of every scenario of a batch that does not vary the pedal [1]."""
 
 ParameterValue = float | int | bool | str
 
@@ -70,9 +70,6 @@ failed or, for the times, when the start did not complete within the stop time."
 
 
 def _provenance_columns() -> tuple[str, ...]:
-    from cosim.engine.system import STUDY_INSTANCES
-    from cosim.study.provenance import provenance_keys
-
     return tuple(k for k in provenance_keys(STUDY_INSTANCES) if k not in SETTINGS_COLUMNS)
 
 
@@ -95,7 +92,7 @@ class Scenario:
     pedal : float within [0, 1]
     overrides : tuple of (str, value)
         ``("component.variable", value)`` in the dimensions' order, values typed as the
-        FMU parameter (:func:`cosim.batch.sweep.check_scenarios`).
+        FMU parameter (:func:`check_scenarios`).
     """
 
     index: int
@@ -107,22 +104,79 @@ class Scenario:
         return {PEDAL: self.pedal, **dict(self.overrides)}
 
 
-def require_extra(*modules: str, extra: str = "sweep") -> None:
-    """Raise a clear error if an optional dependency of this project is not installed.
+_MAX_LISTED = 10
+
+
+def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
+    """Return the scenarios of parameter points, each checked as the FMUs check it.
+
+    Parameters
+    ----------
+    points : sequence of mapping
+        ``{"pedal": p, "component.variable": value, ...}``; the pedal is optional
+        (:data:`DEFAULT_PEDAL`), values may be text as on the command line.
+
+    Returns
+    -------
+    list of Scenario
+        Indexed in order, values typed as the FMU parameters.
 
     Raises
     ------
     ConfigurationError
-        Naming the missing modules and the extra that installs them.
+        Naming every refused value with its scenario, an error that many scenarios share
+        once with their number (the first ten distinct errors).
     """
-    missing = [m for m in modules if importlib.util.find_spec(m) is None]
-    if missing:
-        raise ConfigurationError(
-            [
-                f"this needs the {extra} extra (missing: {', '.join(missing)}): "
-                f"pip install 'hmcvt-cosim[{extra}]'"
-            ]
-        )
+    scenarios, checked = [], {}
+    refused: dict[str, list[tuple[int, Mapping[str, Any]]]] = {}
+    for index, point in enumerate(points):
+        values = dict(point)
+        pedal = values.pop(PEDAL, DEFAULT_PEDAL)
+        try:
+            pedal = check_pedals([_number_or_text(pedal)])[0]
+            key = tuple(sorted((k, repr(v)) for k, v in values.items()))
+            if key not in checked:
+                checked[key] = check_overrides(values)
+        except (ConfigurationError, ValueError) as err:
+            refused.setdefault(str(err), []).append((index, point))
+            continue
+        typed = {f"{i}.{n}": v for i, group in checked[key].items() for n, v in group.items()}
+        scenarios.append(Scenario(index, pedal, tuple((k, typed[k]) for k in values)))
+    if refused:
+        problems = [
+            f"scenario {where[0][0]} ({_describe(where[0][1])}): {error}"
+            if len(where) == 1
+            else f"{error} ({len(where)} scenarios: {_indices([i for i, _ in where])})"
+            for error, where in refused.items()
+        ]
+        more = len(problems) - _MAX_LISTED
+        tail = [f"... and {more} more errors"] if more > 0 else []
+        raise ConfigurationError(problems[:_MAX_LISTED] + tail)
+    return scenarios
+
+
+def _indices(indices: Sequence[int], shown: int = 4) -> str:
+    """Return scenario indices in ranges: ``0-9``, ``0-3, 7, 9-12, ...``."""
+    runs: list[list[int]] = []
+    for i in indices:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:shown]]
+    return ", ".join(text + (["..."] if len(runs) > shown else []))
+
+
+def _number_or_text(text: object) -> object:
+    """Return a number written as text as a float (a pedal on the command line)."""
+    try:
+        return float(text) if isinstance(text, str) else text
+    except ValueError:
+        return text
+
+
+def _describe(point: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in point.items())
 
 
 def check_runs(
@@ -139,10 +193,6 @@ def check_runs(
     ConfigurationError
         Naming each refused scenario and the problem.
     """
-    from cosim.engine.system import CONTROLLER
-    from cosim.study.runs import scenario_system
-    from cosim.study.settings import CONTROLLER_PERIOD_PARAMETER
-
     period = f"{CONTROLLER}.{CONTROLLER_PERIOD_PARAMETER}"
     first: dict[object, Scenario] = {}
     for scenario in scenarios:
@@ -198,8 +248,6 @@ def scenario_row(
             fmus, scenario.pedal, settings, overrides=dict(scenario.overrides), pool=pool
         )
     except Exception as err:  # a failing scenario is a result: recorded, never raised
-        from cosim.study.provenance import environment
-
         failed = failed_row(scenario, settings, _one_line(err), time.perf_counter() - start)
         return failed | environment()
     summary = summary_rows([result.metrics])[0]
@@ -255,255 +303,3 @@ class RunStats:
     wall_s: float
     workers: int
     errors: tuple[tuple[str, int], ...] = ()
-
-
-def run_scenarios(
-    scenarios: Sequence[Scenario],
-    settings: StudySettings,
-    *,
-    names: Sequence[str],
-    fmu_dir: str | Path | None = None,
-    out: str | Path | None = None,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: bool = False,
-    reuse: bool = True,
-) -> tuple[pd.DataFrame, RunStats]:
-    """Run scenarios on dask.distributed, writing each row as it completes.
-
-    The engine of :func:`run_sweep` and :func:`cosim.batch.sensitivity.run_sensitivity`.
-
-    Parameters
-    ----------
-    scenarios : sequence of Scenario
-        Checked (:func:`check_scenarios`); indices unique.
-    settings : StudySettings
-    names : sequence of str
-        Parameter columns (``pedal`` first).
-    fmu_dir : path or None
-        Folder with the three FMUs (:func:`cosim.study.locate.find_fmus`); they are shipped to
-        every worker.
-    out : path or None
-        Result file, ``.csv`` or ``.parquet``; each row is appended to the CSV (for
-        ``.parquet``, the ``.csv`` of the same name) when its run ends, so an interrupted
-        study keeps its finished rows; a ``.parquet`` is written from it at the end.
-        None: the table is kept in memory only.
-    resume : bool
-        Skip the scenarios already in ``out`` (which must be the output of this study).
-    overwrite : bool
-        Start ``out`` again if it exists (else an existing ``out`` is refused unless
-        ``resume``).
-    workers : int or None, >= 1
-        Worker processes of a local cluster; None: one per CPU of this machine.
-    scheduler : str or None
-        Address of an existing Dask scheduler (``tcp://host:8786``) instead of a local
-        cluster; its workers need this project installed (docs/sweep.md).
-    progress : bool
-        Show a progress bar (tqdm, on stderr) with runs done, failed and the time left.
-    reuse : bool
-        Each worker keeps its FMU instances loaded between runs (:class:`InstancePool`);
-        False loads them for every run (the benchmark's reference).
-
-    Returns
-    -------
-    table : pandas.DataFrame
-        One row per scenario of ``scenarios`` that has a result, by scenario.
-    stats : RunStats
-
-    Raises
-    ------
-    ConfigurationError
-        For a bad output, option or resume file, before anything runs.
-    SweepInterrupted
-        On Ctrl-C, after the cluster is shut down; the finished rows are in ``out``.
-    """
-    require_extra("distributed", "pandas", "tqdm")
-    from cosim.batch.cluster import execute, worker_count
-    from cosim.batch.journal import Journal, journal_path, write_parquet
-    from cosim.study.locate import find_fmus
-
-    begin = time.perf_counter()
-    columns = table_columns(names)
-    journal_file = journal_path(out) if out is not None else None
-    if workers is not None and scheduler is not None:
-        raise ConfigurationError(["give workers (a local cluster) or a scheduler, not both"])
-    worker_count(workers)  # checks the value before anything starts
-    if journal_file is None and (resume or overwrite):
-        raise ConfigurationError(["resume and overwrite need an output file (out)"])
-    fmus = find_fmus(fmu_dir)
-    check_runs(scenarios, settings, fmus)
-    rows: list[dict[str, Any]] = []
-    journal = None
-    if journal_file is not None:
-        journal, done = Journal.open(journal_file, columns, resume=resume, overwrite=overwrite)
-    ran = size = 0
-
-    def record(row: dict[str, Any]) -> None:
-        nonlocal ran
-        rows.append(row)
-        ran += 1
-        if journal is not None:
-            journal.write(row)
-
-    try:
-        if journal is not None:
-            rows = _resumed_rows(done, scenarios, settings, names, journal_file)
-        skip = {int(r["scenario"]) for r in rows}
-        pending = [s for s in scenarios if s.index not in skip]
-        if pending:
-            size = execute(
-                pending,
-                settings,
-                fmus,
-                on_row=record,
-                workers=workers,
-                scheduler=scheduler,
-                progress=progress,
-                reuse=reuse,
-            )
-    except KeyboardInterrupt:
-        raise SweepInterrupted(len(rows), len(scenarios), journal_file) from None
-    finally:
-        if journal is not None:
-            journal.close()
-            if Path(out).suffix == ".parquet":
-                write_parquet(journal_file, Path(out))
-    table = _table(rows, columns)
-    errors = table.loc[table["error"] != "", "error"].value_counts(sort=True)
-    stats = RunStats(
-        scenarios=len(scenarios),
-        ran=ran,
-        resumed=len(skip),
-        failed=int(errors.sum()),
-        wall_s=time.perf_counter() - begin,
-        workers=size,
-        errors=tuple((str(e), int(n)) for e, n in errors.items()),
-    )
-    return table, stats
-
-
-def _resumed_rows(
-    done: Sequence[Mapping[str, str]],
-    scenarios: Sequence[Scenario],
-    settings: StudySettings,
-    names: Sequence[str],
-    path: Path,
-) -> list[dict[str, Any]]:
-    """Return the rows of a resumed output, refusing one that is not of this study."""
-    from cosim.batch.journal import cell_text
-
-    by_index = {s.index: s for s in scenarios}
-    rows, problems = [], []
-    for line, row in enumerate(done, 2):
-        try:
-            scenario = by_index[int(row["scenario"])]
-        except (KeyError, ValueError):
-            problems.append(f"line {line}: scenario {row['scenario']!r} is not in this study")
-            continue
-        expected = {
-            **scenario.parameters(),
-            **{k: getattr(settings, k) for k in SETTINGS_COLUMNS},
-        }
-        differ = [k for k in (*names, *SETTINGS_COLUMNS) if row[k] != cell_text(expected[k])]
-        if differ:
-            k = differ[0]
-            problems.append(
-                f"line {line}: scenario {scenario.index} has {k}={row[k]} there but "
-                f"{cell_text(expected[k])} in this study"
-            )
-            continue
-        rows.append({**row, **expected, "scenario": scenario.index})
-    if problems:
-        raise ConfigurationError(
-            [
-                f"{path} is not the output of this study, cannot resume it "
-                f"({'; '.join(problems[:3])}); give another output file or overwrite it"
-            ]
-        )
-    return rows
-
-
-def _table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
-    import pandas as pd
-
-    table = pd.DataFrame(list(rows), columns=list(columns))
-    return _typed(table).sort_values("scenario", ignore_index=True)
-
-
-def _typed(table: pd.DataFrame) -> pd.DataFrame:
-    """Return the table with the types of its columns, whether read from text or not."""
-    from pandas.api.types import is_object_dtype, is_string_dtype
-
-    steps = [k for k in PROVENANCE_COLUMNS if k.endswith("_s")]
-    numeric = [*METRICS, *steps, "wall_time_s", "stop_time_s", "step_size_s"]
-    words = [k for k in PROVENANCE_COLUMNS if k not in steps]  # a commit may be all digits
-    text = {"": None, "True": 1.0, "False": 0.0}  # start_complete, a flag: 1.0 / 0.0
-    table[numeric] = table[numeric].replace(text).astype(float)
-    table["scenario"] = table["scenario"].astype(int)
-    for name in ("error", *words):
-        table[name] = table[name].fillna("").astype(str)
-    table["algorithm"] = table["algorithm"].astype(str)
-    for name in table.columns.difference([*numeric, *words, "scenario", "error", "algorithm"]):
-        column = table[name]
-        if is_object_dtype(column) or is_string_dtype(column):
-            table[name] = _parsed(column)
-    return table
-
-
-def _parsed(column: pd.Series) -> pd.Series:
-    """Return a parameter column of text as numbers or booleans where all values are."""
-    import pandas as pd
-
-    words = {"True": True, "False": False}
-    if column.map(lambda v: isinstance(v, str) and v in words).all():
-        return column.map(words).astype(bool)
-    try:
-        return pd.to_numeric(column)
-    except (ValueError, TypeError):
-        return column
-
-
-def read_table(path: str | Path) -> pd.DataFrame:
-    """Return the result table of a sweep's output file (``.csv`` or ``.parquet``).
-
-    Rows by scenario; metrics as floats (NaN where empty), ``error`` as text.
-    """
-    import pandas as pd
-
-    path = Path(path)
-    if path.suffix == ".parquet":
-        return pd.read_parquet(path)
-    from cosim.batch.journal import read_journal
-
-    columns, rows = read_journal(path)
-    return _table(rows, columns)
-
-
-_DISTINCT_ERRORS = 5
-
-
-def failure_lines(stats: RunStats) -> list[str]:
-    """Return one line per distinct error of the failed runs, with how many had it."""
-    lines = [
-        f"{n} scenario{'s' if n > 1 else ''} failed: {error}"
-        for error, n in stats.errors[:_DISTINCT_ERRORS]
-    ]
-    more = stats.errors[_DISTINCT_ERRORS:]
-    if more:
-        runs = sum(n for _, n in more)
-        lines.append(f"{runs} more failed with {len(more)} other errors (see the error column)")
-    return lines
-
-
-def run_summary(stats: RunStats, out: str | Path | None) -> str:
-    """Return the one-line summary of an execution (``hmcvt sweep``, ``hmcvt sensitivity``)."""
-    rate = ""
-    if stats.ran:
-        rate = f" in {stats.wall_s:.1f} s ({stats.ran / stats.wall_s:.2f} runs/s"
-        rate += f" on {stats.workers} workers)" if stats.workers else ")"
-    where = f"; rows in {out}" if out is not None else ""
-    failed = f", {stats.failed} failed (see the error column)" if stats.failed else ""
-    resumed = f", {stats.resumed} found in the output" if stats.resumed else ""
-    return f"{stats.scenarios} scenarios: {stats.ran} run{rate}{resumed}{failed}{where}"

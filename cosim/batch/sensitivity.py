@@ -3,7 +3,7 @@
 SALib draws the runs (Saltelli's extension of the Sobol' sequence, or Morris trajectories)
 over the dimensions given (:class:`cosim.batch.sweep.Dimension`: a range is a uniform
 distribution, listed values a uniform choice among them, one value is held fixed), the
-runs go through the batch engine of ``hmcvt sweep`` (:func:`cosim.batch.scenarios.run_scenarios`),
+runs go through the batch engine of ``hmcvt sweep`` (:func:`cosim.batch.runner.run_scenarios`),
 and SALib computes the indices of each metric. The command is ``hmcvt sensitivity``
 (docs/sweep.md).
 """
@@ -15,13 +15,14 @@ import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.batch.scenarios import PEDAL, RunStats, require_extra, run_scenarios
-from cosim.batch.sweep import Dimension, check_scenarios
+from cosim.batch.options import BatchOptions, require_extra
+from cosim.batch.runner import run_scenarios
+from cosim.batch.scenarios import PEDAL, RunStats, check_scenarios
+from cosim.batch.sweep import Dimension
 from cosim.errors import ConfigurationError
 from cosim.study.settings import StudySettings
 
@@ -42,7 +43,6 @@ __all__ = [
     "run_sensitivity",
     "sensitivity_design",
     "sensitivity_indices",
-    "sensitivity_report",
     "sensitivity_table",
 ]
 
@@ -163,7 +163,7 @@ def sensitivity_design(
         problems.append("give at least one dimension to analyse: NAME=LO:HI or NAME=A,B,...")
     if problems:
         raise ConfigurationError(problems)
-    from SALib.sample import morris, sobol
+    from SALib.sample import morris, sobol  # lazy: optional extra SALib
 
     problem = {
         "num_vars": len(analysed),
@@ -195,7 +195,7 @@ def sensitivity_indices(
         Dimension name -> index name (:data:`INDICES`) -> value; None where SALib gives
         no number (an output that does not vary).
     """
-    from SALib.analyze import morris, sobol
+    from SALib.analyze import morris, sobol  # lazy: optional extra SALib
 
     y = np.asarray(outputs, dtype=float)
     if y.shape != (len(design.samples),) or not np.all(np.isfinite(y)):
@@ -255,19 +255,12 @@ def run_sensitivity(
     method: str = "sobol",
     seed: int = 0,
     settings: StudySettings | None = None,
-    fmu_dir: str | Path | None = None,
-    out: str | Path | None = None,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: bool = False,
-    reuse: bool = True,
+    options: BatchOptions | None = None,
 ) -> SensitivityResult:
     """Run a global sensitivity analysis of the start metrics on dask.distributed.
 
-    The pedal is one of the dimensions or :data:`cosim.batch.sweep.DEFAULT_PEDAL`. Every run's
-    parameters are checked before any run. A script that calls this needs
+    The pedal is one of the dimensions or :data:`cosim.batch.scenarios.DEFAULT_PEDAL`. Every
+    run's parameters are checked before any run. A script that calls this needs
     ``if __name__ == "__main__":`` (spawned workers).
 
     Parameters
@@ -278,8 +271,8 @@ def run_sensitivity(
         See :func:`sensitivity_design`.
     settings : StudySettings or None
         Run length, macro step, algorithm.
-    fmu_dir, out, resume, overwrite, workers, scheduler, progress, reuse
-        As for :func:`cosim.batch.scenarios.run_scenarios`; ``out`` keeps the runs' table.
+    options : BatchOptions or None
+        As for :func:`cosim.batch.runner.run_scenarios`; ``out`` keeps the runs' table.
 
     Returns
     -------
@@ -290,17 +283,7 @@ def run_sensitivity(
     names = [d.name for d in dimensions]
     columns = (PEDAL, *(n for n in names if n != PEDAL))
     runs, stats = run_scenarios(
-        scenarios,
-        settings or StudySettings(),
-        names=columns,
-        fmu_dir=fmu_dir,
-        out=out,
-        resume=resume,
-        overwrite=overwrite,
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-        reuse=reuse,
+        scenarios, settings or StudySettings(), names=columns, options=options
     )
     indices, missing = {}, {}
     for metric in METRIC_LABELS:
@@ -354,50 +337,3 @@ def _cell(value: float | None, conf: float | None) -> str:
 def _fmt(value: float) -> str:
     text = f"{value:.3g}" if abs(value) >= 10 else f"{value:.2f}"
     return "0.00" if text == "-0.00" else text
-
-
-def sensitivity_report(
-    dimensions: Sequence[Dimension],
-    *,
-    as_json: bool = False,
-    plot: str | Path | None = None,
-    **options: Any,
-) -> tuple[str, list[str]]:
-    """Run :func:`run_sensitivity` and return the ``hmcvt sensitivity`` output and notes.
-
-    Parameters
-    ----------
-    dimensions : sequence of Dimension
-    as_json : bool
-        Return the indices as JSON (:meth:`SensitivityResult.to_json`) instead of the
-        table and the run summary.
-    plot : path or None
-        Also write the bar chart (:func:`cosim.batch.plots.plot_sensitivity`) there.
-    **options
-        Passed to :func:`run_sensitivity`.
-
-    Returns
-    -------
-    text : str
-    notes : list of str
-        One per distinct error of the failed runs
-        (:func:`cosim.batch.scenarios.failure_lines`), then
-        one per metric that could not be analysed (empty when all were).
-    """
-    from cosim.batch.scenarios import failure_lines, run_summary
-
-    result = run_sensitivity(dimensions, **options)
-    notes = failure_lines(result.stats) + [
-        f"{metric} not analysed: {n} of {len(result.runs)} runs gave no value (failed, or no "
-        "start within the stop time; the error column of --out says why)"
-        for metric, n in result.missing.items()
-    ]
-    if plot is not None and result.indices:
-        from cosim.batch.plots import plot_sensitivity
-
-        plot_sensitivity(result.indices).savefig(plot, dpi=110)
-    if as_json:
-        return result.to_json(), notes
-    summary = run_summary(result.stats, options.get("out"))
-    method = f"{result.design.method}, {len(result.runs)} runs"
-    return f"{sensitivity_table(result.indices)}\n({method}; {summary})", notes

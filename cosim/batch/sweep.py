@@ -13,24 +13,23 @@ import dataclasses
 import itertools
 import math
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cosim.batch.options import BatchOptions
+from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import (
+    DEFAULT_PEDAL,
     PEDAL,
     ParameterValue,
     Scenario,
-    failure_lines,
-    run_scenarios,
-    run_summary,
+    check_scenarios,
 )
 from cosim.errors import ConfigurationError
-from cosim.study.overrides import check_overrides
-from cosim.study.runs import check_pedals
 from cosim.study.settings import StudySettings
 from cosim.study.strategies import STRATEGY_PARAMETER, strategy_override
 
@@ -38,21 +37,15 @@ if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = [
-    "DEFAULT_PEDAL",
     "METHODS",
     "STRATEGY",
     "Dimension",
     "SweepSpec",
-    "check_scenarios",
     "load_study",
     "parse_param",
     "run_sweep",
     "strategy_dimension",
-    "sweep_report",
 ]
-
-DEFAULT_PEDAL = 0.5
-"""Pedal opening of every scenario of a study that does not vary the pedal [1]."""
 
 METHODS = ("random", "lhs")
 """Monte Carlo sampling: independent uniform samples, or a Latin hypercube (scipy.stats.qmc)."""
@@ -171,8 +164,9 @@ class SweepSpec:
     """A batch study: the dimensions, the samples, the run settings.
 
     The scenarios are every combination of the listed values of the dimensions (the pedal
-    first, then the parameters in order; :data:`DEFAULT_PEDAL` if the pedal is not one of
-    them), each crossed with ``samples`` draws of the ranges when there are ranges.
+    first, then the parameters in order; :data:`cosim.batch.scenarios.DEFAULT_PEDAL` if the
+    pedal is not one of them), each crossed with ``samples`` draws of the ranges when there
+    are ranges.
 
     Parameters
     ----------
@@ -284,7 +278,8 @@ class SweepSpec:
         Raises
         ------
         ConfigurationError
-            Naming each refused value and its scenario (:func:`check_scenarios`).
+            Naming each refused value and its scenario
+            (:func:`cosim.batch.scenarios.check_scenarios`).
         """
         dims = {d.name: d for d in self.dimensions}
         pedal = dims.pop(PEDAL, Dimension(PEDAL, (DEFAULT_PEDAL,)))
@@ -311,84 +306,10 @@ def _unit_samples(n: int, d: int, method: str, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     if method == "random":
         return rng.random((n, d))
+    # lazy: start-up time (`hmcvt --help` imports this module; scipy.stats is slow to load)
     from scipy.stats import qmc
 
     return qmc.LatinHypercube(d, rng=rng).random(n)
-
-
-_MAX_LISTED = 10
-
-
-def check_scenarios(points: Sequence[Mapping[str, Any]]) -> list[Scenario]:
-    """Return the scenarios of parameter points, each checked as the FMUs check it.
-
-    Parameters
-    ----------
-    points : sequence of mapping
-        ``{"pedal": p, "component.variable": value, ...}``; the pedal is optional
-        (:data:`DEFAULT_PEDAL`), values may be text as on the command line.
-
-    Returns
-    -------
-    list of Scenario
-        Indexed in order, values typed as the FMU parameters.
-
-    Raises
-    ------
-    ConfigurationError
-        Naming every refused value with its scenario, an error that many scenarios share
-        once with their number (the first ten distinct errors).
-    """
-    scenarios, checked = [], {}
-    refused: dict[str, list[tuple[int, Mapping[str, Any]]]] = {}
-    for index, point in enumerate(points):
-        values = dict(point)
-        pedal = values.pop(PEDAL, DEFAULT_PEDAL)
-        try:
-            pedal = check_pedals([_number_or_text(pedal)])[0]
-            key = tuple(sorted((k, repr(v)) for k, v in values.items()))
-            if key not in checked:
-                checked[key] = check_overrides(values)
-        except (ConfigurationError, ValueError) as err:
-            refused.setdefault(str(err), []).append((index, point))
-            continue
-        typed = {f"{i}.{n}": v for i, group in checked[key].items() for n, v in group.items()}
-        scenarios.append(Scenario(index, pedal, tuple((k, typed[k]) for k in values)))
-    if refused:
-        problems = [
-            f"scenario {where[0][0]} ({_describe(where[0][1])}): {error}"
-            if len(where) == 1
-            else f"{error} ({len(where)} scenarios: {_indices([i for i, _ in where])})"
-            for error, where in refused.items()
-        ]
-        more = len(problems) - _MAX_LISTED
-        tail = [f"... and {more} more errors"] if more > 0 else []
-        raise ConfigurationError(problems[:_MAX_LISTED] + tail)
-    return scenarios
-
-
-def _indices(indices: Sequence[int], shown: int = 4) -> str:
-    """Return scenario indices in ranges: ``0-9``, ``0-3, 7, 9-12, ...``."""
-    runs: list[list[int]] = []
-    for i in indices:
-        if runs and i == runs[-1][1] + 1:
-            runs[-1][1] = i
-        else:
-            runs.append([i, i])
-    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:shown]]
-    return ", ".join(text + (["..."] if len(runs) > shown else []))
-
-
-def _number_or_text(text: object) -> object:
-    """Return a number written as text as a float (a pedal on the command line)."""
-    try:
-        return float(text) if isinstance(text, str) else text
-    except ValueError:
-        return text
-
-
-def _describe(point: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={v}" for k, v in point.items())
 
 
 def load_study(path: str | Path) -> SweepSpec:
@@ -497,18 +418,7 @@ def _toml_dimension(name: str, value: object) -> Dimension:
     return dim
 
 
-def run_sweep(
-    spec: SweepSpec,
-    *,
-    fmu_dir: str | Path | None = None,
-    out: str | Path | None = None,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: bool = False,
-    reuse: bool = True,
-) -> pd.DataFrame:
+def run_sweep(spec: SweepSpec, options: BatchOptions | None = None) -> pd.DataFrame:
     """Run a batch study on dask.distributed and return its table.
 
     Every scenario's parameters are checked before any run (a bad value raises
@@ -520,70 +430,21 @@ def run_sweep(
     Parameters
     ----------
     spec : SweepSpec
-    fmu_dir, out, resume, overwrite, workers, scheduler, progress, reuse
-        See :func:`run_scenarios`.
+    options : BatchOptions or None
+        The FMUs, the output file, resume, the cluster, the progress bar
+        (:func:`cosim.batch.runner.run_scenarios`).
 
     Returns
     -------
     pandas.DataFrame
-        One row per scenario (:func:`table_columns`), by scenario.
+        One row per scenario (:func:`cosim.batch.scenarios.table_columns`), by scenario.
 
     Raises
     ------
     ConfigurationError
-        For a bad study or option, before anything runs.
+        For a bad study, before anything runs.
     SweepInterrupted
-        On Ctrl-C; the finished rows are in ``out`` (run again with ``resume``).
+        On Ctrl-C; the finished rows are in ``options.out`` (run again with ``resume``).
     """
-    table, _ = run_scenarios(
-        spec.scenarios(),
-        spec.settings,
-        names=spec.names,
-        fmu_dir=fmu_dir,
-        out=out,
-        resume=resume,
-        overwrite=overwrite,
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-        reuse=reuse,
-    )
+    table, _ = run_scenarios(spec.scenarios(), spec.settings, names=spec.names, options=options)
     return table
-
-
-def sweep_report(
-    spec: SweepSpec,
-    *,
-    out: str | Path,
-    fmu_dir: str | Path | None = None,
-    resume: bool = False,
-    overwrite: bool = False,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: bool = True,
-) -> tuple[str, list[str]]:
-    """Run a batch study into ``out``; return the ``hmcvt sweep`` summary line and failures.
-
-    Parameters as for :func:`run_sweep`.
-
-    Returns
-    -------
-    summary : str
-        The line :func:`cosim.batch.scenarios.run_summary` (the count of failed scenarios in it).
-    failures : list of str
-        One line per distinct error of the failed scenarios, with their number (empty:
-        none failed; :func:`cosim.batch.scenarios.failure_lines`).
-    """
-    _, stats = run_scenarios(
-        spec.scenarios(),
-        spec.settings,
-        names=spec.names,
-        fmu_dir=fmu_dir,
-        out=out,
-        resume=resume,
-        overwrite=overwrite,
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-    )
-    return run_summary(stats, out), failure_lines(stats)

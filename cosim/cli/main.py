@@ -748,7 +748,9 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from cosim.batch.sweep import SweepSpec, sweep_report
+    from cosim.batch.options import BatchOptions
+    from cosim.batch.report import sweep_report
+    from cosim.batch.sweep import SweepSpec
 
     spec = SweepSpec.from_options(
         args.study,
@@ -761,16 +763,16 @@ def _sweep(args: argparse.Namespace) -> int:
         stop_time_s=args.stop_time,
         step_size_s=args.step,
     )
-    summary, failures = sweep_report(
-        spec,
-        out=args.out,
+    options = BatchOptions(
         fmu_dir=args.fmu_dir,
+        out=args.out,
         resume=args.resume,
         overwrite=args.overwrite,
         workers=args.workers,
         scheduler=args.scheduler,
         progress=_progress_bar(args),
     )
+    summary, failures = sweep_report(spec, options)
     for line in failures:
         print(f"hmcvt sweep: {line}", file=sys.stderr)
     print(summary)
@@ -824,8 +826,9 @@ def _add_sensitivity(sub: argparse._SubParsersAction) -> None:
 
 
 def _sensitivity(args: argparse.Namespace) -> int:
+    from cosim.batch.options import BatchOptions
+    from cosim.batch.report import sensitivity_report
     from cosim.batch.scenarios import PEDAL
-    from cosim.batch.sensitivity import sensitivity_report
     from cosim.batch.sweep import Dimension, parse_param
     from cosim.study.settings import StudySettings
 
@@ -834,14 +837,7 @@ def _sensitivity(args: argparse.Namespace) -> int:
         if any(d.name == PEDAL for d in dimensions):
             raise UsageError("give the pedal once: --pedal or --param pedal=...")
         dimensions.insert(0, Dimension(PEDAL, (args.pedal,)))
-    text, notes = sensitivity_report(
-        dimensions,
-        as_json=args.json,
-        plot=args.plot,
-        samples=args.samples,
-        method=args.method,
-        seed=args.seed,
-        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+    options = BatchOptions(
         fmu_dir=args.fmu_dir,
         out=args.out,
         resume=args.resume,
@@ -849,6 +845,16 @@ def _sensitivity(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=_progress_bar(args),
+    )
+    text, notes = sensitivity_report(
+        dimensions,
+        samples=args.samples,
+        method=args.method,
+        seed=args.seed,
+        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+        options=options,
+        as_json=args.json,
+        plot=args.plot,
     )
     print(text)
     for note in notes:

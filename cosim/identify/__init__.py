@@ -7,9 +7,12 @@ start, output-error fit), :mod:`~cosim.identify.check` (fit, residuals),
 :mod:`~cosim.identify.select` (all candidates, the selection) and
 :mod:`~cosim.identify.plots` (the figure); :mod:`~cosim.identify.models` holds the
 continuous-time model. :mod:`~cosim.identify.bench` runs step tests of the plant FMU on a
-simulated test bench through the master, and :mod:`~cosim.identify.workflow` chains it all
-(bench or a user's files -> report, data, model, parameter file, figure: ``hmcvt
-identify``). docs/identify.md describes them.
+simulated test bench through the master, :mod:`~cosim.identify.workflow` chains it all
+(bench or a user's files -> an :mod:`~cosim.identify.identification`: report, data, model,
+parameter file, figure: ``hmcvt identify``). docs/identify.md describes them.
+
+Its modules import from :mod:`cosim.study` and the layers below it (the master, the plant
+library), never from :mod:`cosim.batch` or the CLI; no function-local imports.
 """
 
 import importlib
@@ -22,10 +25,10 @@ _HOME = {
     "BenchStep": "bench",
     "CandidateFit": "select",
     "ContinuousModel": "models",
-    "DataSource": "workflow",
-    "EQ9_MODEL": "workflow",
+    "DataSource": "identification",
+    "EQ9_MODEL": "identification",
     "FitReport": "estimate",
-    "Identification": "workflow",
+    "Identification": "identification",
     "IdentificationResult": "select",
     "MIN_SAMPLES": "data",
     "PAPER_STRUCTURE": "structures",

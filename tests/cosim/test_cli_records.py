@@ -264,14 +264,16 @@ def test_export_fmu_writes_the_container_with_the_users_mode(fmu_dir, tmp_path, 
 
 @pytest.mark.integration
 def test_sweep_rows_carry_the_provenance_of_their_run(built_fmus, fmu_dir, dask_cluster, tmp_path):
-    from cosim.batch.scenarios import PROVENANCE_COLUMNS, read_table
+    from cosim.batch.options import BatchOptions
+    from cosim.batch.scenarios import PROVENANCE_COLUMNS
     from cosim.batch.sweep import SweepSpec, run_sweep
+    from cosim.batch.table import read_table
     from cosim.study.runs import run_start
     from cosim.study.settings import StudySettings
 
     spec = SweepSpec.from_options(pedals=[0.5], stop_time_s=2.0)
     out = tmp_path / "sweep.csv"
-    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
+    table = run_sweep(spec, BatchOptions(fmu_dir=fmu_dir, scheduler=dask_cluster, out=out))
     ran = run_start(built_fmus, 0.5, StudySettings(stop_time_s=2.0)).provenance
     assert list(table["error"]) == [""]
     assert {k: table.loc[0, k] for k in PROVENANCE_COLUMNS} == {
@@ -295,7 +297,8 @@ def test_a_failed_sweep_row_names_the_machine_that_ran_it(tmp_path):
 
 def test_a_commit_of_digits_stays_text_in_a_sweep_table(tmp_path):
     from cosim.batch.journal import Journal
-    from cosim.batch.scenarios import PROVENANCE_COLUMNS, read_table, table_columns
+    from cosim.batch.scenarios import PROVENANCE_COLUMNS, table_columns
+    from cosim.batch.table import read_table
 
     columns = table_columns(["pedal"])
     row = {"scenario": 0, "pedal": 0.5, "stop_time_s": 2.0, "step_size_s": 0.005}

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from hmcvt_process import HmcvtProcess
 
-from cosim.batch.scenarios import read_table
+from cosim.batch.table import read_table
 from cosim.cli.main import main
 from cosim.study.results import MANIFEST
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from cosim.batch.journal import Journal, journal_path, read_journal
+from cosim.batch.journal import Journal, read_journal
 from cosim.errors import ConfigurationError
 
 COLUMNS = ("scenario", "pedal", "error")
@@ -51,14 +51,6 @@ def test_a_file_that_is_not_a_journal_is_refused(tmp_path):
     path.write_text("scenario,pedal,error\n0,0.5\n")
     with pytest.raises(ConfigurationError, match="line 2: 2 values for 3 columns"):
         read_journal(path)
-
-
-def test_journal_path_of_the_output_file(tmp_path):
-    assert journal_path(tmp_path / "s.csv") == tmp_path / "s.csv"
-    pytest.importorskip("pyarrow")
-    assert journal_path(tmp_path / "s.parquet") == tmp_path / "s.csv"
-    with pytest.raises(ConfigurationError, match=r"must end in \.csv or \.parquet"):
-        journal_path(tmp_path / "s.json")
 
 
 def test_a_journal_without_rows_is_started_again(tmp_path):

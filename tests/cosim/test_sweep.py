@@ -14,15 +14,10 @@ import pytest
 pytest.importorskip("distributed")
 
 from cosim.batch.cluster import FmuFiles
-from cosim.batch.scenarios import METRICS, Scenario, read_table, scenario_row
-from cosim.batch.sweep import (
-    DEFAULT_PEDAL,
-    Dimension,
-    SweepSpec,
-    load_study,
-    parse_param,
-    run_sweep,
-)
+from cosim.batch.options import BatchOptions
+from cosim.batch.scenarios import DEFAULT_PEDAL, METRICS, Scenario, scenario_row
+from cosim.batch.sweep import Dimension, SweepSpec, load_study, parse_param, run_sweep
+from cosim.batch.table import read_table
 from cosim.cli.main import main
 from cosim.errors import ConfigurationError, CosimError
 from cosim.study.runs import run_start
@@ -269,6 +264,43 @@ def test_runs_the_master_would_refuse_exit_2_before_any_run(
     assert not out.exists()
 
 
+EXTRAS = ("dask", "distributed", "pandas", "SALib", "tqdm", "pyarrow")
+
+
+def test_the_help_and_the_other_commands_import_no_optional_extra():
+    code = (
+        "import sys\nfrom cosim.cli.main import main\n"
+        "for argv in (['--help'], ['table', '--csv']):\n"
+        "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+        f"print(sorted(m for m in {EXTRAS!r} if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize(
+    ("argv", "missing"),
+    [
+        (["sweep", "--pedal", "0.5"], "distributed"),
+        (["sensitivity", "--param", "pedal=0.3:0.7", "--samples", "4"], "distributed"),
+        (["sensitivity", "--param", "pedal=0.3:0.7", "--samples", "4"], "SALib"),
+    ],
+)
+def test_without_the_sweep_extra_a_batch_exits_2_saying_what_to_install(tmp_path, argv, missing):
+    code = (
+        f"import sys; sys.modules[{missing!r}] = None  # as if not installed\n"
+        "from cosim.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    )
+    command = [sys.executable, "-c", code, *argv, "--out", str(tmp_path / "s.csv")]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, check=False)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines() == [
+        f"hmcvt {argv[0]}: error: this needs the sweep extra (missing: {missing}): "
+        "pip install 'hmcvt-cosim[sweep]'"
+    ]
+    assert list(tmp_path.iterdir()) == []
+
+
 # -- runs on a real two-worker LocalCluster -------------------------------------------
 
 
@@ -289,7 +321,7 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
         stop_time_s=SHORT.stop_time_s,
     )
     out = tmp_path / "sweep.parquet"
-    table = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, out=out)
+    table = run_sweep(spec, BatchOptions(fmu_dir=fmu_dir, scheduler=dask_cluster, out=out))
     assert list(table["scenario"]) == list(range(8))
     failed = table[LIMIT] == REFUSED
     assert table.loc[failed, "error"].str.contains(f"exceeds {LIMIT.partition('.')[2]}").all()
@@ -308,7 +340,7 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
 
     pd.testing.assert_frame_equal(read_table(out), table)
     pd.testing.assert_frame_equal(read_table(out.with_suffix(".csv")), table)
-    fresh = run_sweep(spec, fmu_dir=fmu_dir, scheduler=dask_cluster, reuse=False)
+    fresh = run_sweep(spec, BatchOptions(fmu_dir=fmu_dir, scheduler=dask_cluster, reuse=False))
     from distributed import Client
 
     with Client(dask_cluster) as client:  # the study's FMUs and instances are gone after it
@@ -357,9 +389,8 @@ def test_killing_a_worker_mid_sweep_loses_no_scenario(built_fmus, dask_cluster, 
 
         killer = threading.Thread(target=kill_one_worker_after_the_first_row)
         killer.start()
-        table = run_sweep(
-            spec, fmu_dir=built_fmus["HmcvtPlant"].parent, scheduler=dask_cluster, out=out
-        )
+        fmu_dir = built_fmus["HmcvtPlant"].parent
+        table = run_sweep(spec, BatchOptions(fmu_dir=fmu_dir, scheduler=dask_cluster, out=out))
         killer.join()
         client.wait_for_workers(2, timeout=60)
         after = client.run(os.getpid)

@@ -1,0 +1,159 @@
+"""How a batch runs: the FMUs, the output file, the cluster; checked once, before any run."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from cosim.errors import ConfigurationError
+
+__all__ = ["OUT_SUFFIXES", "BatchOptions", "require_extra", "worker_count"]
+
+OUT_SUFFIXES = (".csv", ".parquet")
+"""Output files a batch writes: the CSV journal itself, or Parquet written from it."""
+
+
+def _missing_extra(modules: tuple[str, ...], extra: str) -> str | None:
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if not missing:
+        return None
+    return (
+        f"this needs the {extra} extra (missing: {', '.join(missing)}): "
+        f"pip install 'hmcvt-cosim[{extra}]'"
+    )
+
+
+def require_extra(*modules: str, extra: str = "sweep") -> None:
+    """Raise a clear error if an optional dependency of this project is not installed.
+
+    Raises
+    ------
+    ConfigurationError
+        Naming the missing modules and the extra that installs them.
+    """
+    problem = _missing_extra(modules, extra)
+    if problem:
+        raise ConfigurationError([problem])
+
+
+def _workers_problem(workers: object) -> str | None:
+    if workers is None or (
+        isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1
+    ):
+        return None
+    return f"workers must be an integer >= 1, got {workers!r}"
+
+
+def worker_count(workers: int | None) -> int:
+    """Return the worker processes of a local cluster: ``workers``, or one per CPU.
+
+    Raises
+    ------
+    ConfigurationError
+        If ``workers`` is not an integer >= 1.
+    """
+    problem = _workers_problem(workers)
+    if problem:
+        raise ConfigurationError([problem])
+    if workers is not None:
+        return workers
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """How the scenarios of a batch run, the same for sweeps and sensitivity analyses.
+
+    What each run computes is the study's (:class:`cosim.study.settings.StudySettings`:
+    stop time, step, algorithm, which every row names); these options say where the FMUs
+    come from, where the rows go and on which cluster they run.
+
+    Parameters
+    ----------
+    fmu_dir : path or None
+        Folder with the three FMUs (:func:`cosim.study.locate.find_fmus`); they are shipped to
+        every worker.
+    out : path or None
+        Result file, ``.csv`` or ``.parquet`` (:data:`OUT_SUFFIXES`; Parquet needs the
+        ``parquet`` extra); each row is appended to the CSV (:attr:`journal_file`) when its
+        run ends, so an interrupted batch keeps its finished rows; a ``.parquet`` is written
+        from it at the end. None: the table is kept in memory only.
+    resume : bool
+        Skip the scenarios already in ``out`` (which must be the output of this study).
+    overwrite : bool
+        Start ``out`` again if it exists (else an existing ``out`` is refused unless
+        ``resume``); wins over ``resume``.
+    workers : int or None, >= 1
+        Worker processes of a local cluster; None: one per CPU of this machine.
+    scheduler : str or None
+        Address of an existing Dask scheduler (``tcp://host:8786``) instead of a local
+        cluster; its workers need this project installed (docs/sweep.md).
+    progress : bool
+        Show a progress bar (tqdm, on stderr) with runs done, failed and the time left.
+    reuse : bool
+        Each worker keeps its FMU instances loaded between runs
+        (:class:`cosim.engine.pool.InstancePool`); False loads them for every run (the
+        benchmark's reference).
+
+    Raises
+    ------
+    ConfigurationError
+        Naming every bad value and what is allowed.
+    """
+
+    fmu_dir: Path | None = None
+    out: Path | None = None
+    resume: bool = False
+    overwrite: bool = False
+    workers: int | None = None
+    scheduler: str | None = None
+    progress: bool = False
+    reuse: bool = True
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ("fmu_dir", "out"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if not isinstance(value, str | os.PathLike):
+                problems.append(f"{name} must be a path or None, got {value!r}")
+                continue
+            object.__setattr__(self, name, Path(value))
+        for name in ("resume", "overwrite", "progress", "reuse"):
+            if not isinstance(getattr(self, name), bool):
+                problems.append(f"{name} must be True or False, got {getattr(self, name)!r}")
+        problems += filter(None, [_workers_problem(self.workers)])
+        scheduler = self.scheduler
+        if scheduler is not None and not (isinstance(scheduler, str) and scheduler):
+            problems.append(
+                "scheduler must be the address of a Dask scheduler (e.g. tcp://host:8786) "
+                f"or None, got {scheduler!r}"
+            )
+        if self.workers is not None and scheduler is not None:
+            problems.append("give workers (a local cluster) or a scheduler, not both")
+        if isinstance(self.out, Path):
+            if self.out.suffix not in OUT_SUFFIXES:
+                problems.append(
+                    f"the output file must end in {' or '.join(OUT_SUFFIXES)}, "
+                    f"got {str(self.out)!r}"
+                )
+            elif self.out.suffix == ".parquet":
+                problems += filter(None, [_missing_extra(("pyarrow",), "parquet")])
+        elif self.out is None and (self.resume or self.overwrite):
+            problems.append("resume and overwrite need an output file (out)")
+        if problems:
+            raise ConfigurationError(problems)
+
+    @property
+    def journal_file(self) -> Path | None:
+        """The CSV the rows go to as their runs end; None without ``out``.
+
+        ``x.csv`` is itself; ``x.parquet`` is ``x.csv`` (the Parquet file is written from
+        it when the batch ends or stops).
+        """
+        return None if self.out is None else self.out.with_suffix(".csv")
