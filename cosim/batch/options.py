@@ -115,39 +115,46 @@ class BatchOptions:
     reuse: bool = True
 
     def __post_init__(self) -> None:
-        problems = []
         for name in ("fmu_dir", "out"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            if not isinstance(value, str | os.PathLike):
-                problems.append(f"{name} must be a path or None, got {value!r}")
-                continue
-            object.__setattr__(self, name, Path(value))
-        for name in ("resume", "overwrite", "progress", "reuse"):
-            if not isinstance(getattr(self, name), bool):
-                problems.append(f"{name} must be True or False, got {getattr(self, name)!r}")
-        problems += filter(None, [_workers_problem(self.workers)])
+            if isinstance(getattr(self, name), str | os.PathLike):
+                object.__setattr__(self, name, Path(getattr(self, name)))
+        problems = self._problems()
+        if problems:
+            raise ConfigurationError(problems)
+
+    def _problems(self) -> list[str]:
+        """Return what is wrong with the options, in the order of the fields."""
+        found = [
+            f"{name} must be a path or None, got {getattr(self, name)!r}"
+            for name in ("fmu_dir", "out")
+            if not isinstance(getattr(self, name), Path | None)
+        ]
+        if isinstance(self.out, Path) and self.out.suffix not in OUT_SUFFIXES:
+            found.append(
+                f"the output file must end in {' or '.join(OUT_SUFFIXES)}, got {str(self.out)!r}"
+            )
+        elif isinstance(self.out, Path) and self.out.suffix == ".parquet":
+            found += filter(None, [_missing_extra(("pyarrow",), "parquet")])
+        found += self._not_bools("resume", "overwrite")
+        if self.out is None and (self.resume or self.overwrite):
+            found.append("resume and overwrite need an output file (out)")
+        found += filter(None, [_workers_problem(self.workers)])
         scheduler = self.scheduler
         if scheduler is not None and not (isinstance(scheduler, str) and scheduler):
-            problems.append(
+            found.append(
                 "scheduler must be the address of a Dask scheduler (e.g. tcp://host:8786) "
                 f"or None, got {scheduler!r}"
             )
         if self.workers is not None and scheduler is not None:
-            problems.append("give workers (a local cluster) or a scheduler, not both")
-        if isinstance(self.out, Path):
-            if self.out.suffix not in OUT_SUFFIXES:
-                problems.append(
-                    f"the output file must end in {' or '.join(OUT_SUFFIXES)}, "
-                    f"got {str(self.out)!r}"
-                )
-            elif self.out.suffix == ".parquet":
-                problems += filter(None, [_missing_extra(("pyarrow",), "parquet")])
-        elif self.out is None and (self.resume or self.overwrite):
-            problems.append("resume and overwrite need an output file (out)")
-        if problems:
-            raise ConfigurationError(problems)
+            found.append("give workers (a local cluster) or a scheduler, not both")
+        return found + self._not_bools("progress", "reuse")
+
+    def _not_bools(self, *names: str) -> list[str]:
+        return [
+            f"{name} must be True or False, got {getattr(self, name)!r}"
+            for name in names
+            if not isinstance(getattr(self, name), bool)
+        ]
 
     @property
     def journal_file(self) -> Path | None:

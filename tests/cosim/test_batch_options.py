@@ -55,10 +55,14 @@ def test_a_bad_value_is_named_with_what_is_allowed(options, problem):
     assert problem in found
 
 
-def test_every_problem_is_reported_at_once():
+def test_every_problem_is_reported_at_once_in_the_order_of_the_fields():
     with pytest.raises(ConfigurationError) as err:
-        BatchOptions(out="s.txt", workers=-1, progress=None)
-    assert len(err.value.problems) == 3
+        BatchOptions(progress=None, workers=-1, out="s.txt")
+    assert [p.split()[:2] for p in err.value.problems] == [
+        ["the", "output"],
+        ["workers", "must"],
+        ["progress", "must"],
+    ]
 
 
 def test_worker_count_is_the_cpus_without_a_number():
