@@ -2,9 +2,9 @@
 
 A study is a list of :class:`Dimension` (the pedal or an FMU parameter ``component.variable``
 with its values or its range) and, for Monte Carlo, a number of samples; every scenario is a
-full co-simulation of the three FMUs (:func:`cosim.study.runs.run_start`), run on dask.distributed
-(:mod:`cosim.batch.cluster`), and gives one row of the result table (:func:`run_sweep`). The
-command is ``hmcvt sweep`` (docs/sweep.md).
+full co-simulation of the three FMUs (:func:`cosim.study.runs.run_start`), run on
+dask.distributed (:func:`cosim.batch.runner.run_scenarios`), and gives one row of the result
+table (:func:`run_sweep`). The command is ``hmcvt sweep`` (docs/sweep.md).
 """
 
 from __future__ import annotations
