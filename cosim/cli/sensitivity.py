@@ -58,8 +58,9 @@ def _options(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the analysis; print the indices (and each note to stderr)."""
+    from cosim.batch.options import BatchOptions  # lazy: start-up time
+    from cosim.batch.report import sensitivity_report  # lazy: start-up time
     from cosim.batch.scenarios import PEDAL  # lazy: start-up time
-    from cosim.batch.sensitivity import sensitivity_report  # lazy: start-up time
     from cosim.batch.sweep import Dimension, parse_param  # lazy: start-up time
     from cosim.study.settings import StudySettings  # lazy: start-up time
 
@@ -68,14 +69,7 @@ def run(args: argparse.Namespace) -> int:
         if any(d.name == PEDAL for d in dimensions):
             raise UsageError("give the pedal once: --pedal or --param pedal=...")
         dimensions.insert(0, Dimension(PEDAL, (args.pedal,)))
-    text, notes = sensitivity_report(
-        dimensions,
-        as_json=args.json,
-        plot=args.plot,
-        samples=args.samples,
-        method=args.method,
-        seed=args.seed,
-        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+    options = BatchOptions(
         fmu_dir=args.fmu_dir,
         out=args.out,
         resume=args.resume,
@@ -83,6 +77,16 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=progress_bar(args),
+    )
+    text, notes = sensitivity_report(
+        dimensions,
+        samples=args.samples,
+        method=args.method,
+        seed=args.seed,
+        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+        options=options,
+        as_json=args.json,
+        plot=args.plot,
     )
     print(text)
     for note in notes:

@@ -73,7 +73,9 @@ def _options(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep; print its summary (and each failed scenario to stderr)."""
-    from cosim.batch.sweep import SweepSpec, sweep_report  # lazy: start-up time
+    from cosim.batch.options import BatchOptions  # lazy: start-up time
+    from cosim.batch.report import sweep_report  # lazy: start-up time
+    from cosim.batch.sweep import SweepSpec  # lazy: start-up time
 
     spec = SweepSpec.from_options(
         args.study,
@@ -86,16 +88,16 @@ def run(args: argparse.Namespace) -> int:
         stop_time_s=args.stop_time,
         step_size_s=args.step,
     )
-    summary, failures = sweep_report(
-        spec,
-        out=args.out,
+    options = BatchOptions(
         fmu_dir=args.fmu_dir,
+        out=args.out,
         resume=args.resume,
         overwrite=args.overwrite,
         workers=args.workers,
         scheduler=args.scheduler,
         progress=progress_bar(args),
     )
+    summary, failures = sweep_report(spec, options)
     for line in failures:
         print(f"hmcvt sweep: {line}", file=sys.stderr)
     print(summary)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from zip_archives import edit_zip
 
-from cosim import fmu_check
+from cosim.engine import fmu_check
 from cosim.engine.fmu_check import check_fmu, library_problem
 from cosim.errors import ConfigurationError
 
