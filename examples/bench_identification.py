@@ -9,10 +9,7 @@ what ``hmcvt identify --bench held|free --set ...`` runs) and runs the paper's s
 
 import math
 
-from cosim.identify import identify_bench
-from cosim.identify.bench import BenchConditions
-from cosim.study.locate import find_fmus
-from cosim.study.runs import run_study
+from cosim import BenchConditions, find_fmus, identify_bench, run_study
 from hmcvt_plant.units import rad_s_to_rpm
 
 CALIBRATIONS = {

@@ -15,7 +15,7 @@ from zipfile import ZipFile
 import numpy as np
 from ecospy import EcosSimulation
 
-from cosim.exchange.ssp import PARAMETER_SET
+from cosim import PARAMETER_SET
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

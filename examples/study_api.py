@@ -10,12 +10,15 @@ and figures into OUT_DIR.
 import sys
 from pathlib import Path
 
-from cosim.engine.recorder import write_csv
-from cosim.study.locate import find_fmus
-from cosim.study.plots import study_figures
-from cosim.study.runs import run_start, run_study
-from cosim.study.settings import PAPER_PEDALS
-from cosim.study.tables import comparison_table
+from cosim import (
+    PAPER_PEDALS,
+    comparison_table,
+    find_fmus,
+    run_start,
+    run_study,
+    study_figures,
+    write_csv,
+)
 
 
 def main(argv):

@@ -12,10 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.batch.options import BatchOptions
-from cosim.batch.plots import plot_sweep
-from cosim.batch.sweep import SweepSpec, run_sweep
-from cosim.study.settings import PAPER_PEDALS
+from cosim import PAPER_PEDALS, BatchOptions, SweepSpec, plot_sweep, run_sweep
 
 DRAWBAR = "plant.vehicle_drawbar_force=20000:32000:7"
 """The drawbar pulls [N]: the calibrated 26.5 kN in the middle."""
