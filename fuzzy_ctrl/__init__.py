@@ -1,7 +1,7 @@
 """Fuzzy start controller for the HMCVT (paper section 4), numpy + stdlib only."""
 
 from fuzzy_ctrl import io_fcl, io_fis
-from fuzzy_ctrl.controller import StartController, ramp_rate
+from fuzzy_ctrl.controller import StartController
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
 from fuzzy_ctrl.firing import firing_strengths, rules_fired
 from fuzzy_ctrl.intention import intention_fis, intention_table
@@ -34,9 +34,11 @@ from fuzzy_ctrl.query_table import (
 from fuzzy_ctrl.rate import rate_fis
 from fuzzy_ctrl.reference import load_fraction, reference_speed
 from fuzzy_ctrl.rules import Rule
+from fuzzy_ctrl.strategies import STRATEGIES, Strategy, ramp_rate, strategy
 from fuzzy_ctrl.table_text import table_text
 
 __all__ = [
+    "STRATEGIES",
     "ControlParams",
     "ControlStrategy",
     "ControllerError",
@@ -57,6 +59,7 @@ __all__ = [
     "Rule",
     "ShiftParams",
     "StartController",
+    "Strategy",
     "default_controller_params",
     "firing_strengths",
     "format_table",
@@ -74,6 +77,7 @@ __all__ = [
     "rate_fis",
     "reference_speed",
     "rules_fired",
+    "strategy",
     "surface",
     "table_text",
 ]

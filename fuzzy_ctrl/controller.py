@@ -6,14 +6,14 @@ from types import MappingProxyType
 
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis, intention_table
-from fuzzy_ctrl.mamdani import MamdaniFis
-from fuzzy_ctrl.params import ControllerParams, ControlStrategy, LookupMode, RampParams
-from fuzzy_ctrl.query_table import QueryTable, query_table
+from fuzzy_ctrl.params import ControllerParams
+from fuzzy_ctrl.query_table import QueryTable, lookup, query_table
 from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
 from fuzzy_ctrl.reference import reference_speed
+from fuzzy_ctrl.strategies import STRATEGIES, Sample, clamp, strategy
 from hmcvt_ports import Port, Ports
 
-__all__ = ["PORTS", "RAMP_PEDALS", "StartController", "ramp_rate"]
+__all__ = ["PORTS", "StartController"]
 
 _N_REF = 1800.0 * math.pi / 30.0  # 1800 r/min [rad/s]: the inputs' start and reference value
 _RPM = math.pi / 30.0  # [rad/s] per r/min
@@ -100,7 +100,6 @@ _INITIAL_STATE = MappingProxyType(
         "intention": 0.0,
         "speed_deviation": 0.0,
         "engine_speed_reference": 0.0,
-        "pi_integral": 0.0,
         "hold": False,
         "backoff": False,
         "released": False,
@@ -112,44 +111,11 @@ _INITIAL_STATE = MappingProxyType(
         "waited": False,
         "ratio_window": (),
         "engine_window": (),
+        **{key: value for s in STRATEGIES for key, value in s.state.items()},
     }
 )
 _WINDOWS = ("ratio_window", "engine_window")
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
-
-
-#: Pedal openings [1] at which :class:`~fuzzy_ctrl.params.RampParams` gives the rate.
-RAMP_PEDALS = (0.25, 0.5, 0.75)
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
-
-
-def ramp_rate(pedal: float, p: RampParams) -> float:
-    """Return the calibrated ramp rate of sigma_cmd at a pedal opening.
-
-    Piecewise linear through (0.25, ``rate_pedal_25``), (0.5, ``rate_pedal_50``),
-    (0.75, ``rate_pedal_75``), continued linearly beyond the end points and never
-    negative (the controller also clips it to the common rate limits).
-
-    Parameters
-    ----------
-    pedal : float within [0, 1]
-        Pedal opening [1].
-    p : RampParams
-
-    Returns
-    -------
-    float
-        Rate [1/s], >= 0.
-    """
-    (p0, p1, p2), (r0, r1, r2) = RAMP_PEDALS, (p.rate_pedal_25, p.rate_pedal_50, p.rate_pedal_75)
-    if pedal <= p1:
-        rate = r0 + (pedal - p0) * (r1 - r0) / (p1 - p0)
-    else:
-        rate = r1 + (pedal - p1) * (r2 - r1) / (p2 - p1)
-    return max(rate, 0.0)
 
 
 class StartController:
@@ -158,8 +124,8 @@ class StartController:
     Each sample: filter the pedal and identify the intention I; place the target
     speed n_t = n_set (1 - droop f(I)) on the governor's droop line; quantize the
     deviation in droop bands to E = k (n_e - n_t) / (droop n_set) clamped to
-    [-5, 5]; get the rate from the strategy (fuzzy U(I, E), ramp, or ramp + PI on
-    (n_e - n_t) / n_t) and integrate sigma_cmd, clamped to [0, 1]; apply stall
+    [-5, 5]; get the rate from the strategy (:mod:`fuzzy_ctrl.strategies`: fuzzy U(I, E),
+    ramp, or ramp + PI on (n_e - n_t) / n_t) and integrate sigma_cmd, clamped to [0, 1]; apply stall
     protection (on (n_e - n_t) / n_t) and pedal release; detect the end of the
     start. See docs/controller.md.
 
@@ -195,6 +161,7 @@ class StartController:
         )
         self._window_len = max(1, round(s.settle_window / c.sample_period)) + 1
         self._overlap_len = math.ceil(s.overlap / c.sample_period - _TIME_TOL)
+        self._strategy = strategy(c.strategy)  # fuzzy_ctrl.strategies
         self.reset()
 
     def reset(self) -> None:
@@ -323,53 +290,19 @@ class StartController:
             k += 1
             self._s["next_sample"] = k
 
-    @staticmethod
-    def _lookup(
-        table: QueryTable, fis: MamdaniFis, mode: LookupMode, x1: float, x2: float
-    ) -> float:
-        """Read a two-input FIS by its table (nearest / bilinear) or by inference."""
-        if mode is LookupMode.NEAREST:
-            return table.nearest(x1, x2)
-        if mode is LookupMode.BILINEAR:
-            return table.bilinear(x1, x2)
-        return float(fis.evaluate(x1, x2))
-
-    def _increment(self, pedal: float, intention: float, e: float, deviation: float) -> float:
-        """Return the sigma_cmd change of the strategy over one period; update its state."""
-        p, period = self.params, self.sample_time_s
-        strategy = p.control.strategy
-        if strategy is ControlStrategy.FUZZY:
-            u = self._lookup(self.table, self.rate_fis, p.control.lookup_mode, intention, e)
-            return p.control.scale_factor * u
-        low, high = self.rate_limits
-        feed_forward = ramp_rate(pedal, p.ramp)
-        if strategy is ControlStrategy.RAMP:
-            return period * _clamp(feed_forward, low, high)
-        # PI: conditional integration, frozen while the rate would saturate further (and,
-        # as this is not called then, while protection or pedal release decide)
-        z = self._s["pi_integral"]
-        z_new = z + period * deviation
-        gain, reset = p.pi.proportional_gain, p.pi.reset_rate
-        raw = feed_forward * (1.0 + gain * (deviation + reset * z_new))
-        if (raw > high and deviation > 0.0) or (raw < low and deviation < 0.0):
-            z_new = z
-            raw = feed_forward * (1.0 + gain * (deviation + reset * z))
-        self._s["pi_integral"] = z_new
-        return period * _clamp(raw, low, high)
-
     def _sample(self, pedal: float, n_e: float, n_set: float, ratio: float) -> None:
         s, p, period = self._s, self.params, self.sample_time_s
         previous = s["pedal_filtered"] if s["filter_ready"] else pedal
         filtered = previous + self._alpha * (pedal - previous)
         s["pedal_filtered"], s["filter_ready"] = filtered, True
-        pedal_rate = _clamp((filtered - previous) / period, *PEDAL_RATE_RANGE)
-        intention = self._lookup(
+        pedal_rate = clamp((filtered - previous) / period, *PEDAL_RATE_RANGE)
+        intention = lookup(
             self.intention_table, self.intention_fis, p.intention.lookup_mode, pedal, pedal_rate
         )
         n_t = reference_speed(n_set, intention, p.reference)
         deviation = (n_e - n_t) / n_t
         band = (n_e - n_t) / (p.reference.droop * n_set)  # in droop bands
-        e = _clamp(p.control.quantization_factor * band, *DEVIATION_RANGE)
+        e = clamp(p.control.quantization_factor * band, *DEVIATION_RANGE)
         pr = p.protection
         if deviation < pr.hold_deviation:
             s["hold"] = True
@@ -385,8 +318,9 @@ class StartController:
         elif s["hold"]:
             new = sigma
         else:
-            new = sigma + self._increment(pedal, intention, e, deviation)
-        new = _clamp(new, 0.0, 1.0)
+            sample = Sample(pedal, intention, e, deviation)
+            new = sigma + self._strategy.increment(self, s, sample)
+        new = clamp(new, 0.0, 1.0)
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
         s["engine_speed_reference"] = n_t

@@ -79,10 +79,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if len(args) != 1:
         print("usage: python -m fuzzy_ctrl.plotting OUT.png", file=sys.stderr)
         return 2
-    import matplotlib
+    import matplotlib  # lazy: optional extra (matplotlib; fuzzy_ctrl needs only numpy)
 
     matplotlib.use("Agg")
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # lazy: optional extra (matplotlib)
 
     fig = Figure(figsize=(12, 5), layout="constrained")
     plot_surfaces(fig)

@@ -10,8 +10,17 @@ import numpy as np
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.mamdani import MATLAB_POINTS, MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable
+from fuzzy_ctrl.params import LookupMode
 
-__all__ = ["QueryTable", "format_table", "grid_points", "grid_table", "query_table", "surface"]
+__all__ = [
+    "QueryTable",
+    "format_table",
+    "grid_points",
+    "grid_table",
+    "lookup",
+    "query_table",
+    "surface",
+]
 
 
 def _integer_points(low: float, high: float, name: str) -> np.ndarray:
@@ -253,3 +262,23 @@ class QueryTable:
         low = r0[j] + fv * (r0[j + 1] - r0[j])
         high = r1[j] + fv * (r1[j + 1] - r1[j])
         return low + fu * (high - low)
+
+
+def lookup(table: QueryTable, fis: MamdaniFis, mode: LookupMode, x1: float, x2: float) -> float:
+    """Read a two-input FIS by its query table (nearest, bilinear) or by inference.
+
+    Parameters
+    ----------
+    table : QueryTable
+        The FIS's query table.
+    fis : MamdaniFis
+        The FIS itself (for ``LookupMode.INFERENCE``).
+    mode : LookupMode
+    x1, x2 : float
+        Row and column input (for the rate FIS: I [1] and E [1]).
+    """
+    if mode is LookupMode.NEAREST:
+        return table.nearest(x1, x2)
+    if mode is LookupMode.BILINEAR:
+        return table.bilinear(x1, x2)
+    return float(fis.evaluate(x1, x2))
