@@ -15,16 +15,14 @@ from abc import abstractmethod
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
-from xml.etree.ElementTree import Element, SubElement
 
-from hmcvt_ports import UNITS, Port, Ports, parameter_ports
+from hmcvt_ports import Port, Ports, parameter_ports
 
 __all__ = [
     "START_VALUES_FILE",
     "STATE_FORMAT",
     "DefaultExperiment",
     "HmcvtModel",
-    "unit_definitions",
 ]
 
 #: Tag of the serialized FMU state; a state with another tag is refused.
@@ -33,8 +31,6 @@ STATE_FORMAT = "hmcvt-fmu-state/2"
 #: A JSON object {variable: value} under ``resources/``; when present, its values replace
 #: the declared start values at instantiation (the FMU Container's embedded copies).
 START_VALUES_FILE = "start_values.json"
-
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 #: Where the life cycle stands, in the words of a refusal ("... is not allowed <text>").
 _PHASE_TEXT = {
@@ -51,24 +47,6 @@ class DefaultExperiment(NamedTuple):
     start_time: float
     stop_time: float
     step_size: float
-
-
-def unit_definitions(units: set[str]) -> Element:
-    """Return the ``UnitDefinitions`` element (FMI 2.0 and 3.0 share its form).
-
-    Parameters
-    ----------
-    units : set of str
-        Unit names, keys of :data:`hmcvt_ports.UNITS`.
-    """
-    node = Element("UnitDefinitions")
-    for name in sorted(units):
-        exponents, displays = UNITS[name]
-        unit = SubElement(node, "Unit", name=name)
-        SubElement(unit, "BaseUnit", {k: str(exponents[k]) for k in _BASE_UNITS if k in exponents})
-        for display, factor in displays:
-            SubElement(unit, "DisplayUnit", name=display, factor=repr(factor))
-    return node
 
 
 class HmcvtModel:
@@ -495,23 +473,6 @@ class HmcvtModel:
         except (UnicodeDecodeError, ValueError) as err:
             return {"invalid": f"serialized state is corrupt: {err}"}
         return state if isinstance(state, dict) else {"invalid": "serialized state is corrupt"}
-
-    # -- model description -------------------------------------------------------------------
-    def _typed_attributes(self, port: Port) -> dict[str, str]:
-        """Return the unit, display unit, range and start attributes of a variable."""
-        attributes = {}
-        if port.kind is float:
-            attributes["unit"] = port.unit
-            if port.display_unit:
-                attributes["displayUnit"] = port.display_unit
-        for bound in ("min", "max"):
-            value = getattr(port, bound)
-            if value is not None and port.kind in (int, float):
-                attributes[bound] = repr(port.kind(value))
-        return attributes
-
-    def _float_units(self) -> set[str]:
-        return {p.unit for p in self._ports.values() if p.kind is float}
 
 
 def _reason(err: Exception) -> str:

@@ -9,7 +9,8 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real
 
-from fmus._core import HmcvtModel, unit_definitions
+from fmus._core import HmcvtModel
+from fmus._description import float_units, typed_attributes, unit_definitions
 
 __all__ = ["Fmi2Shell"]
 
@@ -81,13 +82,13 @@ class Fmi2Shell(HmcvtModel, Fmi2Slave):
             canGetAndSetFMUstate="true",
             canSerializeFMUstate="true",
         )
-        root.insert(list(root).index(cs) + 1, unit_definitions(self._float_units()))
+        root.insert(list(root).index(cs) + 1, unit_definitions(float_units(self.variables)))
         index = {}
         for i, sv in enumerate(root.find("ModelVariables"), 1):
             port = self._ports[sv.get("name")]
             index[port.name] = str(i)
             typed = sv[0]
-            typed.attrib.update(self._typed_attributes(port))
+            typed.attrib.update(typed_attributes(port))
             if port.kind is float and "start" in typed.attrib:
                 typed.set("start", repr(float(self._values[port.name])))
         structure = root.find("ModelStructure")

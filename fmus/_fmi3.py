@@ -10,7 +10,8 @@ from pythonfmu3.enums import Fmi3Causality, Fmi3Status, Fmi3Variability
 from pythonfmu3.fmi3slave import Fmi3StepResult
 from pythonfmu3.variables import Boolean, Float64, Int32
 
-from fmus._core import HmcvtModel, unit_definitions
+from fmus._core import HmcvtModel
+from fmus._description import float_units, typed_attributes, unit_definitions
 
 __all__ = ["Fmi3Shell"]
 
@@ -104,13 +105,13 @@ class Fmi3Shell(HmcvtModel, Fmi3Slave):
         )
         for old in root.findall("UnitDefinitions"):
             root.remove(old)
-        root.insert(list(root).index(cs) + 1, unit_definitions(self._float_units() | {"s"}))
+        root.insert(list(root).index(cs) + 1, unit_definitions(float_units(self.variables) | {"s"}))
         for sv in root.find("ModelVariables"):
             if sv.get("name") == "time":
                 sv.set("unit", "s")
                 continue
             port = self._ports[sv.get("name")]
-            sv.attrib.update(self._typed_attributes(port))
+            sv.attrib.update(typed_attributes(port))
             if port.kind is float and "start" in sv.attrib:
                 sv.set("start", repr(float(self._values[port.name])))
         structure = root.find("ModelStructure")

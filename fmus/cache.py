@@ -1,62 +1,40 @@
 """The FMUs on demand: built once per version, FMI version and sources into the user cache."""
 
-import importlib.metadata
 import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from fmus.build import MODELS, build_all, build_digest, check_fmi
+import platformdirs
 
-__all__ = ["cache_dir", "cached_fmus", "project_version", "source_key"]
+from fmus.build import build_all
+from fmus.keys import source_key
+from fmus.models import FMI_VERSIONS, MODELS, check_fmi
+from hmcvt_ports.files import new_temporary
+
+__all__ = ["cache_dir", "cached_fmus"]
 
 _PREFIX = "fmus-"
-
-
-def project_version() -> str:
-    """Return the installed version of hmcvt-cosim (``0+source`` from a source tree)."""
-    try:
-        return importlib.metadata.version("hmcvt-cosim")
-    except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
-        return "0+source"
-
-
-#: The package that builds the FMUs of each FMI version.
-_BUILDER = {2: "pythonfmu", 3: "pythonfmu3"}
 
 
 def _prefix(fmi: int) -> str:
     return f"{_PREFIX}fmi{fmi}-"
 
 
-def source_key(fmi: int = 2) -> str:
-    """Return the cache key: project, Python and builder versions and the sources' hash.
-
-    The hash (:func:`fmus.build.build_digest`) covers everything the build of FMI
-    version `fmi` puts into the FMUs.
-    """
-    fmi = check_fmi(fmi)
-    python = f"py{sys.version_info.major}{sys.version_info.minor}"
-    builder = f"{_BUILDER[fmi]}{importlib.metadata.version(_BUILDER[fmi])}"
-    return f"{project_version()}-{python}-{builder}-{build_digest(fmi)[:12]}"
-
-
 def cache_dir() -> Path:
     """Return the user cache folder of this toolkit (platformdirs; ``XDG_CACHE_HOME`` on Linux)."""
-    import platformdirs
-
     return platformdirs.user_cache_path("hmcvt-cosim")
 
 
 def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) -> dict[str, Path]:
     """Return the three FMUs from the user cache, building them first if needed.
 
-    The FMUs of FMI version `fmi` live in ``<cache_dir>/fmus-fmi<fmi>-<source_key>/``: a
-    build for another version or other sources has another folder, so a stale cache is
-    never used; folders of other keys of the same FMI version are removed after a build
-    (and folders of the layout before FMI 3.0 variants existed, ``fmus-<key>``). The
-    build goes into a temporary folder that is renamed into place, so concurrent
-    processes never see a half-built cache.
+    The FMUs of FMI version `fmi` live in ``<cache_dir>/fmus-fmi<fmi>-<source_key>/``
+    (:func:`fmus.keys.source_key`): a build for another version or other sources has another
+    folder, so a stale cache is never used; folders of other keys of the same FMI version
+    are removed after a build (and folders of the layout before FMI 3.0 variants existed,
+    ``fmus-<key>``). The build goes into a temporary folder that is renamed into place, so
+    concurrent processes never see a half-built cache.
 
     Parameters
     ----------
@@ -77,9 +55,7 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     say = notify or (lambda line: print(line, file=sys.stderr, flush=True))
     say(f"building the FMI {fmi}.0 FMUs once into {folder} (reused by later runs)")
     root.mkdir(parents=True, exist_ok=True)
-    from cosim.study.results import new_temporary  # the umask's mode, not mkdtemp's 0700
-
-    staging = new_temporary(root, ".build-", directory=True)
+    staging = new_temporary(root, ".build-", directory=True)  # the umask's mode, not 0700
     try:
         build_all(staging, fmi=fmi)
         try:
@@ -89,7 +65,7 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
                 raise
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    others = {_prefix(v) for v in _BUILDER if v != fmi}
+    others = {_prefix(v) for v in FMI_VERSIONS if v != fmi}
     for old in root.glob(f"{_PREFIX}*"):
         if old != folder and not old.name.startswith(tuple(others)):
             shutil.rmtree(old, ignore_errors=True)

@@ -1,28 +1,33 @@
-"""Generate the variable and port tables of the docs from the declarations, and the plots.
+"""Generate the tables of the docs from the declarations.
 
-The tables come from each adapter's modelDescription made in process (no build), so
-they are what the built FMUs declare: ``docs/fmus.md`` lists every variable of each FMU,
-``docs/conventions.md`` the inputs and outputs. ``python -m fmus.docs`` rewrites them
-(``--check`` only reports stale ones; ``--plots`` also builds the FMUs and redraws the
-default-experiment plots). ``hmcvt build-fmus --update-reference`` rewrites the tables too.
+The variable and port tables come from each adapter's modelDescription made in process (no
+build), so they are what the built FMUs declare: ``docs/fmus.md`` lists every variable of
+each FMU, ``docs/conventions.md`` the inputs and outputs; ``docs/controller.md`` lists the
+controller's strategies (:data:`fuzzy_ctrl.strategies.STRATEGIES`). ``python -m fmus.docs``
+rewrites them (``--check`` only reports stale ones); ``hmcvt build-fmus --update-reference``
+rewrites them too. The FMUs' figures are :mod:`fmus.figures`'.
 """
 
 import argparse
 import re
 import sys
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from xml.etree import ElementTree
 
-from fmus.build import MODELS, adapter_class
+from fmpy import read_model_description
+
+from fmus.models import MODELS, adapter_class
+from fuzzy_ctrl import default_controller_params
+from fuzzy_ctrl.strategies import STRATEGIES
 
 __all__ = [
     "DOCS_DIR",
     "main",
     "model_description",
-    "plot_default_experiment",
     "port_table",
+    "strategy_table",
     "update_docs",
     "variable_table",
 ]
@@ -36,8 +41,6 @@ _END = "<!-- END GENERATED {name} -->"
 
 def model_description(name: str):  # -> fmpy.model_description.ModelDescription
     """Return the modelDescription of a model as fmpy reads it, made in process."""
-    from fmpy import read_model_description
-
     root = adapter_class(name)(instance_name="docs").to_xml()
     with tempfile.TemporaryDirectory(prefix="hmcvt_md_") as tmp:
         path = Path(tmp) / "modelDescription.xml"
@@ -85,11 +88,27 @@ def port_table(name: str) -> str:
     return "\n".join(rows)
 
 
+def strategy_table() -> str:
+    """Return a Markdown table of the controller's strategies, in code order."""
+    default = default_controller_params().control.strategy
+    rows = [
+        "| code | name | what | increment per period (when neither release nor protection "
+        "acts) | its parameters |",
+        "|---|---|---|---|---|",
+    ]
+    for s in STRATEGIES:
+        name = f"`{s.name}`" + (" (default)" if s.code is default else "")
+        used = ", ".join(f"`{p}`" for p in s.parameters)
+        rows.append(f"| {int(s.code)} | {name} | {s.summary} | {s.law} | {used} |")
+    return "\n".join(rows)
+
+
 def _sections() -> dict[str, dict[str, str]]:
     """Return doc file name -> marker name -> generated text."""
     return {
         "fmus.md": {name: variable_table(model_description(name)) for name in MODELS},
         "conventions.md": {f"ports {name}": port_table(name) for name in MODELS},
+        "controller.md": {"strategies": strategy_table()},
     }
 
 
@@ -126,50 +145,13 @@ def update_docs(docs_dir: str | Path = DOCS_DIR, *, check: bool = False) -> list
     return problems
 
 
-def plot_default_experiment(fmu: str | Path, png: str | Path) -> Path:
-    """Simulate an FMU alone (``fmpy simulate`` defaults) and plot its outputs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from fmpy import read_model_description, simulate_fmu
-    from matplotlib.figure import Figure
-
-    md = read_model_description(str(fmu))
-    outputs = [v for v in md.modelVariables if v.causality == "output"]
-    shown = outputs[:6]
-    result = simulate_fmu(str(fmu), output=[v.name for v in shown])
-    fig = Figure(figsize=(8.0, 1.6 * len(shown) + 0.6), layout="constrained")
-    axes = fig.subplots(len(shown), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, v in zip(axes, shown, strict=True):
-        ax.plot(result["time"], result[v.name].astype(float))
-        ax.set_ylabel(f"{v.name}\n[{v.unit or '1'}]")
-        ax.grid(True)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"fmpy simulate {Path(fmu).name} (default experiment)")
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=90)
-    return png
-
-
-def _plot_all(fmus: Mapping[str, Path], image_dir: Path) -> None:
-    for name, fmu in fmus.items():
-        plot_default_experiment(fmu, image_dir / f"fmus_{name}.png")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    """Rewrite the generated doc tables; with --plots also build and redraw the plots."""
+    """Rewrite the generated doc tables (``--check``: only report stale ones)."""
     parser = argparse.ArgumentParser(prog="python -m fmus.docs", description=main.__doc__)
     parser.add_argument("--docs", type=Path, default=DOCS_DIR, help="the docs folder")
     parser.add_argument("--check", action="store_true", help="only report stale sections")
-    parser.add_argument("--plots", action="store_true", help="also redraw docs/img/fmus_*.png")
     args = parser.parse_args(argv)
     problems = update_docs(args.docs, check=args.check)
-    if args.plots and not args.check:
-        from fmus.build import build_all
-
-        with tempfile.TemporaryDirectory(prefix="hmcvt_docs_") as tmp:
-            _plot_all(build_all(tmp), args.docs / "img")
     for problem in problems:
         print(problem, file=sys.stderr)
     return len(problems)

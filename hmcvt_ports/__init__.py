@@ -11,7 +11,8 @@ records; nothing else spells them again (docs/architecture.md). numpy-free and
 FMI-library-free, so the plain libraries and the FMUs can import it.
 
 ``ports`` holds the port record and its checks, ``params`` the parameter idiom (it imports
-``ports``); this package imports nothing else of the project.
+``ports``), ``files`` the atomic file writes every layer shares (import it as
+``hmcvt_ports.files``); this package imports only the standard library.
 """
 
 from hmcvt_ports.params import (

@@ -234,7 +234,7 @@ def test_installed_simulate_builds_its_fmus_and_matches_the_checkout(
     sources and versions: bit for bit).
     """
     from cosim.cli.main import main
-    from fmus.build import MODELS
+    from fmus.models import MODELS
 
     folder = plain_install.workdir / "simulate"
     argv = ["simulate", "--pedal", "0.5", "--no-plots", "--json"]

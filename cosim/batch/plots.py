@@ -42,7 +42,7 @@ def column_label(name: str) -> str:
 
 def _parameter_unit(component: str, variable: str) -> str:
     from cosim.engine.system import STUDY_INSTANCES
-    from fmus.build import adapter_class
+    from fmus.models import adapter_class
 
     if component not in STUDY_INSTANCES:
         return "?"

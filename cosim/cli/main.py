@@ -77,11 +77,16 @@ def _add_build_fmus(sub: argparse._SubParsersAction) -> None:
 
 
 def _build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_all, version_folder
+    from cosim.study.reference import write_closed_loop_reference
+    from fmus.build import build_all
+    from fmus.models import version_folder
 
     for k, fmi in enumerate(sorted(set(args.fmi))):
         folder = version_folder(args.out, fmi)
-        built = build_all(folder, update_reference=args.update_reference and k == 0, fmi=fmi)
+        update = args.update_reference and k == 0
+        built = build_all(folder, update_reference=update, fmi=fmi)
+        if update:  # the FMUs' own references first (build_all), then the closed loop's
+            write_closed_loop_reference(built)
         for name, path in built.items():
             print(f"{name} (FMI {fmi}.0): {path}")
     return 0
@@ -127,7 +132,7 @@ def _table(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        from cosim.study.results import replace_atomically
+        from hmcvt_ports.files import replace_atomically
 
         replace_atomically(Path(args.out), lambda path: path.write_text(text, encoding="utf-8"))
     return 0
@@ -179,13 +184,16 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
 
 def _add_strategy(parser: argparse.ArgumentParser) -> None:
     """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp): the controller's law."""
-    from cosim.study.strategies import STRATEGY_PARAMETER, strategies
+    from cosim.study.strategies import STRATEGY_PARAMETER, default_strategy, strategies
 
     parser.add_argument(
         "--strategy",
         choices=strategies(),
         default=None,
-        help=f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, fuzzy)",
+        help=(
+            f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, "
+            f"{default_strategy()})"
+        ),
     )
 
 
@@ -311,7 +319,7 @@ def _progress(line: str) -> None:
 
 def _simulate_ssp(args: argparse.Namespace) -> int:
     """``hmcvt simulate --ssp FILE``: an archive with our master (``report_archive``)."""
-    from cosim.study.results import report_archive
+    from cosim.study.report import report_archive
 
     refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
     refused["--set-file"] = args.set_file is not None
@@ -535,7 +543,7 @@ def _add_export_fmu(sub: argparse._SubParsersAction) -> None:
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
-    from cosim.exchange.container import export_study_fmu
+    from cosim.study.export import export_study_fmu
     from cosim.study.settings import StudySettings
 
     settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
@@ -588,7 +596,7 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
 
     parser = sub.add_parser(
         "compare",
-        help="compare the strategies (fuzzy, ramp, PI) over drawbar pull, vehicle mass, pedal",
+        help=f"compare the strategies ({', '.join(strategies())}) over drawbar pull, mass, pedal",
         description=(
             "Run every strategy on every case (drawbar pull and vehicle mass relative to the "
             "defaults, pedal opening) through the FMUs; write compare.json and compare.png "

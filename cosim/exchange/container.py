@@ -1,14 +1,15 @@
-"""The study's closed loop as one FMI 2.0 co-simulation FMU (an FMU Container).
+"""A system as one FMI 2.0 co-simulation FMU (an FMU Container).
 
-fmu-manipulation-toolbox's FMU Container embeds the three FMUs and a C master in one FMU
+fmu-manipulation-toolbox's FMU Container embeds a system's FMUs and a C master in one FMU
 that any FMI 2.0 host (Simulink, OpenModelica, Dymola, a plain C program) runs as one
-block. The container's description is generated from the study's :class:`System`
+block. The container's description is generated from a :class:`System`
 (:func:`container_description`): the embedded FMUs in the master's step order, stepped
-sequentially at the macro step (our Gauss-Seidel), the system's connections as links,
-and a few parameters and the study's signals exposed. The system's parameter values are
-the embedded copies' own start values (:func:`embedded_start_values`), not the
+sequentially at the macro step (our Gauss-Seidel), the system's connections as links, and
+the outputs and parameters of a :class:`ContainerInterface` exposed. The system's parameter
+values are the embedded copies' own start values (:func:`embedded_start_values`), not the
 container's: its C master would set those in ``fmi2SetupExperiment``, over what a host
-set before. Needs the optional extra ``hmcvt-cosim[export]`` (docs/fmus.md).
+set before. The study's container is :func:`cosim.study.export.export_study_fmu`'s. Needs
+the optional extra ``hmcvt-cosim[export]`` (docs/fmus.md).
 """
 
 from __future__ import annotations
@@ -19,55 +20,32 @@ import shutil
 import tempfile
 import zipfile
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 from xml.etree import ElementTree as ET
 
 from cosim.engine.instance import FmuInstance
 from cosim.engine.master import Master
-from cosim.engine.system import CONTROLLER, PEDAL, PLANT, System
+from cosim.engine.system import System
 from cosim.errors import ConfigurationError, MissingExtraError
-
-if TYPE_CHECKING:
-    from cosim.study.settings import StudySettings
+from fmus._core import START_VALUES_FILE
+from fmus.wrapper_patch import patch_fmu
+from hmcvt_ports.files import replace_atomically
 
 __all__ = [
-    "CONTAINER_OUTPUTS",
-    "CONTAINER_PARAMETERS",
     "EXPORT_EXTRA",
+    "ContainerInterface",
     "ContainerParameter",
+    "check_toolbox",
     "container_description",
     "embedded_start_values",
-    "export_study_fmu",
     "write_container",
 ]
 
 EXPORT_EXTRA = "hmcvt-cosim[export]"
 """The optional extra that installs fmu-manipulation-toolbox."""
-
-
-def _study_outputs() -> tuple[tuple[str, str], ...]:
-    from fuzzy_ctrl import StartController
-    from hmcvt_plant import Plant
-
-    plant, controller = Plant.ports, StartController.ports
-    return (
-        (PLANT, plant.engine_speed.name),
-        (PLANT, plant.output_speed.name),
-        (PLANT, plant.speed_ratio.name),
-        (CONTROLLER, controller.sigma_cmd.name),
-        (PLANT, plant.sigma.name),
-        (PLANT, plant.pressure_difference.name),
-        (PLANT, plant.vehicle_speed.name),
-        (PLANT, plant.vehicle_jerk.name),
-        (CONTROLLER, controller.start_complete.name),
-    )
-
-
-CONTAINER_OUTPUTS = _study_outputs()
-"""The container's outputs: (instance, output) of the study's signals; the container output
-has the embedded output's name."""
 
 
 class ContainerParameter(NamedTuple):
@@ -86,39 +64,33 @@ class ContainerParameter(NamedTuple):
     description: str
 
 
-CONTAINER_PARAMETERS: dict[str, ContainerParameter] = {
-    "pedal_opening": ContainerParameter(
-        ((PEDAL, "step_opening"), (PEDAL, "ramp_opening"), (PLANT, "initial_pedal")),
-        "Pedal opening after the step or at the end of the ramp; the plant starts at the "
-        "governed engine speed of this opening [1]",
-    ),
-    "pedal_profile": ContainerParameter(
-        ((PEDAL, "profile"),), "Pedal profile: 0 step, 1 ramp from 0, 2 PedalSource's table [1]"
-    ),
-    "pedal_time": ContainerParameter(
-        ((PEDAL, "step_time"), (PEDAL, "ramp_start_time")),
-        "Instant of the pedal step or start of the ramp [s]",
-    ),
-    "pedal_rise_time": ContainerParameter(
-        ((PEDAL, "ramp_rise_time"),), "Rise time of the pedal ramp [s]"
-    ),
-    "drawbar_force": ContainerParameter(
-        ((PLANT, "vehicle_drawbar_force"),), "Drawbar pull resisting motion [N]"
-    ),
-    "vehicle_mass": ContainerParameter(((PLANT, "vehicle_mass"),), "Tractor mass [kg]"),
-}
-"""The container's parameters by name (fixed: set them before initialization)."""
+@dataclass(frozen=True)
+class ContainerInterface:
+    """What a container exposes of its system: outputs and parameters.
+
+    Parameters
+    ----------
+    outputs : tuple of (str, str)
+        (instance, output) of each container output; it has the embedded output's name.
+    parameters : mapping of str to ContainerParameter
+        The container's parameters by name (fixed: set them before initialization).
+    """
+
+    outputs: tuple[tuple[str, str], ...]
+    parameters: Mapping[str, ContainerParameter]
 
 
-def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
+def container_description(system: System, interface: ContainerInterface, name: str) -> dict:
     """Return the FMU Container description (fmu-manipulation-toolbox's JSON) of `system`.
 
     Parameters
     ----------
     system : System
-        The study's system (:func:`cosim.study.runs.scenario_system`) of FMI 2.0 FMUs.
+        A system of FMI 2.0 FMUs (e.g. :func:`cosim.study.runs.scenario_system`).
+    interface : ContainerInterface
+        The outputs and parameters the container exposes.
     name : str
-        File name of the container.
+        File name of the container (e.g. ``HmcvtStart.fmu``).
 
     Returns
     -------
@@ -133,7 +105,7 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
         If the system is inconsistent, has no component that an exposed parameter or
         output names, or holds an FMU that is not FMI 2.0.
     """
-    order, _ = _plan(system)
+    order, _ = _plan(system, interface)
     return {
         "name": name,
         "step_size": system.experiment.step_size_s,
@@ -153,14 +125,16 @@ def container_description(system: System, name: str = "HmcvtStart.fmu") -> dict:
         ],
         "input": [
             [exposed, instance, parameter]
-            for exposed, (targets, _) in CONTAINER_PARAMETERS.items()
+            for exposed, (targets, _) in interface.parameters.items()
             for instance, parameter in targets
         ],
-        "output": [[instance, output, output] for instance, output in CONTAINER_OUTPUTS],
+        "output": [[instance, output, output] for instance, output in interface.outputs],
     }
 
 
-def embedded_start_values(system: System) -> dict[str, dict[str, float | int | bool]]:
+def embedded_start_values(
+    system: System, interface: ContainerInterface
+) -> dict[str, dict[str, float | int | bool]]:
     """Return the start values of each embedded FMU copy, by instance and variable.
 
     Every parameter value of the system, and each exposed parameter's targets at the
@@ -173,16 +147,18 @@ def embedded_start_values(system: System) -> dict[str, dict[str, float | int | b
     ConfigurationError
         As :func:`container_description`.
     """
-    _, start = _plan(system)
+    _, start = _plan(system, interface)
     values: dict[str, dict[str, float | int | bool]] = {c.name: {} for c in system.components}
     for (instance, parameter), value in start.items():
         values[instance][parameter] = value
     return values
 
 
-def _plan(system: System) -> tuple[tuple[str, ...], dict[tuple[str, str], float | int | bool]]:
+def _plan(
+    system: System, interface: ContainerInterface
+) -> tuple[tuple[str, ...], dict[tuple[str, str], float | int | bool]]:
     """Return the master's step order and the embedded start values, or raise."""
-    order = Master(system, record=[f"{i}.{v}" for i, v in CONTAINER_OUTPUTS]).order
+    order = Master(system, record=[f"{i}.{v}" for i, v in interface.outputs]).order
     instances = {c.name: FmuInstance.open(c.name, Path(c.fmu)) for c in system.components}
     problems = [
         f"component {name!r}: the FMU Container embeds FMI 2.0 FMUs, got FMI "
@@ -192,7 +168,7 @@ def _plan(system: System) -> tuple[tuple[str, ...], dict[tuple[str, str], float 
     ]
     values = {c.name: dict(c.parameters) for c in system.components}
     start = {}
-    for exposed, (targets, _) in CONTAINER_PARAMETERS.items():
+    for exposed, (targets, _) in interface.parameters.items():
         known = [i in instances and p in instances[i].vars for i, p in targets]
         if not all(known):
             problems.append(f"container parameter {exposed}: {targets} are not all in the system")
@@ -218,9 +194,13 @@ def _start_value(instance: FmuInstance, name: str) -> float | int | bool:
     return {"Real": float, "Integer": int}[var.type](text)
 
 
-def _toolbox():
+def _toolbox() -> tuple[type, tuple[type[Exception], ...]]:
+    """Return the toolbox's Assembly and its errors; MissingExtraError without the extra."""
     try:
+        # lazy: optional extra hmcvt-cosim[export] (fmu-manipulation-toolbox)
         from fmu_manipulation_toolbox.assembly import Assembly, AssemblyError
+
+        # lazy: optional extra hmcvt-cosim[export] (fmu-manipulation-toolbox)
         from fmu_manipulation_toolbox.container import FMUContainerError
     except ImportError as err:
         raise MissingExtraError(
@@ -230,7 +210,12 @@ def _toolbox():
     return Assembly, (AssemblyError, FMUContainerError)
 
 
-def write_container(system: System, out_path: str | Path) -> Path:
+def check_toolbox() -> None:
+    """Raise MissingExtraError unless fmu-manipulation-toolbox is installed."""
+    _toolbox()
+
+
+def write_container(system: System, out_path: str | Path, interface: ContainerInterface) -> Path:
     """Build the FMU Container of `system` into `out_path` (``.fmu``) and return it.
 
     The embedded FMUs are copies of the system's, their wrapper binaries patched
@@ -244,17 +229,14 @@ def write_container(system: System, out_path: str | Path) -> Path:
     ConfigurationError
         For a bad output path or system, or when the toolbox refuses the description.
     """
-    from cosim.study.results import replace_atomically
-    from fmus.wrapper_patch import patch_fmu
-
     out_path = Path(out_path)
     if out_path.suffix != ".fmu":
         raise ConfigurationError([f"an FMU must end in '.fmu', got {out_path.name!r}"])
     if not out_path.parent.is_dir():
         raise ConfigurationError([f"output folder does not exist: {out_path.parent}"])
     assembly, toolbox_errors = _toolbox()
-    description = container_description(system, out_path.name)
-    start = embedded_start_values(system)
+    description = container_description(system, interface, out_path.name)
+    start = embedded_start_values(system, interface)
     with tempfile.TemporaryDirectory(prefix="hmcvt_container_") as tmp:
         folder = Path(tmp)
         for comp in system.components:
@@ -276,7 +258,7 @@ def write_container(system: System, out_path: str | Path) -> Path:
         finally:
             log.setLevel(level)
         built = folder / out_path.name
-        _complete_model_description(built, system)
+        _complete_model_description(built, system, interface)
         replace_atomically(out_path, lambda path: shutil.copyfile(built, path))
     return out_path
 
@@ -293,8 +275,6 @@ def _rewrite(fmu: Path, edit: Callable[[dict[str, bytes]], None]) -> None:
 
 def _embed_start(items: dict[str, bytes], values: Mapping[str, float | int | bool]) -> None:
     """Make `values` an FMU's own start values: modelDescription and resources file."""
-    from fmus._core import START_VALUES_FILE
-
     root = ET.fromstring(items["modelDescription.xml"])
     for sv in root.iter("ScalarVariable"):
         if sv.get("name") in values:
@@ -310,7 +290,7 @@ def _embed_start(items: dict[str, bytes], values: Mapping[str, float | int | boo
     items[f"resources/{START_VALUES_FILE}"] = (json.dumps(dict(values), indent=1) + "\n").encode()
 
 
-def _complete_model_description(fmu: Path, system: System) -> None:
+def _complete_model_description(fmu: Path, system: System, interface: ContainerInterface) -> None:
     """Set the container's DefaultExperiment and its parameters' descriptions.
 
     The toolbox copies the first FMU's DefaultExperiment and the first target's
@@ -321,8 +301,8 @@ def _complete_model_description(fmu: Path, system: System) -> None:
     def edit(items: dict[str, bytes]) -> None:
         root = ET.fromstring(items["modelDescription.xml"])
         for sv in root.iter("ScalarVariable"):
-            if sv.get("name") in CONTAINER_PARAMETERS:
-                sv.set("description", CONTAINER_PARAMETERS[sv.get("name")].description)
+            if sv.get("name") in interface.parameters:
+                sv.set("description", interface.parameters[sv.get("name")].description)
         default = root.find("DefaultExperiment")
         if default is None:
             default = ET.SubElement(root, "DefaultExperiment")
@@ -334,51 +314,3 @@ def _complete_model_description(fmu: Path, system: System) -> None:
         items["modelDescription.xml"] = ET.tostring(root, encoding="utf-8", xml_declaration=True)
 
     _rewrite(fmu, edit)
-
-
-def export_study_fmu(
-    out_path: str | Path,
-    *,
-    pedal: float | None = None,
-    fmu_dir: str | Path | None = None,
-    settings: StudySettings | None = None,
-    overrides: Mapping[str, float | int | bool | str] | None = None,
-) -> Path:
-    """Write the study's closed loop for one pedal opening as one FMU Container.
-
-    Parameters
-    ----------
-    out_path : path
-        The ``.fmu`` file (e.g. ``HmcvtStart.fmu``).
-    pedal : float within [0, 1] or None
-        Start value of the container parameter ``pedal_opening``; None:
-        :data:`cosim.study.settings.EXPORT_PEDAL`.
-    fmu_dir : path or None
-        Folder holding the three FMI 2.0 FMUs; None: see :func:`cosim.study.locate.find_fmus`.
-    settings : cosim.study.settings.StudySettings or None
-        Stop time and macro step (the container's step and DefaultExperiment).
-    overrides : mapping or None
-        FMU parameter values by ``"component.variable"``
-        (:func:`cosim.study.overrides.check_overrides`).
-
-    Returns
-    -------
-    Path
-    """
-    from cosim.study.locate import find_fmus
-    from cosim.study.overrides import check_overrides
-    from cosim.study.runs import scenario_system
-    from cosim.study.settings import EXPORT_PEDAL, StudySettings
-
-    _toolbox()  # fail early, before any FMU is built
-    settings = settings or StudySettings()
-    if settings.fmi_version not in (None, 2):
-        raise ConfigurationError(
-            ["the FMU Container embeds FMI 2.0 FMUs (its boolean outputs are FMI 2.0 ones)"]
-        )
-    check_overrides(overrides)  # bad values are refused before any FMU is looked for
-    fmus = find_fmus(fmu_dir, 2)
-    system = scenario_system(
-        fmus, EXPORT_PEDAL if pedal is None else pedal, settings, overrides=overrides
-    )
-    return write_container(system, out_path)

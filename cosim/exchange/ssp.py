@@ -13,10 +13,12 @@ from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
 
 import numpy as np
+from fmpy import read_model_description
 
 from cosim.engine.archive import MAX_UNPACKED_BYTES, safe_extract
 from cosim.engine.fmu_check import check_fmu
 from cosim.engine.instance import base_type
+from cosim.engine.master import simulate
 from cosim.engine.system import (
     TICKS_PER_SECOND,
     Component,
@@ -26,7 +28,7 @@ from cosim.engine.system import (
     to_ticks,
 )
 from cosim.errors import ConfigurationError, SspError
-from cosim.study.results import replace_atomically
+from hmcvt_ports.files import replace_atomically
 
 __all__ = [
     "NAMESPACES",
@@ -97,8 +99,6 @@ def ssd_xml(system: System) -> bytes:
     -------
     bytes
     """
-    from fmpy import read_model_description
-
     system.check()
     exp = system.experiment
     own = system.step_ticks()
@@ -469,8 +469,6 @@ def simulate_ssp(
     numpy.ndarray
         Structured array, ``time`` first.
     """
-    from cosim.engine.master import simulate
-
     with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
         system = open_system(path, tmp, max_bytes=max_bytes)
         return simulate(system, algorithm=algorithm, record=record)

@@ -27,11 +27,11 @@ from cosim.identify.plots import plot_identification
 from cosim.identify.pretreat import lowpass, remove_offsets, resample
 from cosim.identify.select import IdentificationResult, identify
 from cosim.identify.structures import Structure
-from cosim.study.results import replace_atomically
 from hmcvt_plant import ParameterError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 from hmcvt_plant.model import MODEL_PARAMETER, MODELS
 from hmcvt_plant.params import IdentifiedParams
+from hmcvt_ports.files import replace_atomically
 
 __all__ = [
     "EQ9_MODEL",

@@ -9,24 +9,24 @@ outcome of a run (:func:`cosim.study.runs.run_to_stall`), recorded with the metr
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from cosim.study.locate import find_fmus
 from cosim.study.overrides import check_overrides
+from cosim.study.results import ResultsFolder
 from cosim.study.runs import check_pedals, run_start
 from cosim.study.settings import PAPER_PEDALS, StudySettings
 from cosim.study.strategies import strategies, strategy_override
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from hmcvt_plant import default_params
 
 __all__ = [
     "DRAWBAR_FACTORS",
     "MASS_FACTORS",
     "compare_strategies",
-    "comparison_figure",
     "comparison_report",
     "comparison_summary",
 ]
@@ -71,8 +71,6 @@ def compare_strategies(
         :meth:`cosim.study.metrics.StartMetrics.display` (with ``stalled`` and ``stall_time_s``;
         after a stall the metrics are those up to it).
     """
-    from hmcvt_plant import default_params
-
     names = list(strategies() if strategy_names is None else strategy_names)
     for name in names:
         strategy_override(name)  # refuses unknown names
@@ -168,62 +166,6 @@ def comparison_summary(rows: Sequence[dict]) -> str:
     )
 
 
-def comparison_figure(rows: Sequence[dict]) -> Figure:
-    """Return the engine speed drop against the drawbar pull (nominal mass), per strategy.
-
-    One panel per pedal opening; a cross marks a stall, an open marker a start that did
-    not complete.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # the CLI imports us: lazily
-    from matplotlib.figure import Figure
-
-    pedals = sorted({r["pedal"] for r in rows})
-    fig = Figure(figsize=(4.0 * len(pedals), 3.8))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, len(pedals), squeeze=False)[0]
-    for ax, pedal in zip(axes, pedals, strict=True):
-        for name in dict.fromkeys(r["strategy"] for r in rows):
-            mine = sorted(
-                (
-                    r
-                    for r in rows
-                    if (r["strategy"], r["pedal"], r["mass_factor"]) == (name, pedal, 1.0)
-                ),
-                key=lambda r: r["drawbar_factor"],
-            )
-            ran = [r for r in mine if not r["stalled"]]
-            (line,) = ax.plot(
-                [100 * r["drawbar_factor"] for r in ran],
-                [r["engine_speed_drop_rpm"] for r in ran],
-                marker="o",
-                label=name,
-            )
-            open_ = [r for r in ran if not r["start_complete"]]
-            ax.plot(
-                [100 * r["drawbar_factor"] for r in open_],
-                [r["engine_speed_drop_rpm"] for r in open_],
-                "o",
-                markerfacecolor="white",
-                color=line.get_color(),
-            )
-            stalls = [r for r in mine if r["stalled"]]
-            if stalls:
-                top = ax.get_ylim()[1]
-                ax.plot(
-                    [100 * r["drawbar_factor"] for r in stalls],
-                    [top] * len(stalls),
-                    "x",
-                    color=line.get_color(),
-                )
-        ax.set_title(f"pedal {100 * pedal:g} %")
-        ax.set_xlabel("drawbar pull [% of default]")
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("engine speed drop [r/min]")
-    axes[0].legend(title="open: not complete, x: stall")
-    fig.tight_layout()
-    return fig
-
-
 def comparison_report(
     *,
     out_dir: str | Path = "results/compare",
@@ -239,14 +181,10 @@ def comparison_report(
 ) -> str:
     """Run :func:`compare_strategies`, write ``compare.json`` (and ``compare.png``), report.
 
-    The folder is a :class:`cosim.study.results.ResultsFolder`. Returns the summary table
+    The folder is a :class:`cosim.study.results.ResultsFolder`; the figure is
+    :func:`cosim.study.plots.comparison_figure`. Returns the summary table
     (:func:`comparison_summary`), or the rows as JSON.
     """
-    import json
-
-    from cosim.study.locate import find_fmus
-    from cosim.study.results import ResultsFolder
-
     folder = ResultsFolder(out_dir)  # a bad folder is refused before the runs
     rows = compare_strategies(
         find_fmus(fmu_dir),
@@ -259,6 +197,9 @@ def comparison_report(
     )
     folder.write_json("compare.json", rows)
     if plots:
+        # lazy: start-up time (matplotlib); the CLI's parser imports this module
+        from cosim.study.plots import comparison_figure
+
         folder.save_figure("compare.png", comparison_figure(rows))
     folder.commit()
     return json.dumps(rows, indent=2) if as_json else comparison_summary(rows)

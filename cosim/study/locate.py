@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fmpy import read_model_description
+
 from cosim.engine.fmu_check import check_fmus
-from cosim.engine.system import (
-    STUDY_INSTANCES,
-)
+from cosim.engine.system import STUDY_INSTANCES
 from cosim.errors import ConfigurationError
 from cosim.study.settings import CONTROLLER_PERIOD_PARAMETER
+from fmus.cache import cached_fmus
+from fmus.models import version_folder
 
 __all__ = [
     "find_fmus",
@@ -24,7 +26,7 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
     fmu_dir : path or None
         Folder written by ``hmcvt build-fmus --out DIR``: ``HmcvtPlant.fmu``,
         ``FuzzyStartController.fmu`` and ``PedalSource.fmu`` of FMI 2.0 in it, of FMI 3.0
-        in its ``fmi3/`` (:func:`fmus.build.version_folder`), or in it if its ``fmi3/``
+        in its ``fmi3/`` (:func:`fmus.models.version_folder`), or in it if its ``fmi3/``
         holds none (e.g. ``fmus/fmi3`` itself). None: that folder of ``fmus/`` in the
         working directory if it holds FMUs of version `fmi` only (then all three), else
         the user cache (:func:`fmus.cache.cached_fmus`), built once on first use.
@@ -37,16 +39,12 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
         Naming every missing file and how to build it, an FMU of another FMI version, or
         one that is not safe to load (:func:`cosim.engine.fmu_check.check_fmus`).
     """
-    from fmus.build import version_folder
-
     models = STUDY_INSTANCES.values()
     if fmu_dir is None:
         wanted = 2 if fmi is None else fmi
         local = [version_folder("fmus", wanted) / f"{m}.fmu" for m in models]
         present = [p for p in local if p.is_file()]
         if not present or {_fmi_version(p) for p in present} != {wanted}:
-            from fmus.cache import cached_fmus
-
             return check_fmus(cached_fmus(fmi=wanted))
         fmu_dir = Path("fmus")
         fmi = wanted
@@ -81,8 +79,6 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
 
 def _fmi_version(fmu: Path) -> int | None:
     """Return the FMI major version of an FMU file (None if it is not readable as one)."""
-    from fmpy import read_model_description
-
     try:
         return int(read_model_description(str(fmu)).fmiVersion.split(".")[0])
     except Exception:  # not an FMU: reported by the master with the reason
@@ -90,8 +86,6 @@ def _fmi_version(fmu: Path) -> int | None:
 
 
 def _controller_period_s(controller_fmu: Path) -> float:
-    from fmpy import read_model_description
-
     md = read_model_description(str(controller_fmu))
     for var in md.modelVariables:
         if var.name == CONTROLLER_PERIOD_PARAMETER:

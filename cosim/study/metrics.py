@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from fuzzy_ctrl import rules_fired
 from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
 
 __all__ = [
@@ -392,8 +393,6 @@ def start_metrics(
     -------
     StartMetrics
     """
-    from fuzzy_ctrl import rules_fired
-
     t = recording["time"]
     sigma_cmd = recording["controller.sigma_cmd"]
     engine = recording["plant.engine_speed"]

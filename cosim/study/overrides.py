@@ -6,11 +6,10 @@ import difflib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from cosim.engine.system import (
-    STUDY_INSTANCES,
-)
+from cosim.engine.system import STUDY_INSTANCES
 from cosim.errors import ConfigurationError
-from cosim.study.results import replace_atomically
+from fmus.models import adapter_class
+from hmcvt_ports.files import replace_atomically
 
 __all__ = [
     "check_overrides",
@@ -45,8 +44,6 @@ def check_overrides(overrides: Overrides | None) -> dict[str, dict[str, float | 
         Listing every unknown name and refused value with the FMU's own message (each value
         against its declared range, then the library's check of the whole parameter set).
     """
-    from fmus.build import adapter_class
-
     grouped: dict[str, dict[str, float | int | bool | str]] = {}
     problems = []
     for key, value in dict(overrides or {}).items():

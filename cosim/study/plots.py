@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -14,7 +14,7 @@ from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
 
-__all__ = ["FIGURES", "labelled_runs", "signal_figure", "study_figures"]
+__all__ = ["FIGURES", "comparison_figure", "labelled_runs", "signal_figure", "study_figures"]
 
 _P, _C = Plant.ports, StartController.ports
 
@@ -124,3 +124,58 @@ def study_figures(runs: Iterable[Any]) -> dict[str, Figure]:
     """Return every figure of :data:`FIGURES` for these runs, by file stem."""
     pairs = labelled_runs(runs)
     return {stem: signal_figure(pairs, stem) for stem in FIGURES}
+
+
+def comparison_figure(rows: Sequence[dict]) -> Figure:
+    """Return the engine speed drop against the drawbar pull (nominal mass), per strategy.
+
+    The rows are those of :func:`cosim.study.compare.compare_strategies`.
+
+    One panel per pedal opening; a cross marks a stall, an open marker a start that did
+    not complete.
+    """
+    pedals = sorted({r["pedal"] for r in rows})
+    fig = Figure(figsize=(4.0 * len(pedals), 3.8))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(pedals), squeeze=False)[0]
+    for ax, pedal in zip(axes, pedals, strict=True):
+        for name in dict.fromkeys(r["strategy"] for r in rows):
+            mine = sorted(
+                (
+                    r
+                    for r in rows
+                    if (r["strategy"], r["pedal"], r["mass_factor"]) == (name, pedal, 1.0)
+                ),
+                key=lambda r: r["drawbar_factor"],
+            )
+            ran = [r for r in mine if not r["stalled"]]
+            (line,) = ax.plot(
+                [100 * r["drawbar_factor"] for r in ran],
+                [r["engine_speed_drop_rpm"] for r in ran],
+                marker="o",
+                label=name,
+            )
+            open_ = [r for r in ran if not r["start_complete"]]
+            ax.plot(
+                [100 * r["drawbar_factor"] for r in open_],
+                [r["engine_speed_drop_rpm"] for r in open_],
+                "o",
+                markerfacecolor="white",
+                color=line.get_color(),
+            )
+            stalls = [r for r in mine if r["stalled"]]
+            if stalls:
+                top = ax.get_ylim()[1]
+                ax.plot(
+                    [100 * r["drawbar_factor"] for r in stalls],
+                    [top] * len(stalls),
+                    "x",
+                    color=line.get_color(),
+                )
+        ax.set_title(f"pedal {100 * pedal:g} %")
+        ax.set_xlabel("drawbar pull [% of default]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("engine speed drop [r/min]")
+    axes[0].legend(title="open: not complete, x: stall")
+    fig.tight_layout()
+    return fig

@@ -5,10 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import replace
 
-from cosim.engine.system import (
-    PEDAL,
-    System,
-)
+from cosim.engine.system import PEDAL, System
 from cosim.study.settings import PEDAL_STEP_TIME_S
 from hmcvt_plant.driver import (
     PROFILE_NAMES,
@@ -71,8 +68,6 @@ def profile_tag(pedal: float, profile: str, parameters: Mapping[str, object]) ->
     parameters : mapping
         Its parameters (``hmcvt_plant.driver.profile_parameters``).
     """
-    from hmcvt_plant.driver import PROFILE_NAMES, STEP, profile_parameters
-
     if not profile or (
         profile == PROFILE_NAMES[STEP] and dict(parameters) == profile_parameters(study_step(pedal))
     ):

@@ -10,6 +10,10 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy
+
+from fmus.keys import build_key, project_version
+
 if TYPE_CHECKING:
     from cosim.engine.system import System
 
@@ -30,7 +34,7 @@ def provenance(system: System) -> dict[str, str | float | None]:
 
     :func:`environment`, then
 
-    - ``fmu_build_key``: the build key the system's FMUs carry (:func:`fmus.build.build_key`;
+    - ``fmu_build_key``: the build key the system's FMUs carry (:func:`fmus.keys.build_key`;
       ``name=key`` joined by ``"; "`` where the components' keys differ; None if none has
       one),
     - ``step_size_s``: the macro step [s],
@@ -58,7 +62,7 @@ def provenance(system: System) -> dict[str, str | float | None]:
 def environment() -> dict[str, str | None]:
     """Return the project's version and commit, the CPU model, the Python and numpy versions.
 
-    ``hmcvt_version``: :func:`fmus.cache.project_version` (``0+source`` if not installed);
+    ``hmcvt_version``: :func:`fmus.keys.project_version` (``0+source`` if not installed);
     ``commit``: ``git describe --always --dirty --tags`` of the project's source folder when
     it is a git checkout, else None; ``cpu``: :func:`cpu_model`; ``python``, ``numpy``:
     their versions.
@@ -68,10 +72,6 @@ def environment() -> dict[str, str | None]:
 
 @functools.cache
 def _environment() -> dict[str, str | None]:
-    import numpy
-
-    from fmus.cache import project_version
-
     return {
         "hmcvt_version": project_version(),
         "commit": _commit(Path(__file__).resolve().parents[1]),
@@ -107,13 +107,11 @@ def _commit(root: Path) -> str | None:
 
 @functools.lru_cache(maxsize=64)
 def _build_key_of(path: str, stamp: tuple[int, int]) -> str | None:
-    from fmus.build import build_key
-
     return build_key(path)
 
 
 def _build_key(path: str) -> str | None:
-    """Return :func:`fmus.build.build_key`, read once per file version."""
+    """Return :func:`fmus.keys.build_key`, read once per file version."""
     try:
         stat = os.stat(path)
     except OSError:

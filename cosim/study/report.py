@@ -1,26 +1,34 @@
-"""The study as a command: run, write the results folder, print the table."""
+"""The study as a command: run it (or an SSP archive), write the results folder, report."""
 
 from __future__ import annotations
 
 import json
+import math
+import os
+import tempfile
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
-from cosim.engine.system import (
-    PEDAL,
-    STUDY_INSTANCES,
-)
+from cosim.engine.master import simulate
+from cosim.engine.system import CONTROLLER, PEDAL, STUDY_INSTANCES
 from cosim.errors import ConfigurationError
+from cosim.exchange.ssp import open_system
 from cosim.study.locate import find_fmus
+from cosim.study.metrics import start_metrics
 from cosim.study.overrides import Overrides, check_overrides
-from cosim.study.profiles import profile_of, profile_tag, study_step
+from cosim.study.plots import study_figures
+from cosim.study.profiles import pedal_profile, profile_of, profile_tag, study_step
+from cosim.study.provenance import provenance
 from cosim.study.results import ResultsFolder, column_units
-from cosim.study.runs import _run_start, check_pedals
+from cosim.study.runs import _run_start, archive_pedal, check_pedals, run_to_stall
 from cosim.study.settings import PAPER_PEDALS, StudyResult, StudySettings
-from cosim.study.tables import comparison_table, json_rows
+from cosim.study.strategies import strategy_name
+from cosim.study.tables import JSON_SCHEMA_VERSION, comparison_table, json_rows
 
 __all__ = [
+    "report_archive",
     "run_file_name",
     "simulate_study",
     "study_report",
@@ -99,8 +107,6 @@ def simulate_study(
     folder.write_json("metrics.json", rows)
     folder.write_json("provenance.json", results[0].provenance)
     if plots:
-        from cosim.study.plots import study_figures
-
         for stem, figure in study_figures(results).items():
             folder.save_figure(f"{stem}.png", figure)
     folder.commit()
@@ -154,5 +160,98 @@ def study_report(
     metrics = [r.metrics for r in results]
     if as_json:
         return json.dumps(json_rows(metrics, [r.provenance for r in results]), indent=2)
+    written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
+    return f"{comparison_table(metrics)}\n({written} in {out_dir})"
+
+
+def report_archive(
+    path: str | os.PathLike,
+    out_dir: str | os.PathLike = "results",
+    *,
+    stop_time_s: float | None = None,
+    step_size_s: float | None = None,
+    algorithm: str | None = None,
+    plots: bool = True,
+    as_json: bool = False,
+) -> str:
+    """Run an ``.ssp`` / ``.ssd`` with our master, write its results, return the report.
+
+    Writes ``<archive stem>.csv`` (every output) with its units sidecar. When the archive
+    is the study's (``hmcvt export-ssp``: the instances ``pedal``, ``controller``, ``plant``
+    of our three FMUs and a step profile of the pedal), also ``metrics.json`` and the
+    figures, and the report is the paper-vs-simulation table (or its JSON rows), as for
+    ``hmcvt simulate``. A stall of the plant's engine ends the run there: an outcome
+    (:func:`cosim.study.runs.run_to_stall`).
+
+    Parameters
+    ----------
+    path : path
+        The archive (untrusted: extracted safely into a temporary folder).
+    out_dir : path
+        Results folder (:class:`cosim.study.results.ResultsFolder`).
+    stop_time_s, step_size_s : float or None
+        Replace the archive's stop time and macro step [s]; None keeps them.
+    algorithm : {"gauss-seidel", "jacobi"} or None
+        None: the study's default (:class:`cosim.study.settings.StudySettings`).
+    plots : bool
+        Write the figures of a study archive.
+    as_json : bool
+        Return JSON instead of text.
+
+    Returns
+    -------
+    str
+    """
+    algorithm = StudySettings.from_options(algorithm=algorithm).algorithm
+    with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
+        system = open_system(path, tmp)
+        changes = {"stop_time_s": stop_time_s, "step_size_s": step_size_s}
+        experiment = replace(
+            system.experiment, **{k: v for k, v in changes.items() if v is not None}
+        )
+        system = replace(system, experiment=experiment)
+        recording, stall = run_to_stall(simulate, system, algorithm)
+        fmus = {c.name: Path(c.fmu) for c in system.components}
+        units = column_units(fmus, recording.dtype.names[1:])
+        made = provenance(system)  # the FMUs' build keys: read while they are extracted
+        study = archive_pedal(system)
+        if study is not None:
+            controller = system.component(CONTROLLER).parameters
+            strategy = strategy_name(
+                check_overrides({f"{CONTROLLER}.{k}": v for k, v in controller.items()})
+            )
+    folder = ResultsFolder(out_dir)
+    csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
+    folder.write_json("provenance.json", made)
+    info = {"schema_version": JSON_SCHEMA_VERSION, "csv": str(csv), "rows": len(recording)}
+    info |= {"columns": list(recording.dtype.names), "provenance": made}
+    if study is None:
+        folder.commit()
+        stalled = math.isfinite(stall)
+        info |= {"stalled": stalled, "stall_time_s": stall if stalled else None}
+        if as_json:
+            return json.dumps(info, indent=2)
+        note = f"; the plant's engine stalled at {stall:.2f} s" if stalled else ""
+        return f"{info['rows']} rows written to {csv}{note}"
+    profile, parameters = pedal_profile(system)
+    metrics = [
+        start_metrics(
+            recording,
+            *study,
+            strategy,
+            stall,
+            pedal_profile=profile,
+            pedal_profile_parameters=parameters,
+        )
+    ]
+    rows = json_rows(metrics, [made])
+    folder.write_json("metrics.json", rows)
+    if plots:
+        label = f"pedal {100 * study[0]:g} %"
+        for stem, figure in study_figures([(label, recording)]).items():
+            folder.save_figure(f"{stem}.png", figure)
+    folder.commit()
+    if as_json:
+        return json.dumps(rows, indent=2)
     written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
     return f"{comparison_table(metrics)}\n({written} in {out_dir})"

@@ -10,11 +10,8 @@ column's unit, display unit (with its factor) and meaning, from the FMUs' modelD
 
 from __future__ import annotations
 
-import errno
 import json
-import math
 import os
-import secrets
 import shutil
 import tempfile
 import weakref
@@ -23,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from fmpy import read_model_description
 
 from cosim.engine.recorder import write_csv
 from cosim.errors import ConfigurationError
@@ -32,9 +30,6 @@ __all__ = [
     "MANIFEST",
     "ResultsFolder",
     "column_units",
-    "new_temporary",
-    "replace_atomically",
-    "report_archive",
 ]
 
 MANIFEST = "manifest.json"
@@ -57,8 +52,6 @@ def column_units(fmus: Mapping[str, Path], names: Sequence[str]) -> dict[str, di
         Column -> ``{"unit", "display_unit", "display_factor", "description"}``; the
         value in the display unit is ``display_factor * value`` (the unit is SI).
     """
-    from fmpy import read_model_description
-
     info: dict[str, dict[str, Any]] = {
         "time": {"unit": "s", "display_unit": "", "display_factor": 1.0, "description": "time"}
     }
@@ -84,45 +77,6 @@ def column_units(fmus: Mapping[str, Path], names: Sequence[str]) -> dict[str, di
             "description": v.description or "",
         }
     return info
-
-
-def new_temporary(folder: Path, prefix: str, suffix: str = "", *, directory: bool = False) -> Path:
-    """Create an empty file (or folder) of a new unique name in ``folder``; return its path.
-
-    Unlike ``tempfile.mkstemp`` / ``mkdtemp`` (mode 0600 / 0700 whatever the umask), it is
-    created with mode 0666 / 0777 less the user's umask, as ``open`` and ``mkdir`` create
-    files, so a file renamed into place from it has the mode the user expects (0644 / 0755
-    under the usual umask 022).
-    """
-    for _ in range(100):
-        path = folder / f"{prefix}{secrets.token_hex(6)}{suffix}"
-        try:
-            if directory:
-                path.mkdir(0o777)
-            else:
-                os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-        except FileExistsError:
-            continue
-        return path
-    raise FileExistsError(errno.EEXIST, "no free temporary name", str(folder / prefix))
-
-
-def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """Write ``path`` through ``write(temporary path)`` and rename it into place.
-
-    The temporary file (:func:`new_temporary`: the umask's mode) is in the same folder (so
-    the rename is atomic) and is removed if ``write`` fails; ``path`` is then untouched.
-    """
-    try:
-        tmp = new_temporary(path.parent, f".{path.name}.", path.suffix)
-    except OSError as err:  # name the file asked for, not the temporary one
-        raise OSError(err.errno, err.strerror, str(path)) from err
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class ResultsFolder:
@@ -217,113 +171,3 @@ class ResultsFolder:
     def save_figure(self, name: str, figure: Any, *, dpi: int = 120) -> Path:
         """Save a matplotlib figure as PNG."""
         return self._write(name, lambda p: figure.savefig(p, dpi=dpi, format="png"))
-
-
-def report_archive(
-    path: str | os.PathLike,
-    out_dir: str | os.PathLike = "results",
-    *,
-    stop_time_s: float | None = None,
-    step_size_s: float | None = None,
-    algorithm: str | None = None,
-    plots: bool = True,
-    as_json: bool = False,
-) -> str:
-    """Run an ``.ssp`` / ``.ssd`` with our master, write its results, return the report.
-
-    Writes ``<archive stem>.csv`` (every output) with its units sidecar. When the archive
-    is the study's (``hmcvt export-ssp``: the instances ``pedal``, ``controller``, ``plant``
-    of our three FMUs and a step profile of the pedal), also ``metrics.json`` and the
-    figures, and the report is the paper-vs-simulation table (or its JSON rows), as for
-    ``hmcvt simulate``. A stall of the plant's engine ends the run there: an outcome
-    (:func:`cosim.study.runs.run_to_stall`).
-
-    Parameters
-    ----------
-    path : path
-        The archive (untrusted: extracted safely into a temporary folder).
-    out_dir : path
-        Results folder (:class:`ResultsFolder`).
-    stop_time_s, step_size_s : float or None
-        Replace the archive's stop time and macro step [s]; None keeps them.
-    algorithm : {"gauss-seidel", "jacobi"} or None
-        None: the study's default (:class:`cosim.study.settings.StudySettings`).
-    plots : bool
-        Write the figures of a study archive.
-    as_json : bool
-        Return JSON instead of text.
-
-    Returns
-    -------
-    str
-    """
-    from dataclasses import replace
-
-    from cosim.engine.master import simulate
-    from cosim.engine.system import CONTROLLER
-    from cosim.exchange.ssp import open_system
-    from cosim.study.overrides import check_overrides
-    from cosim.study.profiles import pedal_profile
-    from cosim.study.provenance import provenance
-    from cosim.study.runs import archive_pedal, run_to_stall
-    from cosim.study.settings import StudySettings
-    from cosim.study.strategies import strategy_name
-    from cosim.study.tables import JSON_SCHEMA_VERSION, comparison_table, json_rows
-
-    algorithm = StudySettings.from_options(algorithm=algorithm).algorithm
-    with tempfile.TemporaryDirectory(prefix="hmcvt_ssp_") as tmp:
-        system = open_system(path, tmp)
-        changes = {"stop_time_s": stop_time_s, "step_size_s": step_size_s}
-        experiment = replace(
-            system.experiment, **{k: v for k, v in changes.items() if v is not None}
-        )
-        system = replace(system, experiment=experiment)
-        recording, stall = run_to_stall(simulate, system, algorithm)
-        fmus = {c.name: Path(c.fmu) for c in system.components}
-        units = column_units(fmus, recording.dtype.names[1:])
-        made = provenance(system)  # the FMUs' build keys: read while they are extracted
-        study = archive_pedal(system)
-        if study is not None:
-            controller = system.component(CONTROLLER).parameters
-            strategy = strategy_name(
-                check_overrides({f"{CONTROLLER}.{k}": v for k, v in controller.items()})
-            )
-    folder = ResultsFolder(out_dir)
-    csv = folder.write_csv(f"{Path(path).stem}.csv", recording, units)
-    folder.write_json("provenance.json", made)
-    info = {"schema_version": JSON_SCHEMA_VERSION, "csv": str(csv), "rows": len(recording)}
-    info |= {"columns": list(recording.dtype.names), "provenance": made}
-    if study is None:
-        folder.commit()
-        stalled = math.isfinite(stall)
-        info |= {"stalled": stalled, "stall_time_s": stall if stalled else None}
-        if as_json:
-            return json.dumps(info, indent=2)
-        note = f"; the plant's engine stalled at {stall:.2f} s" if stalled else ""
-        return f"{info['rows']} rows written to {csv}{note}"
-    from cosim.study.metrics import start_metrics
-
-    profile, parameters = pedal_profile(system)
-    metrics = [
-        start_metrics(
-            recording,
-            *study,
-            strategy,
-            stall,
-            pedal_profile=profile,
-            pedal_profile_parameters=parameters,
-        )
-    ]
-    rows = json_rows(metrics, [made])
-    folder.write_json("metrics.json", rows)
-    if plots:
-        from cosim.study.plots import study_figures
-
-        label = f"pedal {100 * study[0]:g} %"
-        for stem, figure in study_figures([(label, recording)]).items():
-            folder.save_figure(f"{stem}.png", figure)
-    folder.commit()
-    if as_json:
-        return json.dumps(rows, indent=2)
-    written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
-    return f"{comparison_table(metrics)}\n({written} in {out_dir})"

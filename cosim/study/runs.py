@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from fmpy import read_model_description
 
 from cosim.engine.master import simulate
 from cosim.engine.system import (
@@ -28,6 +29,7 @@ from cosim.study.locate import _controller_period_s
 from cosim.study.metrics import start_metrics
 from cosim.study.overrides import Overrides, _changed, check_overrides
 from cosim.study.profiles import pedal_profile, study_step
+from cosim.study.provenance import provenance
 from cosim.study.settings import (
     CONTROLLER_PERIOD_PARAMETER,
     PAPER_PEDALS,
@@ -36,6 +38,8 @@ from cosim.study.settings import (
     StudySettings,
 )
 from cosim.study.strategies import strategy_name
+from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
+from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
 __all__ = [
     "archive_pedal",
@@ -58,10 +62,6 @@ def archive_pedal(system: System) -> tuple[float, float] | None:
     the pedal source's step profile (as :func:`scenario_system` and ``hmcvt export-ssp``
     write it).
     """
-    from fmpy import read_model_description
-
-    from hmcvt_plant.driver import STEP, default_pedal_params
-
     models = {}
     for comp in system.components:
         models[comp.name] = read_model_description(str(comp.fmu)).coSimulation.modelIdentifier
@@ -138,9 +138,6 @@ def _scenario_system(
     settings: StudySettings,
     overrides: Mapping[str, Mapping[str, float | int | bool]],
 ) -> System:
-    from hmcvt_plant.driver import default_pedal_params, pedal_params_to_flat
-    from hmcvt_plant.params import InitialParams, default_params, params_to_flat
-
     pedal_default = default_pedal_params()
     pedal_params = study_step(pedal)
     plant_default = default_params()
@@ -208,8 +205,6 @@ def _run_start(
     label: str | None,
     pool: InstancePool | None = None,
 ) -> StudyResult:
-    from cosim.study.provenance import provenance
-
     system = _scenario_system(fmus, pedal, settings, overrides)
     run = simulate if pool is None else pool.simulate
     recording, stall = run_to_stall(run, system, settings.algorithm)

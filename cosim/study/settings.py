@@ -11,7 +11,7 @@ import numpy as np
 from cosim.engine.master import ALGORITHMS
 from cosim.errors import ConfigurationError
 from cosim.study.metrics import StartMetrics
-from fmus.build import FMI_VERSIONS
+from fmus.models import FMI_VERSIONS
 
 __all__ = [
     "CLOSED_LOOP_PEDAL",

@@ -1,13 +1,19 @@
-"""The controller strategies by name: the override that selects one, the name of a run's."""
+"""The controller strategies by name: the override that selects one, the name of a run's.
+
+The names and codes are those of the registry :data:`fuzzy_ctrl.strategies.STRATEGIES`.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
 from cosim.errors import ConfigurationError
+from fuzzy_ctrl import default_controller_params
+from fuzzy_ctrl.strategies import STRATEGIES, strategy
 
 __all__ = [
     "STRATEGY_PARAMETER",
+    "default_strategy",
     "strategies",
     "strategy_name",
     "strategy_override",
@@ -19,10 +25,13 @@ STRATEGY_PARAMETER = "controller.control_strategy"
 
 
 def strategies() -> tuple[str, ...]:
-    """Return the controller's strategy names: ``("fuzzy", "ramp", "pi")``."""
-    from fuzzy_ctrl import ControlStrategy
+    """Return the controller's strategy names in code order: ``("fuzzy", "ramp", "pi")``."""
+    return tuple(s.name for s in STRATEGIES)
 
-    return tuple(m.name.lower() for m in ControlStrategy)
+
+def default_strategy() -> str:
+    """Return the name of the controller FMU's default strategy."""
+    return strategy(default_controller_params().control.strategy).name
 
 
 def strategy_override(name: str) -> dict[str, int]:
@@ -33,19 +42,14 @@ def strategy_override(name: str) -> dict[str, int]:
     ConfigurationError
         For an unknown name (the known ones are named).
     """
-    from fuzzy_ctrl import ControlStrategy
-
-    if name not in strategies():
-        raise ConfigurationError(
-            [f"strategy must be one of {', '.join(strategies())}, got {name!r}"]
-        )
-    return {STRATEGY_PARAMETER: int(ControlStrategy[name.upper()])}
+    for known in STRATEGIES:
+        if known.name == name:
+            return {STRATEGY_PARAMETER: int(known.code)}
+    raise ConfigurationError([f"strategy must be one of {', '.join(strategies())}, got {name!r}"])
 
 
 def strategy_name(overrides: Mapping[str, Mapping[str, object]]) -> str:
     """Return the strategy name that checked overrides select (the default if none)."""
-    from fuzzy_ctrl import ControlStrategy, default_controller_params
-
     instance, _, name = STRATEGY_PARAMETER.partition(".")
     code = overrides.get(instance, {}).get(name, default_controller_params().control.strategy)
-    return ControlStrategy(int(code)).name.lower()
+    return strategy(int(code)).name

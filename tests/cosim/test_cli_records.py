@@ -18,10 +18,11 @@ from cosim.study.metrics import StartMetrics
 from cosim.study.profiles import profile_tag, study_step
 from cosim.study.provenance import ENVIRONMENT_KEYS, _commit, environment, provenance
 from cosim.study.report import run_file_name
-from cosim.study.results import ResultsFolder, new_temporary, replace_atomically
+from cosim.study.results import ResultsFolder
 from cosim.study.tables import JSON_SCHEMA_VERSION, comparison_table, json_rows, summary_rows
-from fmus.build import BUILD_INFO_ARCNAME
+from fmus.keys import BUILD_INFO_ARCNAME
 from hmcvt_plant.driver import RAMP, TIP_IN, PedalParams, profile_parameters
+from hmcvt_ports.files import new_temporary, replace_atomically
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "cosim.md"
@@ -214,7 +215,7 @@ def test_simulate_names_the_ramp_it_ran_in_table_json_and_files(fmu_dir, tmp_pat
 def test_results_json_and_metrics_carry_schema_version_and_provenance(
     fmu_dir, tmp_path, capsys, umask
 ):
-    from fmus.build import build_key
+    from fmus.keys import build_key
 
     umask(0o077)
     out = tmp_path / "r"

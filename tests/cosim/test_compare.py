@@ -7,7 +7,8 @@ import pytest
 
 from cosim.cli.main import main
 from cosim.errors import ConfigurationError
-from cosim.study.compare import compare_strategies, comparison_figure, comparison_summary
+from cosim.study.compare import compare_strategies, comparison_summary
+from cosim.study.plots import comparison_figure
 from cosim.study.settings import StudySettings
 from cosim.study.strategies import strategy_override
 

@@ -19,12 +19,11 @@ from cosim.engine.master import simulate  # noqa: E402
 from cosim.engine.system import Component, Experiment, System  # noqa: E402
 from cosim.errors import ConfigurationError  # noqa: E402
 from cosim.exchange.container import (  # noqa: E402
-    CONTAINER_OUTPUTS,
-    CONTAINER_PARAMETERS,
     EXPORT_EXTRA,
     container_description,
     embedded_start_values,
 )
+from cosim.study.export import CONTAINER_OUTPUTS, CONTAINER_PARAMETERS, STUDY_CONTAINER  # noqa: E402
 from cosim.study.runs import scenario_system  # noqa: E402
 from cosim.study.settings import StudySettings  # noqa: E402
 
@@ -69,7 +68,7 @@ def _max_relative_difference(result: np.ndarray, recording: np.ndarray) -> float
 
 def test_container_description_is_the_study_system(built_fmus):
     system = scenario_system(built_fmus, 0.5)
-    description = container_description(system)
+    description = container_description(system, STUDY_CONTAINER, "HmcvtStart.fmu")
     assert description["fmu"] == ["pedal", "controller", "plant"]  # the master's step order
     assert description["sequential"] is True and description["step_size"] == H
     assert description["path"]["plant"] == "HmcvtPlant.fmu"
@@ -79,7 +78,7 @@ def test_container_description_is_the_study_system(built_fmus):
         for c in system.connections
     ]
     assert "start" not in description  # its C master would set them over a host's values
-    start = embedded_start_values(system)
+    start = embedded_start_values(system, STUDY_CONTAINER)
     for comp in system.components:  # every value the study sets
         assert all(start[comp.name][k] == v for k, v in comp.parameters.items())
     assert start["pedal"]["step_opening"] == start["plant"]["initial_pedal"] == 0.5
@@ -88,7 +87,7 @@ def test_container_description_is_the_study_system(built_fmus):
     assert exposed == set(CONTAINER_PARAMETERS)
     missing = {**built_fmus, "HmcvtPlant": Path("missing.fmu")}
     with pytest.raises(ConfigurationError, match="FMU file not found"):
-        container_description(scenario_system(missing, 0.5))
+        container_description(scenario_system(missing, 0.5), STUDY_CONTAINER, "HmcvtStart.fmu")
 
 
 def test_container_passes_fmpy_validate(container):
@@ -133,7 +132,7 @@ def test_container_parameters_take_effect(built_fmus, container):
 
 def test_embedded_copies_start_at_the_system_values(built_fmus, container):
     # the modelDescription and resources/start_values.json of each copy inside the container
-    expected = embedded_start_values(scenario_system(built_fmus, 0.5))
+    expected = embedded_start_values(scenario_system(built_fmus, 0.5), STUDY_CONTAINER)
     with zipfile.ZipFile(container) as archive:
         for index, instance in enumerate(["pedal", "controller", "plant"]):
             folder = f"resources/{index:02x}"

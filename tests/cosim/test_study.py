@@ -260,7 +260,7 @@ def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
 
     from cosim.study.reference import closed_loop_reference_columns
     from cosim.study.settings import CLOSED_LOOP_PEDAL
-    from fmus.build import REFERENCE_DIR
+    from fmus.references import REFERENCE_DIR
 
     reference = read_csv(REFERENCE_DIR / "HmcvtStart" / "HmcvtStart_out.csv")
     assert list(reference.dtype.names) == closed_loop_reference_columns()

@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from cosim.cli.main import main
-from fmus.build import MODELS, rewrite_imports
 from fmus.errors import FmuBuildError
+from fmus.models import MODELS
+from fmus.vendor import rewrite_imports
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "fmus.md"
 
@@ -65,8 +66,7 @@ def _expected(version: str, mode: int) -> dict[str, tuple[str, str, int]]:
 def test_cli_build_fmus_keeps_fmi2_and_fmi3_apart_and_builds_both_in_one_call(
     tmp_path, capsys, umask
 ):
-    from fmus.build import build_key
-    from fmus.cache import source_key
+    from fmus.keys import build_key, source_key
 
     umask(0o022)
     one = tmp_path / "one"
@@ -106,7 +106,7 @@ def test_build_fmu_honours_a_private_umask(tmp_path, umask):
 def test_build_key_of_a_file_that_is_no_fmu_of_ours_is_none(tmp_path):
     import zipfile
 
-    from fmus.build import build_key
+    from fmus.keys import build_key
 
     (tmp_path / "text.fmu").write_text("not a zip")
     with zipfile.ZipFile(tmp_path / "foreign.fmu", "w") as archive:
@@ -134,7 +134,7 @@ def test_generated_doc_tables_are_current():
 def test_generated_doc_tables_report_stale_and_missing_sections(tmp_path):
     from fmus.docs import DOCS_DIR, update_docs
 
-    for name in ("fmus.md", "conventions.md"):
+    for name in ("fmus.md", "conventions.md", "controller.md"):
         (tmp_path / name).write_text((DOCS_DIR / name).read_text())
     stale = (tmp_path / "fmus.md").read_text().replace("| `sigma_cmd` |", "| `sigma_cmd!` |")
     (tmp_path / "fmus.md").write_text(stale)

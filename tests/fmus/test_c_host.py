@@ -26,9 +26,9 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
 from test_fmus import input_signals, library_run  # noqa: E402
 
-from fmus.build import MODELS  # noqa: E402
 from fmus.host_env import HOST_VARIABLES  # noqa: E402
 from fmus.host_env import host_environment as fmus_host_environment  # noqa: E402
+from fmus.models import MODELS  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
@@ -201,7 +201,7 @@ def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
     # the closed loop as one FMU (`hmcvt export-fmu`), the FMI 2.0 host returning from main
     pytest.importorskip("fmu_manipulation_toolbox")
     from cosim.engine.master import simulate
-    from cosim.exchange.container import CONTAINER_OUTPUTS, export_study_fmu
+    from cosim.study.export import CONTAINER_OUTPUTS, export_study_fmu
     from cosim.study.runs import scenario_system
     from cosim.study.settings import StudySettings
 
@@ -250,7 +250,7 @@ LOADS = {"drawbar_force": 20000.0, "vehicle_mass": 5500.0}
 def start_container(built_fmus, tmp_path_factory) -> tuple[Path, dict[str, int]]:
     """The extracted ``hmcvt export-fmu`` (pedal 0.5) and its value references by name."""
     pytest.importorskip("fmu_manipulation_toolbox")
-    from cosim.exchange.container import export_study_fmu
+    from cosim.study.export import export_study_fmu
 
     folder = tmp_path_factory.mktemp("start_container")
     container = export_study_fmu(

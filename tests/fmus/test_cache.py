@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from fmus.build import MODELS
-from fmus.cache import cache_dir, source_key
+from fmus.cache import cache_dir
+from fmus.keys import source_key
+from fmus.models import MODELS
 
 pytestmark = pytest.mark.integration
 

@@ -9,7 +9,7 @@ import pytest
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description  # noqa: E402
 
-from fmus.build import MODELS, adapter_class  # noqa: E402
+from fmus.models import MODELS, adapter_class  # noqa: E402
 from fuzzy_ctrl import StartController, default_controller_params  # noqa: E402
 from fuzzy_ctrl import params_to_flat as controller_flat  # noqa: E402
 from hmcvt_plant import Plant, default_params, params_to_flat  # noqa: E402

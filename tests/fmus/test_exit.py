@@ -24,8 +24,9 @@ pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description
 from test_c_host import PLATFORM, compile_host, host_arguments, host_environment
 
-from fmus.build import MODELS, reference_inputs
 from fmus.host_env import HOST_VARIABLES
+from fmus.models import MODELS
+from fmus.references import reference_inputs
 from fmus.wrapper_patch import PATCHES, WrapperPatchWarning, patch_fmu, patched_binary
 
 RUNS = 20  # normal exits counted per FMU and FMI version

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from fmi_fuzz import FmuInfo, FuzzSummary, Runner, fuzz, run_program
 
-from fmus.build import MODELS
+from fmus.models import MODELS
 
 pytestmark = pytest.mark.integration
 

@@ -19,7 +19,8 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv, validate_result  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from fmus.build import MODELS, REFERENCE_ARCDIR, reference_inputs  # noqa: E402
+from fmus.models import MODELS  # noqa: E402
+from fmus.references import REFERENCE_ARCDIR, reference_inputs  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

@@ -1,7 +1,7 @@
 """Loading the built FMUs again and again in one process, through fmpy only.
 
 pythonfmu 0.7.0's fmi2Instantiate steals one reference from the entry module's
-globals each time (see ``fmus/build.py``, ``_ENTRY``). The repeated loads run in a
+globals each time (see ``fmus/entry.py``, ``_ENTRY_FMI2``). The repeated loads run in a
 subprocess, so that a crash is reported as a failed test instead of killing pytest.
 """
 
@@ -15,7 +15,8 @@ import pytest
 
 pytest.importorskip("fmpy")
 
-from fmus.build import MODELS, reference_inputs
+from fmus.models import MODELS
+from fmus.references import reference_inputs
 
 pytestmark = pytest.mark.integration
 

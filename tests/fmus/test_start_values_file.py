@@ -5,7 +5,7 @@ import json
 import pytest
 
 from fmus._core import START_VALUES_FILE
-from fmus.build import adapter_class
+from fmus.models import adapter_class
 
 
 def _instance(tmp_path, values, fmi=2):
