@@ -97,7 +97,8 @@ class Strategy(ABC):
     summary: ClassVar[str]
     #: Its increment of sigma_cmd per period, as docs/controller.md writes it.
     law: ClassVar[str]
-    #: The flat FMU parameters it reads (``params_to_flat`` names).
+    #: The flat FMU parameters of its own law (``params_to_flat`` names); the rate limits
+    #: (from ``control_scale_factor``) and the protection are common to all.
     parameters: ClassVar[tuple[str, ...]] = ()
     #: Its own entries of the controller state and their values after a reset.
     state: ClassVar[Mapping[str, float]] = MappingProxyType({})

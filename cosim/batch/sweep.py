@@ -32,7 +32,7 @@ from cosim.errors import ConfigurationError
 from cosim.study.overrides import check_overrides
 from cosim.study.runs import check_pedals
 from cosim.study.settings import StudySettings
-from cosim.study.strategies import STRATEGY_PARAMETER, strategy_override
+from cosim.study.strategies import STRATEGY_PARAMETER, strategies, strategy_override
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -156,7 +156,7 @@ STRATEGY = "strategy"
 
 _TOML_KEYS = {
     PEDAL: "list of pedal openings within [0, 1]",
-    STRATEGY: "list of controller strategies (fuzzy, ramp, pi)",
+    STRATEGY: f"list of controller strategies ({', '.join(strategies())})",
     "parameters": "table of component.variable = values",
     "samples": "number of Monte Carlo samples",
     "method": f"one of {', '.join(METHODS)}",
@@ -453,8 +453,8 @@ def load_study(path: str | Path) -> SweepSpec:
 def strategy_dimension(names: Sequence[str]) -> Dimension:
     """Return the controller strategies ``names`` as the dimension of their FMU parameter.
 
-    The rows hold the parameter's codes (``controller.control_strategy``: 0 fuzzy, 1 ramp,
-    2 pi), as they hold every FMU parameter.
+    The rows hold the parameter's codes (``controller.control_strategy``, those of
+    :data:`fuzzy_ctrl.strategies.STRATEGIES`), as they hold every FMU parameter.
 
     Raises
     ------

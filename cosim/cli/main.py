@@ -183,7 +183,7 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_strategy(parser: argparse.ArgumentParser) -> None:
-    """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp): the controller's law."""
+    """Add ``--strategy NAME`` (simulate, export-ssp): the controller's law (the registry's)."""
     from cosim.study.strategies import STRATEGY_PARAMETER, default_strategy, strategies
 
     parser.add_argument(

@@ -19,6 +19,10 @@ import pytest
 from zip_archives import edit_zip, make_zip
 
 from cosim.cli.main import main
+from cosim.study.strategies import strategies
+
+#: argparse's refusal of an unknown strategy names the registry's (fuzzy_ctrl.strategies)
+STRATEGY_CHOICES = f"(choose from {', '.join(repr(name) for name in strategies())})"
 
 
 def _fails(capsys, argv: list[str], *names: str) -> str:
@@ -219,14 +223,14 @@ def test_output_under_a_regular_file_exits_2_before_any_work(capsys, fmu_dir, tm
     ("argv", "allowed"),
     [
         (["simulate", "--algorithm", "newton"], "(choose from 'gauss-seidel', 'jacobi')"),
-        (["simulate", "--strategy", "bangbang"], "(choose from 'fuzzy', 'ramp', 'pi')"),
+        (["simulate", "--strategy", "bangbang"], STRATEGY_CHOICES),
         (["simulate", "--fmi", "4"], "(choose from 2, 3)"),
         (["export-ssp", "--out", "x.ssp", "--fmi", "1"], "(choose from 2, 3)"),
         (["build-fmus", "--fmi", "4"], "(choose from 2, 3)"),
         (["table", "--format", "xml"], "(choose from 'text', 'csv', 'fis', 'fcl')"),
         (["table", "--centroid", "middle"], "(choose from 'exact', 'discrete')"),
         (["identify", "--bench", "loose"], "(choose from 'held', 'free')"),
-        (["compare", "--strategy", "fuzzy", "magic"], "(choose from 'fuzzy', 'ramp', 'pi')"),
+        (["compare", "--strategy", strategies()[0], "magic"], STRATEGY_CHOICES),
         (["export-fmu", "--out", "x.fmu", "--step", "fast"], "invalid float value: 'fast'"),
     ],
 )

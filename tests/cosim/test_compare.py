@@ -10,9 +10,11 @@ from cosim.errors import ConfigurationError
 from cosim.study.compare import compare_strategies, comparison_summary
 from cosim.study.plots import comparison_figure
 from cosim.study.settings import StudySettings
-from cosim.study.strategies import strategy_override
+from cosim.study.strategies import default_strategy, strategies, strategy_override
+from fuzzy_ctrl.strategies import STRATEGIES
 
 pytestmark = pytest.mark.integration
+NAMES = strategies()  # the registry's, in code order
 
 
 @pytest.fixture(scope="module")
@@ -30,10 +32,10 @@ def rows(fmus):
 
 def test_three_loads_one_pedal_every_strategy(rows):
     assert [(r["strategy"], r["drawbar_factor"]) for r in rows] == [
-        (s, d) for s in ("fuzzy", "ramp", "pi") for d in (1.0, 1.1, 1.2)
+        (s, d) for s in NAMES for d in (1.0, 1.1, 1.2)
     ]
     assert not any(r["stalled"] for r in rows)  # the shared protection prevents every stall
-    for name in ("fuzzy", "ramp", "pi"):
+    for name in NAMES:
         mine = [r for r in rows if r["strategy"] == name]
         drops = [r["engine_speed_drop_rpm"] for r in mine]
         assert drops == sorted(drops)  # more load, more drop
@@ -44,19 +46,21 @@ def test_three_loads_one_pedal_every_strategy(rows):
 
 def test_summary_and_figure_show_each_strategy(rows):
     table = comparison_summary(rows).splitlines()
-    assert [line.split()[0] for line in table[2:]] == ["fuzzy", "ramp", "pi"]
-    assert [line.split()[1:4] for line in table[2:]] == [["3", "0", "2"]] * 3
+    assert [line.split()[0] for line in table[2:]] == list(NAMES)
+    assert [line.split()[1:4] for line in table[2:]] == [["3", "0", "2"]] * len(NAMES)
     figure = comparison_figure(rows)
     assert [ax.get_title() for ax in figure.axes] == ["pedal 50 %"]
 
 
 def test_strategy_names_are_checked_and_map_to_the_fmu_parameter(fmus, capsys, tmp_path):
-    assert strategy_override("pi") == {"controller.control_strategy": 2}
-    with pytest.raises(ConfigurationError, match="strategy must be one of fuzzy, ramp, pi"):
+    for s in STRATEGIES:
+        assert strategy_override(s.name) == {"controller.control_strategy": int(s.code)}
+    with pytest.raises(ConfigurationError, match=f"strategy must be one of {', '.join(NAMES)}"):
         compare_strategies(fmus, strategy_names=["bangbang"])
     argv = ["simulate", "--fmu-dir", str(next(iter(fmus.values())).parent), "--json"]
     argv += ["--out", str(tmp_path), "--no-plots", "--pedal", "0.5", "--stop-time", "2"]
-    assert main([*argv, "--strategy", "ramp"]) == 0
-    assert json.loads(capsys.readouterr().out)[0]["strategy"] == "ramp"
+    other = next(name for name in NAMES if name != default_strategy())
+    assert main([*argv, "--strategy", other]) == 0
+    assert json.loads(capsys.readouterr().out)[0]["strategy"] == other
     assert main(["compare", "--mass", "0"]) == 2
     assert "--mass factors must be within (0, 100), got [0.0]" in capsys.readouterr().err

@@ -27,11 +27,15 @@ from cosim.cli.main import main
 from cosim.errors import ConfigurationError, CosimError
 from cosim.study.runs import run_start
 from cosim.study.settings import StudySettings
+from cosim.study.strategies import strategies
 from cosim.study.tables import summary_rows
+from fuzzy_ctrl.strategies import STRATEGIES
 
 STALL = 600.0  # plant.engine_accessory_torque [N*m] that stalls the engine at t = 1.29 s
 LIMIT, REFUSED = "plant.numerics_max_communication_step", 0.001  # every 5 ms step refused
 SHORT = StudySettings(stop_time_s=2.0)
+LAST, FIRST = STRATEGIES[-1], STRATEGIES[0]  # two strategies of the registry
+NAMES = ", ".join(strategies())
 
 
 # -- the study: dimensions, scenarios, files -------------------------------------------
@@ -170,35 +174,38 @@ def test_study_file_gives_the_scenarios_of_the_same_options(tmp_path):
 
 
 def test_strategies_by_name_are_the_dimension_of_the_controller_parameter(tmp_path):
-    by_name = SweepSpec.from_options(pedals=[0.4], strategies=["pi", "fuzzy", "pi"])
-    by_code = SweepSpec.from_options(pedals=[0.4], params=["controller.control_strategy=2,0"])
+    names = [LAST.name, FIRST.name, LAST.name]
+    by_name = SweepSpec.from_options(pedals=[0.4], strategies=names)
+    codes = f"controller.control_strategy={int(LAST.code)},{int(FIRST.code)}"
+    by_code = SweepSpec.from_options(pedals=[0.4], params=[codes])
     assert by_name.scenarios() == by_code.scenarios()
     assert [dict(s.overrides) for s in by_name.scenarios()] == [
-        {"controller.control_strategy": 2},
-        {"controller.control_strategy": 0},
+        {"controller.control_strategy": int(LAST.code)},
+        {"controller.control_strategy": int(FIRST.code)},
     ]
     path = tmp_path / "study.toml"
-    path.write_text('pedal = [0.4]\nstrategy = ["pi", "fuzzy"]\n')
+    path.write_text(f'pedal = [0.4]\nstrategy = ["{LAST.name}", "{FIRST.name}"]\n')
     assert load_study(path).scenarios() == by_name.scenarios()
     with pytest.raises(ConfigurationError, match="give the strategy once"):
-        SweepSpec.from_options(strategies=["pi"], params=["controller.control_strategy=1"])
+        SweepSpec.from_options(strategies=[LAST.name], params=["controller.control_strategy=1"])
 
 
 def test_unknown_strategy_option_exits_2_naming_the_choices(capsys):
     with pytest.raises(SystemExit) as stop:
-        main(["sweep", "--strategy", "fuzzy", "bang-bang"])
+        main(["sweep", "--strategy", FIRST.name, "bang-bang"])
     assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert "invalid choice: 'bang-bang' (choose from 'fuzzy', 'ramp', 'pi')" in err
+    choices = ", ".join(repr(name) for name in strategies())
+    assert f"invalid choice: 'bang-bang' (choose from {choices})" in err
 
 
 @pytest.mark.parametrize(
     ("text", "match"),
     [
         ("pedal = [0.3\n", "not valid TOML"),
-        ('strategy = ["fuzzy", "bang-bang"]\n', "strategy must be one of fuzzy, ramp, pi"),
+        (f'strategy = ["{FIRST.name}", "bang-bang"]\n', f"strategy must be one of {NAMES}"),
         (
-            'strategy = ["pi"]\n[parameters]\n"controller.control_strategy" = [1]\n',
+            f'strategy = ["{LAST.name}"]\n[parameters]\n"controller.control_strategy" = [1]\n',
             "give the strategy once",
         ),
         ("pedals = [0.3]\n", "unknown key 'pedals'"),
