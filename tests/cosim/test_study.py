@@ -222,7 +222,9 @@ def test_run_study_rejects_bad_worker_count(workers):
 
 SCRIPT = """
 import sys
-from cosim.study.runs import find_fmus, run_study, StudySettings
+from cosim.study.locate import find_fmus
+from cosim.study.runs import run_study
+from cosim.study.settings import StudySettings
 
 for r in run_study(find_fmus(sys.argv[1]), [0.4, 0.7], StudySettings(stop_time_s=1.0)):
     print(r.pedal, len(r.recording))
