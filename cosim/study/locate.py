@@ -10,7 +10,6 @@ from cosim.engine.fmu_check import check_fmus
 from cosim.engine.system import STUDY_INSTANCES
 from cosim.errors import ConfigurationError
 from cosim.study.settings import CONTROLLER_PERIOD_PARAMETER
-from fmus.cache import cached_fmus
 from fmus.models import version_folder
 
 __all__ = [
@@ -45,6 +44,9 @@ def find_fmus(fmu_dir: str | Path | None = None, fmi: int | None = None) -> dict
         local = [version_folder("fmus", wanted) / f"{m}.fmu" for m in models]
         present = [p for p in local if p.is_file()]
         if not present or {_fmi_version(p) for p in present} != {wanted}:
+            # lazy: start-up time (fmus.cache imports the builders); the CLI's parser imports us
+            from fmus.cache import cached_fmus
+
             return check_fmus(cached_fmus(fmi=wanted))
         fmu_dir = Path("fmus")
         fmi = wanted
