@@ -11,6 +11,7 @@ from types import TracebackType
 from typing import Any
 
 from cosim.errors import ConfigurationError
+from hmcvt_ports.files import replace_atomically
 
 __all__ = ["OUT_SUFFIXES", "Journal", "cell_text", "journal_path", "read_journal", "write_parquet"]
 
@@ -203,8 +204,6 @@ def write_parquet(journal: str | Path, out: str | Path) -> Path:
     """
     from cosim.batch.scenarios import read_table
 
-    out = Path(out)
-    partial = out.with_name(out.name + ".partial")
-    read_table(journal).to_parquet(partial, index=False)
-    os.replace(partial, out)
+    out, table = Path(out), read_table(journal)
+    replace_atomically(out, lambda path: table.to_parquet(path, index=False))
     return out
