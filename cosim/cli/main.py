@@ -596,7 +596,10 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
 
     parser = sub.add_parser(
         "compare",
-        help=f"compare the strategies ({', '.join(strategies())}) over drawbar pull, mass, pedal",
+        help=(
+            f"compare the strategies ({', '.join(strategies())}) over drawbar pull, vehicle "
+            "mass, pedal"
+        ),
         description=(
             "Run every strategy on every case (drawbar pull and vehicle mass relative to the "
             "defaults, pedal opening) through the FMUs; write compare.json and compare.png "
