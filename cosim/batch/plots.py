@@ -13,7 +13,7 @@ from cosim.batch.scenarios import PEDAL
 from cosim.batch.sensitivity import INDEX_LABELS, METRIC_LABELS, SHOWN, method_of
 from cosim.engine.system import STUDY_INSTANCES
 from cosim.errors import ConfigurationError
-from fmus.build import adapter_class
+from fmus.models import adapter_class
 
 if TYPE_CHECKING:
     import pandas as pd

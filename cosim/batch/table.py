@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cosim.batch.journal import read_journal
 from cosim.batch.scenarios import METRICS, PROVENANCE_COLUMNS
+from hmcvt_ports.files import replace_atomically
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -87,8 +87,6 @@ def write_parquet(journal: str | Path, out: str | Path) -> Path:
     Path
         ``out``.
     """
-    out = Path(out)
-    partial = out.with_name(out.name + ".partial")
-    read_table(journal).to_parquet(partial, index=False)
-    os.replace(partial, out)
+    out, table = Path(out), read_table(journal)
+    replace_atomically(out, lambda path: table.to_parquet(path, index=False))
     return out

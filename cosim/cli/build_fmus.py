@@ -45,11 +45,16 @@ def _options(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the FMUs of each ``--fmi`` version; print each one's path."""
-    from fmus.build import build_all, version_folder  # lazy: start-up time
+    from cosim.study.reference import write_closed_loop_reference  # lazy: start-up time
+    from fmus.build import build_all  # lazy: start-up time
+    from fmus.models import version_folder  # lazy: start-up time
 
     for k, fmi in enumerate(sorted(set(args.fmi))):
         folder = version_folder(args.out, fmi)
-        built = build_all(folder, update_reference=args.update_reference and k == 0, fmi=fmi)
+        update = args.update_reference and k == 0
+        built = build_all(folder, update_reference=update, fmi=fmi)
+        if update:  # the FMUs' own references first (build_all), then the closed loop's
+            write_closed_loop_reference(built)
         for name, path in built.items():
             print(f"{name} (FMI {fmi}.0): {path}")
     return 0

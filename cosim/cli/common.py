@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from cosim.errors import RunError
-from cosim.study.strategies import STRATEGY_PARAMETER, strategies, strategy_override
 
 __all__ = [
     "BAD_INPUT",
@@ -142,12 +141,18 @@ def add_set(parser: argparse.ArgumentParser) -> None:
 
 
 def add_strategy(parser: argparse.ArgumentParser) -> None:
-    """Add ``--strategy fuzzy|ramp|pi`` (simulate, export-ssp, export-fmu): the controller's law."""
+    """Add ``--strategy NAME`` (simulate, export-ssp, export-fmu): the registry's laws."""
+    # lazy: start-up time (the registry loads numpy; options are added once a command is chosen)
+    from cosim.study.strategies import STRATEGY_PARAMETER, default_strategy, strategies
+
     parser.add_argument(
         "--strategy",
         choices=strategies(),
         default=None,
-        help=f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, fuzzy)",
+        help=(
+            f"the controller's law (sets {STRATEGY_PARAMETER}; default: the FMU's, "
+            f"{default_strategy()})"
+        ),
     )
 
 
@@ -162,6 +167,8 @@ def overrides(args: argparse.Namespace) -> dict[str, str | int]:
     if args.set_file is not None:
         found |= read_overrides(args.set_file)
     if getattr(args, "strategy", None) is not None:
+        from cosim.study.strategies import strategy_override  # lazy: start-up time
+
         found |= strategy_override(args.strategy)
     for item in args.set:
         key, eq, value = item.partition("=")

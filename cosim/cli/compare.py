@@ -4,7 +4,6 @@ import argparse
 from pathlib import Path
 
 from cosim.cli.common import UsageError, add_experiment, add_fmu_dir, progress
-from cosim.study.strategies import strategies
 
 __all__ = ["add", "run"]
 
@@ -13,7 +12,7 @@ def add(subparsers: argparse._SubParsersAction) -> None:
     """Register ``hmcvt compare``: fuzzy vs ramp vs PI over drawbar pull, mass and pedal."""
     parser = subparsers.add_parser(
         "compare",
-        help="compare the strategies (fuzzy, ramp, PI) over drawbar pull, vehicle mass, pedal",
+        help="compare the controller strategies over drawbar pull, vehicle mass, pedal",
         description=(
             "Run every strategy on every case (drawbar pull and vehicle mass relative to the "
             "defaults, pedal opening) through the FMUs; write compare.json and compare.png "
@@ -27,6 +26,7 @@ def add(subparsers: argparse._SubParsersAction) -> None:
 def _options(parser: argparse.ArgumentParser) -> None:
     from cosim.study.compare import DRAWBAR_FACTORS, MASS_FACTORS  # lazy: start-up time
     from cosim.study.settings import PAPER_PEDALS  # lazy: start-up time
+    from cosim.study.strategies import strategies  # lazy: start-up time
 
     parser.add_argument("--out", type=Path, default=Path("results/compare"))
     add_fmu_dir(parser)

@@ -48,7 +48,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the container FMU; print its path."""
-    from cosim.exchange.container import export_study_fmu  # lazy: start-up time
+    from cosim.study.export import export_study_fmu  # lazy: start-up time
     from cosim.study.settings import StudySettings  # lazy: start-up time
 
     settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)

@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _simulate_ssp(args: argparse.Namespace) -> int:
     """``hmcvt simulate --ssp FILE``: an archive with our master (``report_archive``)."""
-    from cosim.study.results import report_archive  # lazy: start-up time
+    from cosim.study.report import report_archive  # lazy: start-up time
 
     refused = {"--pedal": args.pedal is not None, "--set": bool(args.set)}
     refused["--set-file"] = args.set_file is not None

@@ -5,7 +5,6 @@ import sys
 from pathlib import Path
 
 from cosim.cli.common import DONE, RUN_FAILED, add_execution, add_param, progress_bar
-from cosim.study.strategies import STRATEGY_PARAMETER, strategies
 
 __all__ = ["add", "run"]
 
@@ -28,6 +27,7 @@ def add(subparsers: argparse._SubParsersAction) -> None:
 
 def _options(parser: argparse.ArgumentParser) -> None:
     from cosim.batch.sweep import METHODS  # lazy: start-up time
+    from cosim.study.strategies import STRATEGY_PARAMETER, strategies  # lazy: start-up time
 
     parser.add_argument(
         "study", nargs="?", type=Path, default=None, help="TOML study file (options win)"

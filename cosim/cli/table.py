@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        from cosim.study.results import replace_atomically  # lazy: start-up time
+        from hmcvt_ports.files import replace_atomically  # lazy: start-up time
 
         replace_atomically(Path(args.out), lambda path: path.write_text(text, encoding="utf-8"))
     return 0

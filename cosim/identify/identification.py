@@ -22,11 +22,11 @@ from cosim.identify.models import ContinuousModel, json_complex
 from cosim.identify.plots import plot_identification
 from cosim.identify.select import IdentificationResult
 from cosim.study.overrides import write_overrides
-from cosim.study.results import replace_atomically
 from hmcvt_plant import ParameterError
 from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 from hmcvt_plant.model import MODEL_PARAMETER, MODELS
 from hmcvt_plant.params import IdentifiedParams
+from hmcvt_ports.files import replace_atomically
 
 __all__ = ["EQ9_MODEL", "FILES", "DataSource", "Identification"]
 

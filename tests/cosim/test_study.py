@@ -222,7 +222,9 @@ def test_run_study_rejects_bad_worker_count(workers):
 
 SCRIPT = """
 import sys
-from cosim.study.runs import find_fmus, run_study, StudySettings
+from cosim.study.locate import find_fmus
+from cosim.study.runs import run_study
+from cosim.study.settings import StudySettings
 
 for r in run_study(find_fmus(sys.argv[1]), [0.4, 0.7], StudySettings(stop_time_s=1.0)):
     print(r.pedal, len(r.recording))
@@ -260,7 +262,7 @@ def test_the_closed_loop_reference_is_what_the_study_computes(fmu_dir):
 
     from cosim.study.reference import closed_loop_reference_columns
     from cosim.study.settings import CLOSED_LOOP_PEDAL
-    from fmus.build import REFERENCE_DIR
+    from fmus.references import REFERENCE_DIR
 
     reference = read_csv(REFERENCE_DIR / "HmcvtStart" / "HmcvtStart_out.csv")
     assert list(reference.dtype.names) == closed_loop_reference_columns()
