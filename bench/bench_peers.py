@@ -277,7 +277,7 @@ def _transport(ctx: Context) -> dict[str, float]:
     """Measure what FMI itself costs a macro step: calls per step and time per call.
 
     Calls per step: every call our master makes in one start of the study (counted on
-    ``FmuInstance.call``, as ``tests/cosim/test_master_real_fmus.py`` does) over its macro
+    ``FmuInstance.call``, as ``tests/cosim/engine/test_master_real_fmus.py`` does) over its macro
     steps. Time per call: the cheapest call there is, one ``fmi2GetReal`` of the pedal
     source's one output through the master's prebuilt reader (ctypes -> pythonfmu's C++
     wrapper -> the adapter's getter -> back), best of the rounds.

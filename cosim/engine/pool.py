@@ -25,7 +25,7 @@ class InstancePool:
     it up again (``fmi2SetupExperiment``, the parameters, initialization), instead of
     extracting and instantiating anew (:func:`cosim.engine.master.simulate`). The FMUs of this
     project rebuild their simulation object on reset, so a run on a reused instance is bit
-    for bit the run of a fresh one (``tests/cosim/test_pool.py``). An instance whose run
+    for bit the run of a fresh one (``tests/cosim/engine/test_pool.py``). An instance whose run
     failed is reset as well; one that reported ``fmi2Fatal`` or whose reset failed is
     dropped and loaded again when next needed.
 

@@ -2,7 +2,8 @@
 
 The FMI 3.0 FMUs run the same adapters over the same libraries, so the master's recording
 must be bit-identical to the FMI 2.0 study run in the same session on the same machine (the
-``fmi2_study`` fixture; ``tests/cosim/test_study.py`` compares that with the stored reference).
+``fmi2_study`` fixture; ``tests/cosim/study/test_study.py`` compares that with the stored
+reference).
 """
 
 import json

@@ -24,7 +24,7 @@ from fmus.keys import BUILD_INFO_ARCNAME
 from hmcvt_plant.driver import RAMP, TIP_IN, PedalParams, profile_parameters
 from hmcvt_ports.files import new_temporary, replace_atomically
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 DOC = ROOT / "docs" / "cosim.md"
 SHORT = ["--stop-time", "2", "--no-plots"]
 

@@ -143,7 +143,7 @@ def test_simulate_ssp_runs_toy_archive(capsys, toys, tmp_path):
 
 def test_cli_console_entry_ends_with_the_exit_status_of_main():
     """``python -m cosim`` (= the ``hmcvt`` script, ``cosim.__main__:main``) keeps main's status."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
 
     def hmcvt(*argv):
         return subprocess.run(

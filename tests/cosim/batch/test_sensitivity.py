@@ -139,7 +139,7 @@ def test_drawbar_pull_sets_the_engine_speed_drop_an_inert_parameter_does_not(
     [("sobol", "sensitivity.json"), ("morris", "sensitivity_morris_pedal25.json")],
 )
 def test_readme_tables_are_the_stored_results_of_the_documented_commands(marker, stored):
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     readme = (root / "README.md").read_text(encoding="utf-8")
     begin, end = f"<!-- BEGIN sensitivity {marker} -->\n", f"\n<!-- END sensitivity {marker} -->"
     shown = readme[readme.index(begin) + len(begin) : readme.index(end)]

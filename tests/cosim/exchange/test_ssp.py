@@ -13,7 +13,7 @@ from cosim.engine.system import Component, Connection, Experiment, System
 from cosim.errors import SspError
 from cosim.exchange.ssp import read_ssd, read_ssp, ssd_xml, write_ssp
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def _toy_system(toys) -> System:

@@ -169,7 +169,7 @@ def test_our_master_sets_container_parameters_before_setup_and_they_hold(built_f
 def test_docs_give_the_controller_period_the_fmus_have():
     from fuzzy_ctrl.params import default_controller_params
 
-    text = (Path(__file__).resolve().parents[2] / "docs" / "fmus.md").read_text()
+    text = (Path(__file__).resolve().parents[3] / "docs" / "fmus.md").read_text()
     periods = re.findall(r"`control_sample_period`\s+=\s+(\d+) ms", text)
     period_ms = round(default_controller_params().control.sample_period * 1000)
     assert len(periods) >= 3 and set(periods) == {str(period_ms)}  # rates, test, limits

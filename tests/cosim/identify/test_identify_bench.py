@@ -30,7 +30,7 @@ from hmcvt_plant.dynamics import ModelConstants
 from hmcvt_plant.identified import EQ9_GAIN
 from hmcvt_plant.linear import analytic_transfer
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[3] / "README.md"
 RATIO, SIGMA_CMD = Plant.ports.speed_ratio.name, Plant.ports.sigma_cmd.name
 
 

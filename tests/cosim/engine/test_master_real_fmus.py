@@ -100,7 +100,7 @@ def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatc
     steps = len(result.recording) - 1
     setter = "FmuInstance._writer.<locals>.write"
     assert calls["plant", setter] < steps / 10  # sigma_cmd moves at most every 12th step
-    docs = (Path(__file__).parents[2] / "docs" / "cosim.md").read_text(encoding="utf-8")
+    docs = (Path(__file__).parents[3] / "docs" / "cosim.md").read_text(encoding="utf-8")
     claim = f"a start of the study makes {calls['all']} FMI calls for its {steps} macro steps"
     assert claim in " ".join(docs.split())
 

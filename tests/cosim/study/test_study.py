@@ -29,7 +29,7 @@ from fuzzy_ctrl import default_controller_params
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXAMPLES = ROOT / "examples"
 
 
@@ -240,7 +240,7 @@ def test_run_study_works_from_a_script_without_main_guard(fmu_dir, tmp_path):
         text=True,
         timeout=120,
         check=False,
-        cwd=Path(__file__).resolve().parents[2],
+        cwd=Path(__file__).resolve().parents[3],
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["0.4", "201", "0.7", "201"]

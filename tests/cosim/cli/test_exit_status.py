@@ -19,7 +19,7 @@ from cosim.cli.main import _build_parser, main
 
 pytestmark = pytest.mark.integration
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[3] / "README.md"
 
 
 def _commands() -> set[str]:

@@ -466,7 +466,7 @@ def test_sweep_example_writes_its_table_and_figures(built_fmus, dask_cluster, tm
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[2] / "examples" / "sweep_drawbar.py"
+    path = Path(__file__).resolve().parents[3] / "examples" / "sweep_drawbar.py"
     spec = importlib.util.spec_from_file_location("example_sweep_drawbar", path)
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
