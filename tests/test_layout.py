@@ -38,3 +38,22 @@ def test_no_source_file_is_over_500_lines(top):
         if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES
     }
     assert not long, f"split these along their concerns (at most {MAX_LINES} lines): {long}"
+
+
+def test_the_architecture_map_names_every_module():
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    rows = [line for line in text.splitlines() if line.startswith("| `")]
+    missing = []
+    for top in TOPS:
+        for path in sorted((ROOT / top).rglob("*.py")):
+            rel = path.relative_to(ROOT).as_posix()
+            if path.name == "__init__.py" and rel != "cosim/__init__.py":
+                continue  # a package's docstring is its map (cosim's is the public face)
+            folder = path.parent.relative_to(ROOT).as_posix()
+            here = [row for row in rows if row.startswith(f"| `{folder}/")]
+            named = (f"`{rel}`" in text) or any(
+                f"`{path.stem}`" in row or f"`{path.name}`" in row for row in here
+            )
+            if not named:
+                missing.append(rel)
+    assert not missing, f"docs/architecture.md's map does not name: {missing}"

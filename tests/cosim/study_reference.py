@@ -70,7 +70,7 @@ def differences(results) -> list[str]:
 
     Parameters
     ----------
-    results : list of cosim.study.runs.StartResult
+    results : list of cosim.study.settings.StudyResult
         The study of every pedal of the reference (:func:`cosim.study.runs.run_study`).
     """
     with np.load(REFERENCE) as stored:
