@@ -44,7 +44,7 @@ def report(parser, *args, **kwargs):
     print(json.dumps([name for a in subs for name in a.choices]))
     sys.exit(0)
 
-argparse.ArgumentParser.parse_args = report
+argparse.ArgumentParser.parse_known_args = report  # every parse goes through it
 sys.argv = ["hmcvt"]
 script.load()()
 """
