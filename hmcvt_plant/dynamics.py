@@ -5,7 +5,15 @@ from dataclasses import dataclass
 from hmcvt_plant import driveline, engine, hydraulics
 from hmcvt_plant.params import PlantParams
 
-__all__ = ["STATE_NAMES", "ModelConstants", "breakaway_surplus", "derivatives", "rk4_step"]
+__all__ = [
+    "STATE_NAMES",
+    "ModelConstants",
+    "breakaway_surplus",
+    "derivatives",
+    "engine_net_torque",
+    "first_order_rates",
+    "rk4_step",
+]
 
 #: States of the physical model, in order.
 STATE_NAMES = ("engine_speed", "engine_torque", "sigma", "pressure_difference", "motor_speed")
@@ -68,27 +76,59 @@ def derivatives(
     tuple of 5 float
         (dw_e/dt, dT_e/dt, dsigma/dt, d(dp)/dt, dw_m/dt) in SI.
     """
-    w_e, t_e, sig, dp, w_m = x
-    pedal, sig_cmd = u
+    _w_e, _t_e, _sig, dp, w_m = x
     p = c.p
     e, h = p.engine, p.hydraulic
-    w_t = engine.target_speed(pedal, e)
-    t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
-    t_pump = hydraulics.pump_torque(sig, dp, h)
     if e.bench_mode == 1:  # held by the bench, which supplies bench_engine_torque
         dw_e = 0.0
     else:
-        dw_e = (t_e - e.accessory_torque - t_pump / h.pump_gear_ratio) / e.inertia
-    dt_e = (t_dem - t_e) / e.torque_lag
-    dsig = (sig_cmd - sig) / h.actuator_time_constant
-    q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
-    ddp = hydraulics.relief_limited_rate(dp, q_net, h) / c.capacitance
+        dw_e = engine_net_torque(x, c) / e.inertia
+    dt_e, dsig, ddp = first_order_rates(x, u, c)
     if mode == 0:
         dw_m = 0.0
     else:
         loss = hydraulics.motor_loss_torque(dp, w_m, mode, h)
         dw_m = (h.motor_displacement * dp - loss - c.resistance * mode) / c.inertia
     return dw_e, dt_e, dsig, ddp, dw_m
+
+
+def engine_net_torque(x: tuple[float, ...], c: ModelConstants) -> float:
+    """Return T_e - T_acc - T_p / i4, the crankshaft torque left for the drive [N*m].
+
+    Parameters
+    ----------
+    x : tuple of at least 5 float
+        State, see STATE_NAMES (SI).
+    c : ModelConstants
+    """
+    e, h = c.p.engine, c.p.hydraulic
+    t_pump = hydraulics.pump_torque(x[2], x[3], h)
+    return x[1] - e.accessory_torque - t_pump / h.pump_gear_ratio
+
+
+def first_order_rates(
+    x: tuple[float, ...], u: tuple[float, ...], c: ModelConstants
+) -> tuple[float, float, float]:
+    """Return (dT_e/dt, dsigma/dt, d(dp)/dt): torque lag, actuator lag, loop flow.
+
+    Parameters
+    ----------
+    x : tuple of at least 5 float
+        State, see STATE_NAMES (SI).
+    u : tuple of at least 2 float
+        (pedal [1], sigma_cmd [1], ...).
+    c : ModelConstants
+    """
+    w_e, t_e, sig, dp, w_m = x[:5]
+    p = c.p
+    e, h = p.engine, p.hydraulic
+    w_t = engine.target_speed(u[0], e)
+    t_dem = engine.governor_torque(w_e, w_t, e, p.governor)
+    dt_e = (t_dem - t_e) / e.torque_lag
+    dsig = (u[1] - sig) / h.actuator_time_constant
+    q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
+    ddp = hydraulics.relief_limited_rate(dp, q_net, h) / c.capacitance
+    return dt_e, dsig, ddp
 
 
 def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:

@@ -1,8 +1,9 @@
 """Motion events of the physical model: breakaway and stop, located inside a sub-step."""
 
 from collections.abc import Callable
+from typing import Any
 
-from hmcvt_plant.dynamics import ModelConstants, breakaway_surplus, rk4_step
+from hmcvt_plant.dynamics import breakaway_surplus, rk4_step
 
 __all__ = ["locate", "substep"]
 
@@ -10,7 +11,13 @@ _LOCATE_ITERATIONS = 60
 
 
 def substep(
-    x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, dt: float
+    x: tuple[float, ...],
+    u: tuple[float, ...],
+    c: Any,
+    mode: int,
+    dt: float,
+    step: Callable[..., tuple[float, ...]] = rk4_step,
+    surplus: Callable[[tuple[float, ...], Any], float] = breakaway_surplus,
 ) -> tuple[tuple[float, ...], int]:
     """Return the state and motion mode after one RK4 sub-step with explicit events.
 
@@ -25,11 +32,16 @@ def substep(
         State at the start, see :data:`hmcvt_plant.dynamics.STATE_NAMES` (SI).
     u : tuple of 2 float
         (pedal [1], sigma_cmd [1]), held over the sub-step.
-    c : ModelConstants
+    c : ModelConstants (or the constants ``step`` and ``surplus`` take)
     mode : {0, 1, -1}
         Motion mode at the start (stuck, forward, backward).
     dt : float, > 0
         Sub-step [s].
+    step, surplus : callable
+        The RK4 step ``step(x, u, c, mode, h)`` and the breakaway surplus
+        ``surplus(x, c)``; the defaults are those of :mod:`hmcvt_plant.dynamics`
+        (:mod:`hmcvt_plant.shifting` passes the shift-capable model's, whose state
+        starts with the same five).
 
     Returns
     -------
@@ -37,34 +49,34 @@ def substep(
         State (SI) and motion mode at the end.
     """
     if mode == 0:
-        s0 = breakaway_surplus(x, c)
+        s0 = surplus(x, c)
         if s0 > 0.0:
             direction = _direction(x)
-            return rk4_step(x, u, c, direction, dt), direction
-        x1 = rk4_step(x, u, c, 0, dt)
-        s1 = breakaway_surplus(x1, c)
+            return step(x, u, c, direction, dt), direction
+        x1 = step(x, u, c, 0, dt)
+        s1 = surplus(x1, c)
         if s1 <= 0.0:
             return x1, 0
-        theta = locate(lambda th: breakaway_surplus(rk4_step(x, u, c, 0, th * dt), c), s0, s1)
-        xb = rk4_step(x, u, c, 0, theta * dt)
+        theta = locate(lambda th: surplus(step(x, u, c, 0, th * dt), c), s0, s1)
+        xb = step(x, u, c, 0, theta * dt)
         direction = _direction(xb)
-        return rk4_step(xb, u, c, direction, (1.0 - theta) * dt), direction
-    x1 = rk4_step(x, u, c, mode, dt)
+        return step(xb, u, c, direction, (1.0 - theta) * dt), direction
+    x1 = step(x, u, c, mode, dt)
     if x1[4] * mode > 0.0:
         return x1, mode
     # stopped inside the sub-step: locate w_m = 0, then stay stuck for the rest
     w0 = x[4] * mode
 
     def speed(th: float) -> float:
-        return -rk4_step(x, u, c, mode, th * dt)[4] * mode
+        return -step(x, u, c, mode, th * dt)[4] * mode
 
     theta = locate(speed, -w0, -x1[4] * mode) if w0 > 0.0 else 0.0
-    xs = list(rk4_step(x, u, c, mode, theta * dt)) if theta > 0.0 else list(x)
+    xs = list(step(x, u, c, mode, theta * dt)) if theta > 0.0 else list(x)
     xs[4] = 0.0
     rest = (1.0 - theta) * dt
     if rest <= 0.0:
         return tuple(xs), 0
-    return substep(tuple(xs), u, c, 0, rest)
+    return substep(tuple(xs), u, c, 0, rest, step, surplus)
 
 
 def _direction(x: tuple[float, ...]) -> int:

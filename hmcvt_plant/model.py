@@ -1,16 +1,18 @@
-"""The HM0 start-up plant: physical and identified models behind one stepping API."""
+"""The start-up plant (HM0, the shift, HM1): physical and identified models, one API."""
 
 import math
 from typing import Any, ClassVar
 
 import numpy as np
 
-from hmcvt_plant import engine, hydraulics, identified
-from hmcvt_plant.dynamics import STATE_NAMES, ModelConstants, derivatives
+from hmcvt_plant import engine, hydraulics, identified, readout, shifting
+from hmcvt_plant.clutch import DeadTime
 from hmcvt_plant.errors import ParameterError, PlantError
-from hmcvt_plant.events import substep
 from hmcvt_plant.params import PlantParams
-from hmcvt_ports import Coded, Port, Ports
+from hmcvt_plant.plant_ports import MODEL_PARAMETER, MODELS, PORTS, PlantModel
+from hmcvt_plant.shift_metrics import ShiftMetrics
+from hmcvt_plant.transmission import LOCKED, N_STATES, Mode, TransmissionConstants
+from hmcvt_ports import Ports
 
 __all__ = [
     "MODELS",
@@ -21,66 +23,6 @@ __all__ = [
     "Plant",
     "PlantModel",
 ]
-
-
-class PlantModel(Coded):
-    """The plant models; FMU parameter ``plant_model`` is the code."""
-
-    PHYSICAL = 0  #: the full nonlinear model, :class:`PhysicalPlant`
-    IDENTIFIED = 1  #: the third-order identified model, :class:`IdentifiedPlant`
-
-
-#: Plant model names in code order (``Plant(p, model=...)``, the ``model`` of each class).
-MODELS = PlantModel.names()
-
-#: The FMU parameter that selects the model (a :class:`PlantModel` code).
-MODEL_PARAMETER = Port(
-    "plant_model",
-    "parameter",
-    "Model: 0 physical, 1 identified (identified_* coefficients, default eq. 9)",
-    kind=int,
-    start=PlantModel.PHYSICAL.value,
-    min=min(PlantModel).value,
-    max=max(PlantModel).value,
-)
-
-#: Inputs and outputs of both models (SI); the only place that names them.
-PORTS = Ports(
-    Port(
-        "pedal",
-        "input",
-        "Accelerator pedal opening",
-        start=0.6,
-        min=0.0,
-        max=1.0,
-        reference=((0.0, 0.6), (1.0, 0.6), (3.0, 0.7), (10.0, 0.7)),
-    ),
-    Port(
-        "sigma_cmd",
-        "input",
-        "Commanded pump displacement ratio",
-        start=0.5,
-        min=0.0,
-        max=1.0,
-        reference=((0.0, 0.0), (1.0, 0.0), (6.0, 0.9), (10.0, 0.9)),
-    ),
-    Port("engine_speed", "output", "Engine crankshaft speed", "rad/s"),
-    Port("engine_speed_target", "output", "Governed engine target speed for the pedal", "rad/s"),
-    Port("output_speed", "output", "Transmission output shaft speed", "rad/s"),
-    Port("motor_speed", "output", "Hydraulic motor shaft speed", "rad/s"),
-    Port("speed_ratio", "output", "Speed ratio output/engine"),
-    Port("sigma", "output", "Pump displacement ratio (after the actuator lag)"),
-    Port("pressure_difference", "output", "High minus low loop pressure", "Pa"),
-    Port("pump_flow", "output", "Pump geometric flow", "m3/s"),
-    Port("motor_flow", "output", "Motor geometric flow", "m3/s"),
-    Port("leakage_flow", "output", "Laminar leakage flow", "m3/s"),
-    Port("engine_torque", "output", "Engine torque", "N.m"),
-    Port("pump_torque", "output", "Pump shaft torque", "N.m"),
-    Port("vehicle_speed", "output", "Tractor forward speed", "m/s"),
-    Port("vehicle_acceleration", "output", "Tractor acceleration", "m/s2"),
-    Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
-    Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
-)
 
 
 class Plant:
@@ -145,7 +87,27 @@ class Plant:
         self._time = 0.0
         self._x = self._initial_state(pedal)
         self._mode = 0
-        self._u = (pedal, 0.0)
+        self._u = (pedal, 0.0, *tuple(float(q.start) for q in PORTS.inputs[2:]))
+        self._reset_extra()
+
+    def _reset_extra(self) -> None:
+        """Reset what a model keeps beside ``x`` (nothing by default)."""
+
+    def _extra_state(self) -> dict[str, Any]:
+        """Return what a model keeps beside ``x`` as plain values (nothing by default)."""
+        return {}
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`_extra_state` (nothing by default)."""
+
+    def _mode_state(self) -> Any:
+        return self._mode
+
+    def _parse_mode(self, value: Any) -> Any:
+        mode = int(value)
+        if mode != 0:
+            raise ValueError(f"mode {mode} (allowed 0)")
+        return mode
 
     def get_state(self) -> dict[str, Any]:
         """Return the complete state as plain, picklable values.
@@ -153,15 +115,17 @@ class Plant:
         Returns
         -------
         dict
-            ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list [1]):
-            floats, ints, strings and lists only.
+            ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list, the
+            inputs of :data:`PORTS`, SI) and, for the physical model, the clutch commands
+            in their dead time and the shift metrics: floats, ints, strings and lists.
         """
         return {
             "model": self.model,
             "time": self._time,
             "x": list(self._x),
-            "mode": self._mode,
+            "mode": self._mode_state(),
             "u": list(self._u),
+            **self._extra_state(),
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -179,22 +143,26 @@ class Plant:
         PlantError
             If the state belongs to the other model or is malformed.
         """
-        n = self.n_states
+        n, n_u = self.n_states, len(PORTS.inputs)
         try:
             model = state["model"]
             x = [float(v) for v in state["x"]]
             u = tuple(float(v) for v in state["u"])
-            mode = int(state["mode"])
             time = float(state["time"])
         except (KeyError, TypeError, ValueError) as err:
             raise PlantError(f"malformed plant state: {err}") from err
-        if model != self.model or len(x) != n or len(u) != 2 or mode not in (-1, 0, 1):
+        if model != self.model or len(x) != n or len(u) != n_u:
             raise PlantError(
                 f"plant state does not fit a {self.model!r} plant: model {model!r}, "
-                f"{len(x)} states (need {n}), mode {mode} (allowed -1, 0, 1)"
+                f"{len(x)} states (need {n}), {len(u)} inputs (need {n_u})"
             )
+        try:
+            mode = self._parse_mode(state["mode"])
+            self._set_extra_state(state)
+        except (KeyError, TypeError, ValueError) as err:
+            raise PlantError(f"plant state does not fit a {self.model!r} plant: {err}") from err
         self._time, self._x, self._mode = time, x, mode
-        self._u = (u[0], u[1])
+        self._u = u
 
     # ------------------------------------------------------------------ stepping
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
@@ -250,13 +218,18 @@ class Plant:
 
 
 class PhysicalPlant(Plant):
-    """The full nonlinear HM0 model (docs/plant.md): RK4 with explicit breakaway."""
+    """The full nonlinear model (docs/plant.md): HM0, clutches c0 and c1, the shift, HM1.
+
+    RK4 sub-steps with the vehicle's breakaway and stop and each clutch's lock and
+    breakaway located inside them (:mod:`hmcvt_plant.shifting`). With the clutch
+    commands at their start values (c0 applied, c1 open) it is the HM0 plant bit for bit.
+    """
 
     model = "physical"
-    n_states = len(STATE_NAMES)
+    n_states = N_STATES
 
     def _prepare(self) -> None:
-        self.constants = ModelConstants.from_params(self.params)
+        self.constants = TransmissionConstants.from_params(self.params)
 
     def _initial_state(self, pedal: float) -> list[float]:
         p = self.params
@@ -264,65 +237,58 @@ class PhysicalPlant(Plant):
         t_e = engine.governor_torque(
             w_e, engine.target_speed(pedal, p.engine), p.engine, p.governor
         )
-        return [w_e, t_e, 0.0, 0.0, 0.0]
+        c0, c1 = (float(q.start) for q in PORTS.inputs[2:4])
+        return [w_e, t_e, 0.0, 0.0, 0.0, 0.0, c0, c1] + [0.0] * (N_STATES - 8)
+
+    def _reset_extra(self) -> None:
+        p = self.params
+        self._mode = Mode(LOCKED, 1, 0)
+        self._lines = (DeadTime(p.c0.dead_time, self._u[2]), DeadTime(p.c1.dead_time, self._u[3]))
+        self._metrics = ShiftMetrics()
+
+    def _mode_state(self) -> list[int]:
+        return list(self._mode)
+
+    def _parse_mode(self, value: Any) -> Mode:
+        c0, c1, vehicle = (int(v) for v in value)
+        if not {c0, c1, vehicle} <= {-1, 0, 1}:
+            raise ValueError(f"mode {value!r}: c0, c1, vehicle each -1, 0 or 1")
+        return Mode(c0, c1, vehicle)
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {
+            "commands": [line.get_state() for line in self._lines],
+            "metrics": self._metrics.get_state(),
+        }
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        lines = (DeadTime(self.params.c0.dead_time, 0.0), DeadTime(self.params.c1.dead_time, 0.0))
+        for line, saved in zip(lines, state["commands"], strict=True):
+            line.set_state(saved)
+        metrics = ShiftMetrics()
+        metrics.set_state(state["metrics"])
+        self._lines, self._metrics = lines, metrics
 
     def _advance(
         self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
-    ) -> tuple[tuple[float, ...], int]:
-        x = tuple(x)
-        n = max(1, math.ceil(h_s / self.params.numerics.max_step - 1e-9))
-        dt = h_s / n
-        mode = self._mode
-        stall = self.params.engine.stall_speed
-        for k in range(n):
-            x, mode = substep(x, u, self.constants, mode, dt)
-            if not x[0] >= stall:
-                raise PlantError(
-                    f"engine stalled at t = {t_s + (k + 1) * dt:.6g} s: engine_speed "
-                    f"{x[0]!r} rad/s fell below engine_stall_speed {stall!r} rad/s"
-                )
-        return x, mode
+    ) -> tuple[tuple[float, ...], Mode]:
+        saved = [line.get_state() for line in self._lines], self._metrics.get_state()
+        for line, command in zip(self._lines, u[2:], strict=True):
+            line.receive(t_s, command)
+        try:
+            return shifting.advance(
+                t_s, h_s, tuple(x), self._mode, u[:2], self._lines, self._metrics, self.constants
+            )
+        except PlantError:
+            for line, back in zip(self._lines, saved[0], strict=True):
+                line.set_state(back)
+            self._metrics.set_state(saved[1])
+            raise
 
     def outputs(self) -> dict[str, float]:
         """Return the outputs at the end of the last step (SI, :data:`PORTS`)."""
-        c = self.constants
-        p = self.params
-        e, h, d = p.engine, p.hydraulic, p.driveline
-        x = tuple(self._x)
-        w_e, t_e, sig, dp, w_m = x
-        k = derivatives(self._time, x, self._u, c, self._mode)
-        if self._mode == 0:
-            jerk_m = 0.0
-        else:
-            sgn_dp = 1.0 if dp >= 0.0 else -1.0
-            ddw = (
-                h.motor_displacement * k[3] * (1.0 - h.motor_torque_loss * self._mode * sgn_dp)
-                - h.motor_damping * k[4]
-            )
-            jerk_m = ddw / c.inertia
-        w_o = w_m / d.gear_ratio
-        q_pump = hydraulics.pump_flow(sig, w_e, h)
-        end_ratio = max(0.0, (hydraulics.pump_flow(1.0, w_e, h) - c.leakage * dp)) / (
-            h.motor_displacement * d.gear_ratio * w_e
-        )
-        return {
-            "engine_speed": w_e,
-            "engine_speed_target": engine.target_speed(self._u[0], e),
-            "output_speed": w_o,
-            "motor_speed": w_m,
-            "speed_ratio": w_o / w_e,
-            "sigma": sig,
-            "pressure_difference": dp,
-            "pump_flow": q_pump,
-            "motor_flow": h.motor_displacement * w_m,
-            "leakage_flow": c.leakage * dp,
-            "engine_torque": t_e,
-            "pump_torque": hydraulics.pump_torque(sig, dp, h),
-            "vehicle_speed": c.speed_gain * w_m,
-            "vehicle_acceleration": c.speed_gain * k[4],
-            "vehicle_jerk": c.speed_gain * jerk_m,
-            "hm0_end_speed_ratio": end_ratio,
-        }
+        u = self._u[:2] + tuple(line.effective for line in self._lines)
+        return readout.outputs(tuple(self._x), u, self._mode, self._metrics, self.constants)
 
     def diagnostics(self) -> dict[str, float]:
         """Return internal quantities that are not FMU outputs.
@@ -331,32 +297,17 @@ class PhysicalPlant(Plant):
         ``load_torque`` (resistance at the motor shaft) [N*m], ``governor_torque``
         [N*m], ``motion_mode`` (0 stuck, +1 / -1 moving), ``bench_engine_torque``
         (the torque a bench applies to the crankshaft to hold its speed; 0 unless
-        ``engine_bench_mode`` is 1) [N*m] and ``time`` [s].
+        ``engine_bench_mode`` is 1) [N*m], ``time`` [s], the energy integrals of
+        :data:`hmcvt_plant.transmission.ENERGY_NAMES` [J], ``kinetic_energy`` and
+        ``compression_energy`` [J], ``c0_unlock_time`` and ``c1_lock_time`` (the last
+        located instants c0 broke loose and c1 locked, -1 before) [s].
         """
-        c = self.constants
-        p = self.params
-        h = p.hydraulic
-        w_e, t_e, sig, dp, w_m = self._x
-        q_net = hydraulics.pump_flow(sig, w_e, h) - h.motor_displacement * w_m - c.leakage * dp
-        relief = q_net - hydraulics.relief_limited_rate(dp, q_net, h)
-        p_a, p_b = hydraulics.line_pressures(dp, h)
-        w_t = engine.target_speed(self._u[0], p.engine)
-        if self._mode == 0:
-            load = (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
-        else:
-            load = c.resistance * self._mode
-        t_pump = hydraulics.pump_torque(sig, dp, h) / h.pump_gear_ratio
-        bench = t_pump + p.engine.accessory_torque - t_e if p.engine.bench_mode == 1 else 0.0
-        return {
-            "relief_flow": relief,
-            "line_pressure_a": p_a,
-            "line_pressure_b": p_b,
-            "load_torque": load,
-            "governor_torque": engine.governor_torque(w_e, w_t, p.engine, p.governor),
-            "motion_mode": float(self._mode),
-            "bench_engine_torque": bench,
-            "time": self._time,
-        }
+        u = self._u[:2] + tuple(line.effective for line in self._lines)
+        out = readout.diagnostics(tuple(self._x), u, self._mode, self.constants)
+        out["time"] = self._time
+        out["c0_unlock_time"] = self._metrics.c0_unlock_time
+        out["c1_lock_time"] = self._metrics.c1_lock_time
+        return out
 
 
 class IdentifiedPlant(Plant):
@@ -386,11 +337,25 @@ class IdentifiedPlant(Plant):
     def _initial_state(self, pedal: float) -> list[float]:
         return [0.0, 0.0, 0.0]
 
+    def _reset_extra(self) -> None:
+        self._peak = 0.0
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"peak_acceleration": self._peak}
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        self._peak = float(state["peak_acceleration"])
+
     def _advance(
         self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
     ) -> tuple[list[float], int]:
         phi, gamma = self._zoh(h_s)
-        return (phi @ np.asarray(x) + gamma * u[1]).tolist(), 0
+        x_new = (phi @ np.asarray(x) + gamma * u[1]).tolist()
+        w_e = engine.no_load_speed(u[0], self.params.engine, self.params.governor)
+        d, v = self.params.driveline, self.params.vehicle
+        accel = v.wheel_radius / d.final_drive_ratio * x_new[2] * w_e
+        self._peak = max(self._peak, accel)
+        return x_new, 0
 
     def _zoh(self, h_s: float) -> tuple[np.ndarray, np.ndarray]:
         if h_s not in self._zoh_cache:
@@ -410,7 +375,7 @@ class IdentifiedPlant(Plant):
         w_e = engine.no_load_speed(pedal, e, p.governor)
         w_o = eps * w_e
         wheel = v.wheel_radius / d.final_drive_ratio
-        return {
+        out = {
             "engine_speed": w_e,
             "engine_speed_target": engine.target_speed(pedal, e),
             "output_speed": w_o,
@@ -427,7 +392,10 @@ class IdentifiedPlant(Plant):
             "vehicle_acceleration": wheel * eps_dot * w_e,
             "vehicle_jerk": wheel * eps_ddot * w_e,
             "hm0_end_speed_ratio": p.identified.gain,
+            **readout.clutch_outputs_hm0(w_e, w_o, self._u, p),
+            "peak_acceleration": self._peak,
         }
+        return {name: out[name] for name in PORTS.output_names}
 
 
 def _model_class(name: object) -> type[Plant]:

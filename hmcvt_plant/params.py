@@ -9,6 +9,8 @@ from hmcvt_plant.identified import EQ9_DENOMINATOR, EQ9_GAIN
 from hmcvt_ports import Validated, flat_fields, flatten, param, unflatten
 
 __all__ = [
+    "C1ClutchParams",
+    "ClutchParams",
     "DrivelineParams",
     "EngineParams",
     "GovernorParams",
@@ -16,6 +18,7 @@ __all__ = [
     "IdentifiedParams",
     "InitialParams",
     "NumericsParams",
+    "PlanetaryParams",
     "PlantParams",
     "VehicleParams",
     "default_params",
@@ -127,6 +130,59 @@ class DrivelineParams(_Group):
 
 
 @dataclass(frozen=True)
+class PlanetaryParams(_Group):
+    """Planetary train and gears of the HM1 power path (docs/plant.md section 11).
+
+    Engine -> ``ring_gear_ratio`` -> ring; motor -> reversing ``sun_gear_ratio`` -> sun;
+    carrier -> clutch c1 -> ``carrier_gear_ratio`` -> output shaft; Willis
+    w_sun + k w_ring = (1 + k) w_carrier. The defaults make the shift at sigma = 1
+    synchronous for the leak-free hydrostatic unit and put the HM1 end (sigma = -1) at
+    3 times the HM0 end speed ratio.
+    """
+
+    _group = "planetary"
+    ring_sun_ratio: float = param(2.0, "1", "planetary ring/sun tooth ratio k (Willis)", 1.2, 6.0)
+    ring_gear_ratio: float = _pos(1.0, "1", "engine to ring gear speed ratio i_r")
+    sun_gear_ratio: float = _pos(1.0, "1", "motor to sun speed ratio i_s (reversing)")
+    carrier_gear_ratio: float = _pos(1.25, "1", "carrier (c1) to output shaft speed ratio i_1")
+
+
+@dataclass(frozen=True)
+class ClutchParams(_Group):
+    """Wet multi-plate clutch c0 (motor side of gear i): geometry, friction, fill.
+
+    T_cap = mu(slip) max(0, p A - F_spring) n_faces r_mean at the clutch shaft;
+    mu = mu_k + (mu_s - mu_k) exp(-|slip| / w_mu); the piston pressure follows the
+    command through a dead time and a first-order fill lag (docs/plant.md section 11).
+    """
+
+    _group = "c0"
+    piston_area: float = _pos(4.5e-3, "m2", "apply piston area A")
+    spring_force: float = param(900.0, "N", "return spring force F_spring (kiss point)", 0.0)
+    friction_faces: int = param(8, "1", "number of friction faces n", 1, 40, kind=int)
+    mean_radius: float = _pos(0.10, "m", "mean friction radius r_mean")
+    static_friction: float = param(0.13, "1", "static friction coefficient mu_s", 0.0, 1.0)
+    kinetic_friction: float = param(0.10, "1", "kinetic friction coefficient mu_k", 0.0, 1.0)
+    friction_decay_speed: float = _pos(2.0, "rad/s", "slip speed of the mu_s to mu_k decay")
+    fill_time_constant: float = _pos(0.08, "s", "first-order pressure (fill) lag")
+    dead_time: float = param(0.05, "s", "dead time from command to pressure", 0.0, 1.0)
+
+    def _check(self) -> None:
+        _order(self, "kinetic_friction", "static_friction", strict=False)
+
+
+@dataclass(frozen=True)
+class C1ClutchParams(ClutchParams):
+    """Wet multi-plate clutch c1 (carrier side of gear i_1): a larger clutch."""
+
+    _group = "c1"
+    piston_area: float = _pos(7.5e-3, "m2", "apply piston area A")
+    spring_force: float = param(1500.0, "N", "return spring force F_spring (kiss point)", 0.0)
+    friction_faces: int = param(10, "1", "number of friction faces n", 1, 40, kind=int)
+    mean_radius: float = _pos(0.12, "m", "mean friction radius r_mean")
+
+
+@dataclass(frozen=True)
 class VehicleParams(_Group):
     """Tractor mass, wheel radius and the start-up load."""
 
@@ -199,6 +255,9 @@ class PlantParams(_Group):
     hydraulic: HydraulicParams = field(default_factory=HydraulicParams)
     driveline: DrivelineParams = field(default_factory=DrivelineParams)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
+    planetary: PlanetaryParams = field(default_factory=PlanetaryParams)
+    c0: ClutchParams = field(default_factory=ClutchParams)
+    c1: C1ClutchParams = field(default_factory=C1ClutchParams)
     initial: InitialParams = field(default_factory=InitialParams)
     numerics: NumericsParams = field(default_factory=NumericsParams)
     identified: IdentifiedParams = field(default_factory=IdentifiedParams)

@@ -19,6 +19,7 @@ from cosim.study.settings import PEDAL_STEP_TIME_S, StudySettings
 from fuzzy_ctrl import ControllerParams, StartController, default_controller_params, rules_fired
 from hmcvt_plant import InitialParams, Plant, PlantError, PlantParams, default_params
 from hmcvt_plant.driver import STEP, PedalParams, PedalProfile
+from hmcvt_plant.plant_ports import CLUTCH_START
 
 __all__ = ["Run", "held_pedal", "plant_params", "run"]
 
@@ -148,7 +149,7 @@ def run(
             ctrl.step(t, ctrl.sample_time_s, {"pedal": u, **feedback})
         c_out = ctrl.outputs()
         try:
-            plant_obj.step(t, h, {"pedal": u, "sigma_cmd": c_out["sigma_cmd"]})
+            plant_obj.step(t, h, {"pedal": u, "sigma_cmd": c_out["sigma_cmd"], **CLUTCH_START})
         except PlantError:
             stall = t + h
             break

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from hmcvt_plant import Plant, PlantParams, default_params, engine
+from hmcvt_plant.plant_ports import CLUTCH_START
 
 
 @pytest.fixture
@@ -36,7 +37,7 @@ def _simulate(
             inputs = {n: out[n] for n in ("engine_speed", "engine_speed_target", "speed_ratio")}
             controller.step(t, h_s, {"pedal": pedal_of_t(t), **inputs})
             sigma_cmd = controller.outputs()["sigma_cmd"]
-        plant.step(t, h_s, {"pedal": pedal_of_t(t), "sigma_cmd": sigma_cmd})
+        plant.step(t, h_s, {"pedal": pedal_of_t(t), "sigma_cmd": sigma_cmd, **CLUTCH_START})
         row = dict(plant.outputs())
         row["time"] = t + h_s
         if model == "physical":

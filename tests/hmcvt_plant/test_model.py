@@ -20,6 +20,7 @@ from hmcvt_plant import (
     engine,
 )
 from hmcvt_plant.dynamics import derivatives
+from hmcvt_plant.plant_ports import CLUTCH_START
 
 
 def run_staircase(p, pedal, t_end_s, h_s, simulate):
@@ -49,12 +50,19 @@ def test_plant_bad_model_string_raises(params):
         ({"pedal": 0.5, "sigma_cmd": -0.1}, 0.01, r"sigma_cmd must be within \[0, 1\]"),
         ({"pedal": 0.5, "sigma_cmd": float("nan")}, 0.01, r"sigma_cmd .* got nan"),
         ({"pedal": 0.5}, 0.01, r"plant input 'sigma_cmd' missing"),
+        (
+            {"pedal": 0.5, "sigma_cmd": 0.0, "c1_pressure_cmd": 0.0},
+            0.01,
+            r"plant input 'c0_pressure_cmd' missing",
+        ),
         ({"pedal": "0.5", "sigma_cmd": 0.0}, 0.01, r"pedal must be of type float, got '0.5'"),
         ({"pedal": 0.5, "sigma_cmd": 0.0}, 0.0, r"step size h_s must be finite and > 0 s"),
     ],
 )
 def test_plant_bad_input_raises_plant_error(params, inputs, h, match):
     plant = Plant(params)
+    if "sigma_cmd" in inputs and "c1_pressure_cmd" not in inputs:
+        inputs = {**CLUTCH_START, **inputs}
     with pytest.raises(PlantError, match=match):
         plant.step(0.0, h, inputs)
 
@@ -64,7 +72,7 @@ def test_plant_outputs_are_the_declared_ports(params):
         plant = Plant(params, model=model)
         assert plant.ports is Plant.ports
         assert tuple(plant.outputs()) == Plant.ports.output_names
-        plant.step(0.0, 0.1, {"pedal": 0.5, "sigma_cmd": 0.5})
+        plant.step(0.0, 0.1, {"pedal": 0.5, "sigma_cmd": 0.5, **CLUTCH_START})
         assert all(np.isfinite(v) for v in plant.outputs().values())
 
 
@@ -81,7 +89,8 @@ def test_package_imports_without_scipy():
     code = (
         "import sys, hmcvt_plant, hmcvt_plant.linear; "
         "p = hmcvt_plant.Plant(hmcvt_plant.default_params(), 'identified'); "
-        "p.step(0, 0.1, {'pedal': 0.5, 'sigma_cmd': 1.0}); "
+        "p.step(0, 0.1, {'pedal': 0.5, 'sigma_cmd': 1.0, 'c0_pressure_cmd': 2e6, "
+        "'c1_pressure_cmd': 0.0}); "
         "sys.exit('scipy' in sys.modules)"
     )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
@@ -93,12 +102,13 @@ def test_plant_starts_in_equilibrium(params, pedal):
     plant = Plant(
         dataclasses.replace(params, initial=dataclasses.replace(params.initial, pedal=pedal))
     )
-    plant.step(0.0, 1.0, {"pedal": pedal, "sigma_cmd": 0.0})
+    plant.step(0.0, 1.0, {"pedal": pedal, "sigma_cmd": 0.0, **CLUTCH_START})
     x = plant.get_state()["x"]
     assert x[0] == pytest.approx(
         engine.no_load_speed(pedal, params.engine, params.governor), rel=1e-14
     )
-    assert max(abs(v) for v in derivatives(0.0, tuple(x), (pedal, 0.0), plant.constants, 0)) < 1e-9
+    rates = derivatives(0.0, tuple(x[:5]), (pedal, 0.0), plant.constants.base, 0)
+    assert max(abs(v) for v in rates) < 1e-9
     out = plant.outputs()
     assert out["vehicle_speed"] == 0.0 and out["pressure_difference"] == 0.0
     assert out["engine_speed"] < out["engine_speed_target"]
@@ -115,7 +125,7 @@ def test_plant_state_round_trip_is_bit_identical(params):
         out = []
         for k in range(n):
             t = t0 + 0.055 * k
-            plant.step(t, 0.055, {"pedal": 0.6, "sigma_cmd": min(1.0, t / 6.0)})
+            plant.step(t, 0.055, {"pedal": 0.6, "sigma_cmd": min(1.0, t / 6.0), **CLUTCH_START})
             out.append(plant.outputs())
         return out
 
@@ -197,7 +207,11 @@ def test_plant_stall_raises_and_keeps_state(params):
     with pytest.raises(PlantError, match=r"engine stalled at t = .* engine_stall_speed"):
         for k in range(2000):
             before = plant.get_state()
-            plant.step(0.01 * k, 0.01, {"pedal": 0.25, "sigma_cmd": min(1.0, 0.01 * k / 5.0)})
+            plant.step(
+                0.01 * k,
+                0.01,
+                {"pedal": 0.25, "sigma_cmd": min(1.0, 0.01 * k / 5.0), **CLUTCH_START},
+            )
     assert plant.get_state() == before
 
 
@@ -223,7 +237,7 @@ def test_plant_check_valves_keep_both_lines_at_charge_pressure(params):
     seen = []
     for k in range(800):
         t = 0.01 * k
-        plant.step(t, 0.01, {"pedal": 0.5, "sigma_cmd": 0.5 if t < 4.0 else 0.1})
+        plant.step(t, 0.01, {"pedal": 0.5, "sigma_cmd": 0.5 if t < 4.0 else 0.1, **CLUTCH_START})
         d, dp = plant.diagnostics(), plant.outputs()["pressure_difference"]
         assert min(d["line_pressure_a"], d["line_pressure_b"]) == p_c
         assert d["line_pressure_a"] - d["line_pressure_b"] == pytest.approx(dp, abs=1e-6)
@@ -302,11 +316,12 @@ def test_plant_bench_mode_step_follows_the_engine_held_linearisation(params):
     assert x_op[0] == engine.no_load_speed(0.5, p.engine, p.governor)
     a, b, c, d = linearize(p, x_op, (0.5, 0.6), hold_engine_speed=True)
     plant = Plant(p)
-    plant.set_state({"model": "physical", "time": 0.0, "x": x_op, "mode": 1,
-                     "u": [0.5, 0.6], "started": True})  # fmt: skip
+    state = plant.get_state()
+    x = [*list(x_op), x_op[4] / p.driveline.gear_ratio, *state["x"][6:]]
+    plant.set_state({**state, "x": x, "mode": [0, 1, 1], "u": [0.5, 0.6, 2.0e6, 0.0]})
     h_s, eps0, rows = 0.005, x_op[4] / (p.driveline.gear_ratio * x_op[0]), []
     for k in range(300):
-        plant.step(k * h_s, h_s, {"pedal": 0.5, "sigma_cmd": 0.61})
+        plant.step(k * h_s, h_s, {"pedal": 0.5, "sigma_cmd": 0.61, **CLUTCH_START})
         rows.append(plant.outputs()["speed_ratio"] - eps0)
     t = h_s * np.arange(1, 301)
     _, lin, _ = signal.lsim((a, b, c, d), np.full(301, 0.01), np.r_[0.0, t], interp=False)

@@ -23,7 +23,7 @@ from hmcvt_plant import (
 
 FMI_UNITS = {
     "1", "s", "s2", "s3", "rad", "rad/s", "rad/s2", "Pa", "Pa.s", "m3", "m3/rad", "m3/s",
-    "m3/(s.Pa)", "N.m", "N.m.s/rad", "kg.m2", "kg", "m", "m/s", "m/s2", "m/s3", "N", "W", "J",
+    "m3/(s.Pa)", "N.m", "N.m.s/rad", "kg.m2", "kg", "m", "m2", "m/s", "m/s2", "m/s3", "N", "W", "J",
     "1/s",
 }  # fmt: skip
 
@@ -95,9 +95,16 @@ def test_units_known_values():
 
 
 def test_params_every_default_is_documented_in_readme(params):
-    """README's parameter table names every FMU parameter (rows may join ``a / b`` names)."""
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    """README's parameter table or docs/plant.md's assumptions name every FMU parameter.
+
+    Rows may join ``a / b`` names; the shift's parameters (issue 19) are listed as
+    assumptions in docs/plant.md section 11.6.
+    """
+    root = Path(__file__).resolve().parents[2]
+    readme = (root / "README.md").read_text()
     section = readme.split("### Parameters and their sources")[1].split("\n## ")[0]
+    plant = (root / "docs" / "plant.md").read_text()
+    section += plant.split("### 11.6 Assumptions")[1].split("\n## ")[0]
     documented = set()
     for cell in re.findall(r"^\| ([a-z_0-9 /]+) \|", section, re.MULTILINE):
         first, *rest = (name.strip() for name in cell.split("/"))

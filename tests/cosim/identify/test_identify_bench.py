@@ -29,6 +29,7 @@ from hmcvt_plant import Plant, default_params
 from hmcvt_plant.dynamics import ModelConstants
 from hmcvt_plant.identified import EQ9_GAIN
 from hmcvt_plant.linear import analytic_transfer
+from hmcvt_plant.plant_ports import CLUTCH_START
 
 README = Path(__file__).resolve().parents[3] / "README.md"
 RATIO, SIGMA_CMD = Plant.ports.speed_ratio.name, Plant.ports.sigma_cmd.name
@@ -132,7 +133,7 @@ def test_bench_records_pair_the_held_command_with_the_plant_library(built_fmus):
         tk = k * h
         ratio[k] = plant.outputs()[RATIO]
         command = 0.4 * min(1.0, (tk + h) / 1.0) if tk < 2.0 - 1e-9 else 0.5
-        plant.step(tk, h, {"pedal": 0.6, SIGMA_CMD: command})
+        plant.step(tk, h, {"pedal": 0.6, SIGMA_CMD: command, **CLUTCH_START})
     np.testing.assert_allclose(y, [ratio[round(tk / h)] for tk in t], rtol=0, atol=1e-12)
 
 
