@@ -15,12 +15,13 @@ MODELS = ("physical", "identified")
 def _start(model: str, h_s: float) -> None:
     """One start: pedal 0.5, sigma_cmd ramp 0 -> 1 over 10.6 s, outputs read every step."""
     from hmcvt_plant import Plant, default_params
+    from hmcvt_plant.plant_ports import CLUTCH_START
 
     plant = Plant(default_params(), model=model)
     pedal, sigma_cmd = Plant.ports.pedal.name, Plant.ports.sigma_cmd.name
     for k in range(round(T_END_S / h_s)):
         t = k * h_s
-        plant.step(t, h_s, {pedal: 0.5, sigma_cmd: min(1.0, t / 10.6)})
+        plant.step(t, h_s, {pedal: 0.5, sigma_cmd: min(1.0, t / 10.6), **CLUTCH_START})
         plant.outputs()
 
 

@@ -26,7 +26,7 @@ __all__ = [
 
 
 class Plant:
-    """HM0 start-up plant with the stepping API of docs/conventions.md.
+    """Start-up plant (HM0, shift, HM1) with the stepping API of docs/conventions.md.
 
     Two models share this interface (``reset``, ``step``, ``outputs``, ``get_state``,
     ``set_state``) and :data:`PORTS`: :class:`PhysicalPlant`, the full nonlinear model,
@@ -177,7 +177,9 @@ class Plant:
             equal RK4 sub-steps, the identified model one exact ZOH step. The limit bounds
             the time one step takes (600 s of simulated time: about 1.5 s of RK4 here).
         inputs : dict
-            ``pedal`` and ``sigma_cmd``, each within [0, 1] (:data:`PORTS`).
+            ``pedal`` and ``sigma_cmd``, each within [0, 1], ``c0_pressure_cmd`` and
+            ``c1_pressure_cmd`` within [0, 4e6] Pa (:data:`PORTS`; ``CLUTCH_START`` holds
+            the clutch commands of HM0).
 
         Raises
         ------

@@ -39,7 +39,8 @@ MODEL_PARAMETER = Port(
     max=max(PlantModel).value,
 )
 
-#: Inputs and outputs of both models (SI); the only place that names them.
+#: Inputs and outputs of both models (SI); the only place that names them. The ports of the
+#: shift (issue 19) follow those of HM0, so the value references of the HM0 ports stay.
 PORTS = Ports(
     Port(
         "pedal",
@@ -59,6 +60,22 @@ PORTS = Ports(
         max=1.0,
         reference=((0.0, 0.0), (1.0, 0.0), (5.5, 1.0), (10.0, 1.0)),
     ),
+    Port("engine_speed", "output", "Engine crankshaft speed", "rad/s"),
+    Port("engine_speed_target", "output", "Governed engine target speed for the pedal", "rad/s"),
+    Port("output_speed", "output", "Transmission output shaft speed", "rad/s"),
+    Port("motor_speed", "output", "Hydraulic motor shaft speed", "rad/s"),
+    Port("speed_ratio", "output", "Speed ratio output/engine"),
+    Port("sigma", "output", "Pump displacement ratio (after the actuator lag)"),
+    Port("pressure_difference", "output", "High minus low loop pressure", "Pa"),
+    Port("pump_flow", "output", "Pump geometric flow", "m3/s"),
+    Port("motor_flow", "output", "Motor geometric flow", "m3/s"),
+    Port("leakage_flow", "output", "Laminar leakage flow", "m3/s"),
+    Port("engine_torque", "output", "Engine torque", "N.m"),
+    Port("pump_torque", "output", "Pump shaft torque", "N.m"),
+    Port("vehicle_speed", "output", "Tractor forward speed", "m/s"),
+    Port("vehicle_acceleration", "output", "Tractor acceleration", "m/s2"),
+    Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
+    Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
     Port(
         "c0_pressure_cmd",
         "input",
@@ -86,22 +103,6 @@ PORTS = Ports(
             (10.0, 2.0e6),
         ),
     ),
-    Port("engine_speed", "output", "Engine crankshaft speed", "rad/s"),
-    Port("engine_speed_target", "output", "Governed engine target speed for the pedal", "rad/s"),
-    Port("output_speed", "output", "Transmission output shaft speed", "rad/s"),
-    Port("motor_speed", "output", "Hydraulic motor shaft speed", "rad/s"),
-    Port("speed_ratio", "output", "Speed ratio output/engine"),
-    Port("sigma", "output", "Pump displacement ratio (after the actuator lag)"),
-    Port("pressure_difference", "output", "High minus low loop pressure", "Pa"),
-    Port("pump_flow", "output", "Pump geometric flow", "m3/s"),
-    Port("motor_flow", "output", "Motor geometric flow", "m3/s"),
-    Port("leakage_flow", "output", "Laminar leakage flow", "m3/s"),
-    Port("engine_torque", "output", "Engine torque", "N.m"),
-    Port("pump_torque", "output", "Pump shaft torque", "N.m"),
-    Port("vehicle_speed", "output", "Tractor forward speed", "m/s"),
-    Port("vehicle_acceleration", "output", "Tractor acceleration", "m/s2"),
-    Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
-    Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
     Port("c0_pressure", "output", "Piston pressure of c0 (dead time and fill lag)", "Pa"),
     Port("c1_pressure", "output", "Piston pressure of c1 (dead time and fill lag)", "Pa"),
     Port(

@@ -10,6 +10,7 @@ from hmcvt_plant.shift_metrics import ShiftMetrics
 from hmcvt_plant.transmission import (
     LOCKED,
     Mode,
+    Solution,
     TransmissionConstants,
     evaluate,
     is_hm0,
@@ -112,6 +113,19 @@ def _runner(
     return run
 
 
+#: The last (constants, state, mode, inputs) evaluated and its Solution: the state at the
+#: end of one integration step is evaluated for its events, its metrics and the next start.
+_LAST: list = [None, None, None, None, None]
+
+
+def _solution(x: State, mode: Mode, uu: tuple[float, ...], k: TransmissionConstants) -> Solution:
+    """Return :func:`evaluate` at ``t_rel`` 0 (a pure function, the last result kept)."""
+    last = _LAST
+    if not (last[0] is k and last[1] == x and last[2] == mode and last[3] == uu):
+        last[:] = [k, x, mode, uu, evaluate(0.0, x, uu, k, mode)]
+    return last[4]
+
+
 def _event_value(
     kind: str, x: State, mode: Mode, uu: tuple[float, ...], k: TransmissionConstants
 ) -> float:
@@ -121,7 +135,7 @@ def _event_value(
         return -mode[j] * slips(x, k)[j]
     if kind == "stop":
         return -mode.vehicle * x[5]
-    sol = evaluate(0.0, x, uu, k, mode)
+    sol = _solution(x, mode, uu, k)
     if kind == "break0":
         return abs(sol.c0_torque) - sol.c0_capacity
     if kind == "break1":
@@ -167,7 +181,7 @@ def _sample(
     x: State, mode: Mode, uu: tuple[float, ...], metrics: ShiftMetrics, k: TransmissionConstants
 ) -> float:
     """Sample the metrics at a state; return its acceleration [m/s^2]."""
-    sol = evaluate(0.0, x, uu, k, mode)
+    sol = _solution(x, mode, uu, k)
     v, d = k.base.p.vehicle, k.base.p.driveline
     a = v.wheel_radius / d.final_drive_ratio * sol.rates[5]
     j = jerk(0.0, x, uu, k, mode) if metrics.in_shift else 0.0

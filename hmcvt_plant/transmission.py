@@ -180,6 +180,7 @@ def evaluate(
     u: tuple[float, ...],
     k: TransmissionConstants,
     mode: Mode,
+    full: bool = True,
 ) -> Solution:
     """Return the dynamics of a mode: rates, clutch torques, holding torque.
 
@@ -198,17 +199,23 @@ def evaluate(
         (pedal [1], sigma_cmd [1], delayed c0 and c1 pressure commands [Pa]).
     k : TransmissionConstants
     mode : Mode
+    full : bool
+        False: only ``rates`` are needed (in HM0 the capacities are then left at 0).
     """
     c, p = k.base, k.base.p
     h, d = p.hydraulic, p.driveline
     w_e, t_e, sig, dp, w_m, w_o = x[:6]
-    p0, p1 = pressures(t_rel, x, (u[2], u[3]), k)
-    s0, s1 = slips(x, k)
     i, i_1 = d.gear_ratio, p.planetary.carrier_gear_ratio
-    cap0 = i * clutch.capacity(p0, 0.0, p.c0)
-    cap1 = i_1 * clutch.capacity(p1, 0.0, p.c1)
     t_pump = hydraulics.pump_torque(sig, dp, h)
-    if is_hm0(mode, x, u, k):
+    hm0 = is_hm0(mode, x, u, k)
+    if hm0 and not full:
+        s0 = s1 = cap0 = cap1 = 0.0
+    else:
+        p0, p1 = pressures(t_rel, x, (u[2], u[3]), k)
+        s0, s1 = slips(x, k)
+        cap0 = i * clutch.capacity(p0, 0.0, p.c0)
+        cap1 = i_1 * clutch.capacity(p1, 0.0, p.c1)
+    if hm0:
         legacy = derivatives(t_rel, x[:5], (u[0], u[1]), c, mode.vehicle)
         dw_e, dw_m = legacy[0], legacy[4]
         dw_o = dw_m / i
@@ -285,7 +292,7 @@ def rates(
     t_rel: float, x: tuple[float, ...], u: tuple[float, ...], k: TransmissionConstants, mode: Mode
 ) -> tuple[float, ...]:
     """Return dX/dt of a mode (:func:`evaluate`)."""
-    return evaluate(t_rel, x, u, k, mode).rates
+    return evaluate(t_rel, x, u, k, mode, full=False).rates
 
 
 def project(x: tuple[float, ...], k: TransmissionConstants, mode: Mode) -> tuple[float, ...]:

@@ -16,6 +16,7 @@ from cosim.cli.main import main
 from cosim.engine.system import STUDY_CONNECTIONS, STUDY_INSTANCES
 from fmus.host_env import HOST_VARIABLES
 from hmcvt_plant import Plant, default_params
+from hmcvt_plant.plant_ports import CLUTCH_START
 
 pytestmark = pytest.mark.integration
 
@@ -66,7 +67,7 @@ def test_the_c_host_recipe_runs_the_plant_as_the_library_does(recipe_dir):
     got = dict(re.findall(r"^out (\d+) (\S+)$", done.stdout, flags=re.M))
     plant = Plant(default_params())
     for k in range(300):  # the FMU alone: its inputs' start values, pedal 0.6, sigma_cmd 0.5
-        plant.step(k * 0.01, 0.01, {"pedal": 0.6, "sigma_cmd": 0.5})
+        plant.step(k * 0.01, 0.01, {"pedal": 0.6, "sigma_cmd": 0.5, **CLUTCH_START})
     out = plant.outputs()
     assert float(got["2"]) == pytest.approx(out["engine_speed"], rel=1e-12)
     assert float(got["14"]) == pytest.approx(out["vehicle_speed"], rel=1e-12)
