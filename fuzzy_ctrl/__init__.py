@@ -19,6 +19,7 @@ from fuzzy_ctrl.params import (
     ReferenceParams,
     ReleaseParams,
     ShiftParams,
+    ShiftProtection,
     default_controller_params,
     params_from_flat,
     params_to_flat,
@@ -34,6 +35,7 @@ from fuzzy_ctrl.query_table import (
 from fuzzy_ctrl.rate import rate_fis
 from fuzzy_ctrl.reference import load_fraction, reference_speed
 from fuzzy_ctrl.rules import Rule
+from fuzzy_ctrl.shift import ShiftPhase
 from fuzzy_ctrl.strategies import STRATEGIES, Strategy, ramp_rate, strategy
 from fuzzy_ctrl.table_text import table_text
 
@@ -58,6 +60,8 @@ __all__ = [
     "ReleaseParams",
     "Rule",
     "ShiftParams",
+    "ShiftPhase",
+    "ShiftProtection",
     "StartController",
     "Strategy",
     "default_controller_params",

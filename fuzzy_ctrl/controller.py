@@ -10,6 +10,7 @@ from fuzzy_ctrl.params import ControllerParams
 from fuzzy_ctrl.query_table import QueryTable, lookup, query_table
 from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
 from fuzzy_ctrl.reference import reference_speed
+from fuzzy_ctrl.shift import SHIFT_STATE, ShiftPhase, ShiftSequence
 from fuzzy_ctrl.strategies import STRATEGIES, Sample, clamp, strategy
 from hmcvt_ports import Port, Ports
 
@@ -17,6 +18,7 @@ __all__ = ["PORTS", "StartController"]
 
 _N_REF = 1800.0 * math.pi / 30.0  # 1800 r/min [rad/s]: the inputs' start and reference value
 _RPM = math.pi / 30.0  # [rad/s] per r/min
+_UNSYNCHRONISED = 1.0e3  # c1_slip_speed's start value [rad/s]: never a physical slip
 
 #: Inputs and outputs of :class:`StartController` (SI); the only place that names them.
 PORTS = Ports(
@@ -57,6 +59,17 @@ PORTS = Ports(
         start=0.0,
         reference=((0.0, 0.0), (1.0, 0.0), (8.0, 0.55), (10.0, 0.6)),
     ),
+    Port(
+        "c1_slip_speed",
+        "input",
+        "Slip speed of clutch c1 at the output shaft (the plant's); the start value 1000 "
+        "means not synchronised: left unwired, the controller never enters HM1",
+        "rad/s",
+        start=_UNSYNCHRONISED,
+        min=-1.0e4,
+        max=1.0e4,
+        reference=((0.0, 25.0), (9.3, 25.0), (9.6, 0.0), (10.0, 0.0)),
+    ),
     Port("sigma_cmd", "output", "Commanded pump displacement ratio", variability="discrete"),
     Port(
         "sigma_rate",
@@ -85,9 +98,29 @@ PORTS = Ports(
         variability="discrete",
     ),
     Port("start_complete", "output", "HM0 start finished", kind=bool),
-    Port("c0_release", "output", "Release clutch c0", kind=bool),
-    Port("c1_engage", "output", "Engage clutch c1", kind=bool),
+    Port("c0_release", "output", "Release of clutch c0 began (torque phase; latched)", kind=bool),
+    Port("c1_engage", "output", "Fill of clutch c1 began (the shift; latched)", kind=bool),
     Port("protection_active", "output", "Stall protection holds or backs off sigma", kind=bool),
+    Port(
+        "c0_pressure_cmd",
+        "output",
+        "Commanded apply pressure of clutch c0 (shift_apply_pressure before the shift)",
+        "Pa",
+        variability="discrete",
+    ),
+    Port(
+        "c1_pressure_cmd",
+        "output",
+        "Commanded apply pressure of clutch c1 (0 before the shift)",
+        "Pa",
+        variability="discrete",
+    ),
+    Port(
+        "shift_phase",
+        "output",
+        "Shift phase: 0 HM0, 1 c1 fill, 2 torque phase, 3 inertia phase, 4 HM1, 5 aborted",
+        kind=int,
+    ),
 )
 #: State after :meth:`StartController.reset`; its keys are the keys of the state.
 _INITIAL_STATE = MappingProxyType(
@@ -103,18 +136,14 @@ _INITIAL_STATE = MappingProxyType(
         "hold": False,
         "backoff": False,
         "released": False,
-        "start_complete": False,
-        "c0_release": False,
-        "c1_engage": False,
-        "overlap_samples": 0,
+        **SHIFT_STATE,
         "measured": False,
         "waited": False,
-        "ratio_window": (),
-        "engine_window": (),
         **{key: value for s in STRATEGIES for key, value in s.state.items()},
     }
 )
 _WINDOWS = ("ratio_window", "engine_window")
+_SLIP = PORTS.c1_slip_speed.name
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
 
@@ -127,7 +156,8 @@ class StartController:
     [-5, 5]; get the rate from the strategy (:mod:`fuzzy_ctrl.strategies`: fuzzy U(I, E),
     ramp, or ramp + PI on (n_e - n_t) / n_t) and integrate sigma_cmd, clamped to [0, 1]; apply stall
     protection (on (n_e - n_t) / n_t) and pedal release; detect the end of the
-    start. See docs/controller.md.
+    start and run the HM0 -> HM1 shift (:mod:`fuzzy_ctrl.shift`); in HM1 the increment's
+    sign is reversed and sigma_cmd ranges over [-1, 1]. See docs/controller.md.
 
     Parameters
     ----------
@@ -147,7 +177,7 @@ class StartController:
         self.table = QueryTable(
             query_table(self.rate_fis), int(INTENTION_RANGE[0]), int(DEVIATION_RANGE[0])
         )
-        c, s = params.control, params.shift
+        c = params.control
         self.sample_time_s = c.sample_period
         flat = [u for row in self.table.rows for u in row]
         #: Rate limits of every strategy [1/s]: what the fuzzy table can give.
@@ -159,8 +189,7 @@ class StartController:
             if params.intention.pedal_filter_time_constant == 0.0
             else -math.expm1(-c.sample_period / params.intention.pedal_filter_time_constant)
         )
-        self._window_len = max(1, round(s.settle_window / c.sample_period)) + 1
-        self._overlap_len = math.ceil(s.overlap / c.sample_period - _TIME_TOL)
+        self.shift = ShiftSequence(params)  # fuzzy_ctrl.shift
         self._strategy = strategy(c.strategy)  # fuzzy_ctrl.strategies
         self.reset()
 
@@ -218,11 +247,13 @@ class StartController:
         dict
             The outputs of :data:`PORTS`: ``sigma_cmd`` [1], ``sigma_rate`` [1/s],
             ``intention`` [1], ``speed_deviation`` E [1] (universe units, -5..5, continuous),
-            ``engine_speed_reference`` n_t [rad/s] (0 before the first sample), and
+            ``engine_speed_reference`` n_t [rad/s] (0 before the first sample),
             the bool flags ``start_complete``, ``c0_release``, ``c1_engage``,
-            ``protection_active``.
+            ``protection_active``, the clutch commands ``c0_pressure_cmd`` and
+            ``c1_pressure_cmd`` [Pa] and ``shift_phase`` (:class:`~fuzzy_ctrl.shift.ShiftPhase`).
         """
         s = self._s
+        c0, c1 = self.shift.pressures(s["shift_phase"], s["shift_samples"])
         return {
             "sigma_cmd": s["sigma_cmd"],
             "sigma_rate": s["sigma_rate"],
@@ -233,6 +264,9 @@ class StartController:
             "c0_release": s["c0_release"],
             "c1_engage": s["c1_engage"],
             "protection_active": s["hold"] or s["backoff"],
+            "c0_pressure_cmd": c0,
+            "c1_pressure_cmd": c1,
+            "shift_phase": s["shift_phase"],
         }
 
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
@@ -250,8 +284,10 @@ class StartController:
         inputs : dict
             The inputs of :data:`PORTS`: ``pedal`` [1] within [0, 1], ``engine_speed``
             [rad/s] >= 0, ``engine_speed_target`` (the governor set point n_set) [rad/s] > 0,
-            ``speed_ratio`` [1]. Until the first real sample, both engine speeds at 0 mean
-            "no measurement yet": the step holds sigma_cmd (:meth:`drain_notices`).
+            ``speed_ratio`` [1], ``c1_slip_speed`` [rad/s] within [-1e4, 1e4] (may be left out:
+            then its start value, 1e3, "not synchronised", as an unwired FMU input). Until the
+            first real sample, both engine speeds at 0 mean "no measurement yet": the step
+            holds sigma_cmd (:meth:`drain_notices`).
 
         Raises
         ------
@@ -267,7 +303,9 @@ class StartController:
                 f"step size {h_s!r} s exceeds control_max_step = {self.params.control.max_step!r} s"
                 " (the largest step the controller takes; raise it to allow longer steps)"
             )
-        pedal, n_e, n_set, ratio = PORTS.read_inputs(inputs, "controller", ControllerError)
+        if _SLIP not in inputs:  # a host without clutch feedback: c1 never synchronises
+            inputs = {**inputs, _SLIP: PORTS.c1_slip_speed.start}
+        pedal, n_e, n_set, ratio, slip = PORTS.read_inputs(inputs, "controller", ControllerError)
         if n_set == 0.0 and n_e == 0.0 and not self._s["measured"]:
             if not self._s["waited"]:  # a master that starts its connectors at 0 (fmpy.ssp)
                 self._s["waited"] = True
@@ -286,11 +324,11 @@ class StartController:
         k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
         end = (t_s + h_s) / period - _TIME_TOL
         while k < end:
-            self._sample(pedal, n_e, n_set, ratio)
+            self._sample(pedal, n_e, n_set, ratio, slip)
             k += 1
             self._s["next_sample"] = k
 
-    def _sample(self, pedal: float, n_e: float, n_set: float, ratio: float) -> None:
+    def _sample(self, pedal: float, n_e: float, n_set: float, ratio: float, slip: float) -> None:
         s, p, period = self._s, self.params, self.sample_time_s
         previous = s["pedal_filtered"] if s["filter_ready"] else pedal
         filtered = previous + self._alpha * (pedal - previous)
@@ -311,39 +349,19 @@ class StartController:
         s["backoff"] = deviation < pr.backoff_deviation
         s["released"] = pedal < p.release.pedal_threshold
         sigma = s["sigma_cmd"]
-        if s["released"] and not s["start_complete"]:
-            new = sigma - p.release.sigma_rate * period
+        hm1 = s["shift_phase"] == ShiftPhase.HM1
+        sign, low = (-1.0, -1.0) if hm1 else (1.0, 0.0)  # HM1: the ratio rises as sigma falls
+        if s["released"] and (hm1 or not s["start_complete"]):
+            new = sigma - sign * (p.release.sigma_rate * period)
         elif s["backoff"]:
-            new = sigma - pr.backoff_rate * period
+            new = sigma - sign * (pr.backoff_rate * period)
         elif s["hold"]:
             new = sigma
         else:
             sample = Sample(pedal, intention, e, deviation)
-            new = sigma + self._strategy.increment(self, s, sample)
-        new = clamp(new, 0.0, 1.0)
+            new = sigma + sign * self._strategy.increment(self, s, sample)
+        new = clamp(new, low, 1.0)
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
         s["engine_speed_reference"] = n_t
-        self._update_shift(ratio, n_e)
-
-    def _update_shift(self, ratio: float, n_e: float) -> None:
-        s, sp = self._s, self.params.shift
-        window, engine = s["ratio_window"], s["engine_window"]
-        for values, new in ((window, ratio), (engine, n_e)):
-            values.append(new)
-            if len(values) > self._window_len:
-                del values[0]
-        if s["start_complete"]:
-            s["overlap_samples"] += 1
-        elif (
-            s["sigma_cmd"] >= 1.0
-            and not s["released"]
-            and len(window) == self._window_len
-            and ratio >= sp.min_speed_ratio
-            and max(abs(r - ratio) for r in window) <= sp.settle_tolerance * abs(ratio)
-            and not (s["hold"] or s["backoff"])
-            and max(abs(n - n_e) for n in engine) <= sp.engine_settle_tolerance * n_e
-        ):
-            s["start_complete"] = s["c1_engage"] = True
-        if s["start_complete"] and s["overlap_samples"] >= self._overlap_len:
-            s["c0_release"] = True
+        self.shift.update(s, ratio, n_e, slip)

@@ -17,6 +17,7 @@ __all__ = [
     "ReferenceParams",
     "ReleaseParams",
     "ShiftParams",
+    "ShiftProtection",
     "default_controller_params",
     "params_from_flat",
     "params_to_flat",
@@ -37,6 +38,13 @@ class ControlStrategy(Coded):
     FUZZY = 0  #: paper Table 1: rate U(I, E)
     RAMP = 1  #: open-loop ramp, rate calibrated against the pedal opening
     PI = 2  #: the ramp's rate plus a PI correction on the engine-speed deviation
+
+
+class ShiftProtection(Coded):
+    """What the stall protection does to a shift under way (docs/controller.md)."""
+
+    HOLD = 0  #: freeze the shift while the protection holds or backs off
+    ABORT = 1  #: freeze it while the protection holds; abort it at the back-off threshold
 
 
 class _Group(Validated):
@@ -191,7 +199,11 @@ class ReleaseParams(_Group):
 
 @dataclass(frozen=True)
 class ShiftParams(_Group):
-    """Start-complete detection and the HM0 -> HM1 clutch flags."""
+    """Start-complete detection and the HM0 -> HM1 clutch-to-clutch shift.
+
+    Times are rounded up to whole control periods (:mod:`fuzzy_ctrl.shift`); pressures
+    are the commands to the plant's clutch valves (docs/controller.md, the shift).
+    """
 
     _group = "shift"
 
@@ -205,7 +217,72 @@ class ShiftParams(_Group):
         0.005, "1", "Allowed spread of the engine speed in the window, relative", 0.0, 1.0
     )
     min_speed_ratio: float = param(0.1, "1", "Least speed ratio for a complete start", 0.0, 10.0)
-    overlap: float = param(0.1, "s", "Delay from c1_engage to c0_release", 0.0, 10.0)
+    fill_time: float = param(
+        0.1,
+        "s",
+        "c1 fill phase (fast-fill pulse, then kiss pressure): c1_engage to c0_release",
+        0.0,
+        10.0,
+    )
+    fill_pulse_time: float = param(
+        0.05,
+        "s",
+        "Fast-fill pulse of c1 at fill_pressure, at the start of the fill phase",
+        0.0,
+        10.0,
+    )
+    overlap: float = param(
+        0.3,
+        "s",
+        "Torque phase: c0 ramps from apply pressure to 0, c1 from kiss to torque",
+        0.0,
+        10.0,
+    )
+    inertia_ramp_time: float = param(
+        0.3,
+        "s",
+        "Inertia phase: rise of c1 from torque to apply pressure (0: a step)",
+        0.0,
+        10.0,
+    )
+    apply_pressure: float = param(
+        2.0e6,
+        "Pa",
+        "Full apply pressure of c0 and c1 (locks either under the start load)",
+        1.0e5,
+        1.0e7,
+    )
+    fill_pressure: float = param(1.0e6, "Pa", "c1 command during the fast-fill pulse", 0.0, 1.0e7)
+    kiss_pressure: float = param(
+        2.5e5, "Pa", "c1 command after the pulse: plates touching, little torque", 0.0, 1.0e7
+    )
+    torque_pressure: float = param(
+        1.4e6, "Pa", "c1 command at the end of the torque phase (c0 at 0)", 0.0, 1.0e7
+    )
+    sync_slip_speed: float = param(
+        1.0, "rad/s", "c1 synchronised (HM1) when abs(c1_slip_speed) is at most this", 0.0, 100.0
+    )
+    protection: ShiftProtection = param(
+        ShiftProtection.ABORT,
+        "1",
+        "Stall protection in the shift: 0 = hold (freeze), 1 = hold, abort at back-off",
+    )
+
+    def _check(self) -> None:
+        problems = [
+            f"shift_{a} must be <= shift_{b}, got {getattr(self, a)!r} > "
+            f"{getattr(self, b)!r} {unit}"
+            for a, b, unit in (
+                ("kiss_pressure", "fill_pressure", "Pa"),
+                ("fill_pressure", "apply_pressure", "Pa"),
+                ("kiss_pressure", "torque_pressure", "Pa"),
+                ("torque_pressure", "apply_pressure", "Pa"),
+                ("fill_pulse_time", "fill_time", "s"),
+            )
+            if getattr(self, a) > getattr(self, b)
+        ]
+        if problems:
+            raise ParameterError("; ".join(problems))
 
 
 @dataclass(frozen=True)

@@ -101,10 +101,14 @@ def number_problem(
     Returns
     -------
     str or None
-        E.g. ``"pedal must be within [0, 1] [1], got 1.3"``.
+        E.g. ``"pedal must be within [0, 1] [1], got 1.3"``; a NaN or inf also names the
+        range where there is one (``"pedal must be a finite number within [0, 1] [1], got
+        nan"``).
     """
     if not math.isfinite(value):
-        return f"{name} must be a finite number [{unit}], got {value!r}"
+        bounded = low is not None or high is not None
+        within = f" within {range_text(low, high, exclusive_min)}" if bounded else ""
+        return f"{name} must be a finite number{within} [{unit}], got {value!r}"
     lo = -math.inf if low is None else low
     hi = math.inf if high is None else high
     above = value > lo if exclusive_min else value >= lo

@@ -357,11 +357,14 @@ def test_pi_strategy_freezes_the_integral_while_saturated():
     ("change", "match"),
     [
         ({"pedal": 1.2}, r"input pedal must be within \[0, 1\] \[1\], got 1.2"),
-        ({"pedal": float("nan")}, r"input pedal must be a finite number \[1\], got nan"),
+        (
+            {"pedal": float("nan")},
+            r"input pedal must be a finite number within \[0, 1\] \[1\], got nan",
+        ),
         ({"engine_speed": -1.0}, r"engine_speed must be within \[0, inf\) \[rad/s\], got -1.0"),
         (
             {"engine_speed": float("nan")},
-            r"engine_speed must be a finite number \[rad/s\], got nan",
+            r"engine_speed must be a finite number within \[0, inf\) \[rad/s\], got nan",
         ),
         ({"engine_speed_target": 0.0}, r"engine_speed_target must be > 0 rad/s"),
         ({"engine_speed_target": -1.0}, r"engine_speed_target must be within \[0, inf\)"),

@@ -16,6 +16,7 @@ from fuzzy_ctrl import (
     params_from_flat,
     params_to_flat,
 )
+from hmcvt_ports import UNITS
 
 FLAT_NAMES = {
     "control_sample_period",
@@ -44,7 +45,16 @@ FLAT_NAMES = {
     "shift_settle_tolerance",
     "shift_engine_settle_tolerance",
     "shift_min_speed_ratio",
+    "shift_fill_time",
+    "shift_fill_pulse_time",
     "shift_overlap",
+    "shift_inertia_ramp_time",
+    "shift_apply_pressure",
+    "shift_fill_pressure",
+    "shift_kiss_pressure",
+    "shift_torque_pressure",
+    "shift_sync_slip_speed",
+    "shift_protection",
 }
 
 
@@ -64,7 +74,7 @@ def test_params_flat_names_and_round_trip():
 def test_params_every_field_has_unit_and_description():
     for group in dataclasses.fields(ControllerParams):
         for f in dataclasses.fields(group.default_factory):
-            assert f.metadata["unit"] in ("1", "s", "1/s")  # units the FMU base knows
+            assert f.metadata["unit"] in UNITS  # units the FMU base knows
             assert f.metadata["description"]
             assert f.metadata["min"] <= f.metadata["max"]
 

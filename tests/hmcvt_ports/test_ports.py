@@ -57,8 +57,8 @@ def test_output_takes_no_start_or_reference_and_parameters_no_reference():
         (0.5, None),
         (1, None),
         (1.5, "x must be within [0, 1] [1], got 1.5"),
-        (math.nan, "x must be a finite number [1], got nan"),
-        (math.inf, "x must be a finite number [1], got inf"),
+        (math.nan, "x must be a finite number within [0, 1] [1], got nan"),
+        (math.inf, "x must be a finite number within [0, 1] [1], got inf"),
         ("0.5", "x must be of type float, got '0.5'"),
     ],
 )

@@ -99,7 +99,8 @@ def test_validated_converts_each_value_to_its_kind():
     [
         (lambda v: Inner(gain=v), 0.0, Port("inner_gain", "parameter", "g", start=1.0, min=0.0,
                                             exclusive_min=True)),
-        (lambda v: Inner(gain=v), math.nan, Port("inner_gain", "parameter", "g", start=1.0)),
+        (lambda v: Inner(gain=v), math.nan, Port("inner_gain", "parameter", "g", start=1.0,
+                                                 min=0.0, exclusive_min=True)),
         (lambda v: Inner(count=v), 10, Port("inner_count", "parameter", "c", kind=int, start=1,
                                             min=1, max=9)),
         (lambda v: Inner(count=v), 2.5, Port("inner_count", "parameter", "c", kind=int, start=1,

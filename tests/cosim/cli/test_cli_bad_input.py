@@ -279,8 +279,14 @@ def test_set_file_dangling_link_exits_2(capsys, tmp_path):
 @pytest.mark.parametrize(
     ("item", "message"),
     [
-        ("plant.vehicle_mass=nan", "vehicle_mass must be a finite number [kg], got nan"),
-        ("plant.vehicle_mass=-inf", "vehicle_mass must be a finite number [kg], got -inf"),
+        (
+            "plant.vehicle_mass=nan",
+            "vehicle_mass must be a finite number within (0, inf) [kg], got nan",
+        ),
+        (
+            "plant.vehicle_mass=-inf",
+            "vehicle_mass must be a finite number within (0, inf) [kg], got -inf",
+        ),
         ("plant.plant_model=1.5", "plant.plant_model takes an integer [1], got '1.5'"),
         ("plant.vehicle_mass=", "--set takes COMPONENT.VARIABLE=VALUE, got 'plant.vehicle_mass='"),
     ],

@@ -58,7 +58,9 @@ def test_master_nan_from_a_source_is_rejected_by_the_plant(toys, built_fmus):
     assert (err.instance, err.function, err.status) == ("plant", "fmi2DoStep", DISCARD)
     # Gauss-Seidel: the sensor steps 0.49 -> 0.5 to nan, then the plant refuses its step
     assert err.time_s == pytest.approx(0.49)
-    assert any("sigma_cmd must be a finite number [1], got nan" in line for line in err.log)
+    assert any(
+        "sigma_cmd must be a finite number within [0, 1] [1], got nan" in line for line in err.log
+    )
     assert "component 'plant'" in str(err) and "got nan" in str(err)
 
 

@@ -1,0 +1,173 @@
+"""The HM0 -> HM1 range shift: start-complete detection, clutch phases, pressure commands.
+
+Sampled with the controller (every control period); every duration is a whole number of
+periods, ``ceil(time / T)`` (at least one for the fill and the torque phase). The phases
+(:class:`ShiftPhase`, the output ``shift_phase``), counted in samples ``n`` from 1 at the
+first sample of a phase:
+
+====  ==========  ==========================================  =============================
+code  phase       c0_pressure_cmd / c1_pressure_cmd           ends
+====  ==========  ==========================================  =============================
+0     HM0         apply / 0                                   the start-complete condition
+1     FILL        apply / fill (n <= pulse), then kiss        after ``fill_time`` (and while
+                                                              the protection acts)
+2     TORQUE      apply (N - n) / N / kiss + (torque - kiss)  the sample after c0 reaches 0
+                  n / N, N = overlap samples
+3     INERTIA     0 / torque + (apply - torque) min(n, M) /   ``|c1_slip_speed| <= sync``
+                  M (M = 0: apply)
+4     HM1         0 / apply                                   (reset)
+5     ABORTED     apply / 0                                   the start-complete condition
+                                                              again: a new fill
+====  ==========  ==========================================  =============================
+
+The stall protection (the controller's ``hold`` / ``backoff``) freezes phases 1 to 3: the
+fill's samples still run (a pulse is never lengthened), but the torque phase does not begin;
+the ramps of phases 2 and 3 stop. With ``shift_protection`` = abort the back-off aborts the
+shift (phase 5: c1 open, c0 applied). The synchronisation check of phase 3 runs while frozen
+(a locked c1 is a fact of the plant). ``start_complete``, ``c1_engage`` (the fill began) and
+``c0_release`` (the torque phase began) latch until reset. See docs/controller.md.
+"""
+
+import math
+from enum import IntEnum
+from types import MappingProxyType
+from typing import Any
+
+from fuzzy_ctrl.params import ControllerParams, ShiftProtection
+
+__all__ = ["SHIFT_STATE", "ShiftPhase", "ShiftSequence", "samples"]
+
+_TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
+
+
+class ShiftPhase(IntEnum):
+    """The phases of the start and its range shift (the output ``shift_phase``)."""
+
+    HM0 = 0  #: the HM0 start: c0 applied, c1 open
+    FILL = 1  #: c1 fills: fast-fill pulse, then kiss pressure; c0 applied
+    TORQUE = 2  #: torque phase (overlap): c0 ramps to 0, c1 to the torque pressure
+    INERTIA = 3  #: inertia phase: c1 rises to apply pressure until it synchronises
+    HM1 = 4  #: c1 locked, c0 open: the controller's law acts in the HM1 sense
+    ABORTED = 5  #: aborted by the stall protection: c0 applied, c1 open, HM0 control
+
+
+#: The controller-state entries of the shift and their values after a reset.
+SHIFT_STATE = MappingProxyType(
+    {
+        "shift_phase": int(ShiftPhase.HM0),
+        "shift_samples": 0,
+        "start_complete": False,
+        "c0_release": False,
+        "c1_engage": False,
+        "ratio_window": (),
+        "engine_window": (),
+    }
+)
+
+
+def samples(time_s: float, period_s: float) -> int:
+    """Return a duration in whole control periods, rounded up (``ceil(time / T)``)."""
+    return math.ceil(time_s / period_s - _TIME_TOL)
+
+
+class ShiftSequence:
+    """Start-complete detection and the clutch sequence of one controller.
+
+    Parameters
+    ----------
+    params : ControllerParams
+        Its ``shift`` group and the control period ``control_sample_period``.
+    """
+
+    def __init__(self, params: ControllerParams) -> None:
+        sp, period = params.shift, params.control.sample_period
+        self.params = sp
+        self.window_len = max(1, round(sp.settle_window / period)) + 1
+        self.fill_samples = max(1, samples(sp.fill_time, period))
+        self.pulse_samples = samples(sp.fill_pulse_time, period)
+        self.torque_samples = max(1, samples(sp.overlap, period))
+        self.inertia_samples = samples(sp.inertia_ramp_time, period)
+        self.abort = sp.protection == ShiftProtection.ABORT
+
+    def pressures(self, phase: int, n: int) -> tuple[float, float]:
+        """Return (c0_pressure_cmd, c1_pressure_cmd) [Pa] at sample `n` of `phase`."""
+        sp = self.params
+        full = sp.apply_pressure
+        if phase == ShiftPhase.FILL:
+            return full, sp.fill_pressure if n <= self.pulse_samples else sp.kiss_pressure
+        if phase == ShiftPhase.TORQUE:
+            m = self.torque_samples
+            return full * (m - n) / m, sp.kiss_pressure + (
+                sp.torque_pressure - sp.kiss_pressure
+            ) * n / m
+        if phase == ShiftPhase.INERTIA:
+            m = self.inertia_samples
+            if m == 0:
+                return 0.0, full
+            return 0.0, sp.torque_pressure + (full - sp.torque_pressure) * min(n, m) / m
+        if phase == ShiftPhase.HM1:
+            return 0.0, full
+        return full, 0.0
+
+    def _hm0_end(self, s: dict[str, Any], ratio: float, n_e: float) -> bool:
+        """Return whether the start-complete condition holds at this sample."""
+        sp, window, engine = self.params, s["ratio_window"], s["engine_window"]
+        return (
+            s["sigma_cmd"] >= 1.0
+            and not s["released"]
+            and len(window) == self.window_len
+            and ratio >= sp.min_speed_ratio
+            and max(abs(r - ratio) for r in window) <= sp.settle_tolerance * abs(ratio)
+            and not (s["hold"] or s["backoff"])
+            and max(abs(n - n_e) for n in engine) <= sp.engine_settle_tolerance * n_e
+        )
+
+    def update(self, s: dict[str, Any], ratio: float, n_e: float, slip: float) -> None:
+        """Advance the shift by one sample, after the controller set sigma_cmd.
+
+        Parameters
+        ----------
+        s : dict
+            The controller state: its :data:`SHIFT_STATE` entries are updated; it reads
+            ``sigma_cmd``, ``released``, ``hold`` and ``backoff`` of this sample.
+        ratio : float
+            Speed ratio [1].
+        n_e : float, >= 0
+            Engine speed [rad/s].
+        slip : float
+            c1 slip speed [rad/s].
+        """
+        for values, new in ((s["ratio_window"], ratio), (s["engine_window"], n_e)):
+            values.append(new)
+            if len(values) > self.window_len:
+                del values[0]
+        phase, n = s["shift_phase"], s["shift_samples"]
+        frozen = s["hold"] or s["backoff"]
+        if phase in (ShiftPhase.HM0, ShiftPhase.ABORTED):
+            if self._hm0_end(s, ratio, n_e):
+                s["start_complete"] = s["c1_engage"] = True
+                phase, n = ShiftPhase.FILL, 1
+        elif phase == ShiftPhase.HM1:
+            pass
+        elif s["backoff"] and self.abort:
+            phase, n = ShiftPhase.ABORTED, 0
+        elif phase == ShiftPhase.FILL:
+            if n < self.fill_samples:
+                n += 1
+            elif frozen:
+                n = self.fill_samples + 1  # the fill is done: wait at kiss pressure
+            else:
+                phase, n = ShiftPhase.TORQUE, 1
+                s["c0_release"] = True
+        elif phase == ShiftPhase.TORQUE:
+            if frozen:
+                pass
+            elif n < self.torque_samples:
+                n += 1
+            else:
+                phase, n = ShiftPhase.INERTIA, 1
+        elif abs(slip) <= self.params.sync_slip_speed:  # INERTIA
+            phase, n = ShiftPhase.HM1, 0
+        elif not frozen:
+            n = min(n + 1, max(1, self.inertia_samples))
+        s["shift_phase"], s["shift_samples"] = int(phase), n
