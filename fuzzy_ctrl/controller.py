@@ -201,9 +201,11 @@ class StartController:
     def drain_notices(self) -> list[str]:
         """Return the notices since the last call (things a host should log), and forget them.
 
-        The controller emits one: when it is stepped with both engine speeds at 0 before any
-        real measurement, as a master that starts every connector at 0.0 does; it then holds
-        sigma_cmd and skips the sample instead of refusing the inputs.
+        The controller emits two, both for a master that starts every connector at 0.0: when
+        it is stepped with both engine speeds at 0 before any real measurement (it then holds
+        sigma_cmd and skips the sample instead of refusing the inputs), and when
+        ``c1_slip_speed`` has read exactly 0 since the c1 fill began
+        (:data:`fuzzy_ctrl.shift.UNWIRED_NOTICE`: it never enters HM1 then).
         """
         notices, self._notices = self._notices, []
         return notices
@@ -364,4 +366,6 @@ class StartController:
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
         s["engine_speed_reference"] = n_t
-        self.shift.update(s, ratio, n_e, slip)
+        notice = self.shift.update(s, ratio, n_e, slip)
+        if notice:
+            self._notices.append(notice)

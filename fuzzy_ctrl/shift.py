@@ -13,8 +13,8 @@ code  phase       c0_pressure_cmd / c1_pressure_cmd           ends
                                                               the protection acts)
 2     TORQUE      apply (N - n) / N / kiss + (torque - kiss)  the sample after c0 reaches 0
                   n / N, N = overlap samples
-3     INERTIA     0 / torque + (apply - torque) min(n, M) /   ``|c1_slip_speed| <= sync``
-                  M (M = 0: apply)
+3     INERTIA     0 / torque + (apply - torque) min(n, M) /   ``|c1_slip_speed| <= sync``,
+                  M (M = 0: apply)                            once a slip was seen
 4     HM1         0 / apply                                   (reset)
 5     ABORTED     apply / 0                                   the start-complete condition
                                                               again: a new fill
@@ -24,8 +24,13 @@ The stall protection (the controller's ``hold`` / ``backoff``) freezes phases 1 
 fill's samples still run (a pulse is never lengthened), but the torque phase does not begin;
 the ramps of phases 2 and 3 stop. With ``shift_protection`` = abort the back-off aborts the
 shift (phase 5: c1 open, c0 applied). The synchronisation check of phase 3 runs while frozen
-(a locked c1 is a fact of the plant). ``start_complete``, ``c1_engage`` (the fill began) and
-``c0_release`` (the torque phase began) latch until reset. See docs/controller.md.
+(a locked c1 is a fact of the plant). It needs the slip to have been nonzero at a sample
+since the fill began: an open c1 never reports exactly 0 (the plant's 0.0 means locked), so a
+slip of exactly 0 throughout is a host that starts its connectors at 0.0 without wiring the
+plant's slip (FMPy's SSP runner), not a measurement: the controller then stays in the inertia
+phase, as with the start value, and says so once (:data:`UNWIRED_NOTICE`).
+``start_complete``, ``c1_engage`` (the fill began) and ``c0_release`` (the torque phase
+began) latch until reset. See docs/controller.md.
 """
 
 import math
@@ -35,7 +40,7 @@ from typing import Any
 
 from fuzzy_ctrl.params import ControllerParams, ShiftProtection
 
-__all__ = ["SHIFT_STATE", "ShiftPhase", "ShiftSequence", "samples"]
+__all__ = ["SHIFT_STATE", "UNWIRED_NOTICE", "ShiftPhase", "ShiftSequence", "samples"]
 
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
@@ -59,9 +64,19 @@ SHIFT_STATE = MappingProxyType(
         "start_complete": False,
         "c0_release": False,
         "c1_engage": False,
+        "slip_seen": False,
+        "slip_noticed": False,
         "ratio_window": (),
         "engine_window": (),
     }
+)
+
+
+#: The notice when c1_slip_speed reads 0 in the inertia phase without a slip seen before.
+UNWIRED_NOTICE = (
+    "c1_slip_speed has been exactly 0 since the c1 fill began (an open clutch slips): taken as "
+    "not wired (a host that starts its connectors at 0.0); the controller stays in the inertia "
+    "phase and never enters HM1"
 )
 
 
@@ -122,7 +137,7 @@ class ShiftSequence:
             and max(abs(n - n_e) for n in engine) <= sp.engine_settle_tolerance * n_e
         )
 
-    def update(self, s: dict[str, Any], ratio: float, n_e: float, slip: float) -> None:
+    def update(self, s: dict[str, Any], ratio: float, n_e: float, slip: float) -> str | None:
         """Advance the shift by one sample, after the controller set sigma_cmd.
 
         Parameters
@@ -136,6 +151,11 @@ class ShiftSequence:
             Engine speed [rad/s].
         slip : float
             c1 slip speed [rad/s].
+
+        Returns
+        -------
+        str or None
+            A notice for the host (:data:`UNWIRED_NOTICE`, once per reset), or None.
         """
         for values, new in ((s["ratio_window"], ratio), (s["engine_window"], n_e)):
             values.append(new)
@@ -143,9 +163,13 @@ class ShiftSequence:
                 del values[0]
         phase, n = s["shift_phase"], s["shift_samples"]
         frozen = s["hold"] or s["backoff"]
+        notice = None
+        if slip != 0.0:
+            s["slip_seen"] = True
         if phase in (ShiftPhase.HM0, ShiftPhase.ABORTED):
             if self._hm0_end(s, ratio, n_e):
                 s["start_complete"] = s["c1_engage"] = True
+                s["slip_seen"] = slip != 0.0
                 phase, n = ShiftPhase.FILL, 1
         elif phase == ShiftPhase.HM1:
             pass
@@ -166,8 +190,12 @@ class ShiftSequence:
                 n += 1
             else:
                 phase, n = ShiftPhase.INERTIA, 1
-        elif abs(slip) <= self.params.sync_slip_speed:  # INERTIA
+        elif abs(slip) <= self.params.sync_slip_speed and s["slip_seen"]:  # INERTIA
             phase, n = ShiftPhase.HM1, 0
-        elif not frozen:
-            n = min(n + 1, max(1, self.inertia_samples))
+        else:
+            if slip == 0.0 and not s["slip_noticed"]:
+                s["slip_noticed"], notice = True, UNWIRED_NOTICE
+            if not frozen:
+                n = min(n + 1, max(1, self.inertia_samples))
         s["shift_phase"], s["shift_samples"] = int(phase), n
+        return notice

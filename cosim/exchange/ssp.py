@@ -87,8 +87,13 @@ def ssd_xml(system: System) -> bytes:
 
     The base step of the OSP ``FixedStepAlgorithm`` is the greatest common divisor of
     the macro step and the components' own steps; each component's own step is an
-    ``osp:StepSizeHint``. Connectors list every input and output of each FMU and the
-    parameters the system sets; the types come from the FMUs' modelDescription.
+    ``osp:StepSizeHint``. Connectors list every output of each FMU, the inputs the system
+    connects and the parameters the system sets; the types come from the FMUs'
+    modelDescription. An input left unconnected has no connector, so every host leaves it at
+    its start value: FMPy's SSP runner (fmpy 0.3) would otherwise feed an unconnected input
+    connector from the source of the input before it (``fmpy.ssp.ssd.get_connections``
+    keeps the last connection it found), e.g. the controller's ``c1_slip_speed`` from
+    ``plant.speed_ratio``.
 
     Parameters
     ----------
@@ -120,7 +125,10 @@ def ssd_xml(system: System) -> bytes:
             source=sources[comp.name],
         )
         connectors = ET.SubElement(el, _q("ssd:Connectors"))
+        connected = {c.end_variable for c in system.connections if c.end_component == comp.name}
         for var in md.modelVariables:
+            if var.causality == "input" and var.name not in connected:
+                continue
             if var.causality in ("input", "output") or var.name in comp.parameters:
                 kind = var.causality if var.causality in ("input", "output") else "parameter"
                 con = ET.SubElement(connectors, _q("ssd:Connector"), name=var.name, kind=kind)

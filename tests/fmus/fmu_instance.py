@@ -107,7 +107,7 @@ class Instance:
     def record(self) -> np.ndarray:
         """Return all outputs, in modelDescription order, as floats."""
         values = {}
-        for kind in ("Real", "Float64", "Boolean"):
+        for kind in ("Real", "Float64", "Integer", "Int32", "Boolean"):
             names = [n for n in self.outputs if self.vars[n].type == kind]
             if names:
                 vrs = [self.vars[n].valueReference for n in names]

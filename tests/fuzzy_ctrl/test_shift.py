@@ -19,6 +19,7 @@ from fuzzy_ctrl import (
     params_from_flat,
     ramp_rate,
 )
+from fuzzy_ctrl.shift import UNWIRED_NOTICE
 
 N_SET = 1640 * math.pi / 30  # governor set point at 50 % pedal [rad/s]
 P = default_controller_params()
@@ -338,3 +339,24 @@ def test_shift_kiss_above_apply_names_both_problems():
         "shift_kiss_pressure must be <= shift_fill_pressure, got 2500000.0 > 2400000.0 Pa" in text
     )
     assert "shift_torque_pressure must be <= shift_apply_pressure" in text
+
+
+def test_shift_slip_of_exactly_zero_throughout_is_taken_as_unwired():
+    """A master that starts its connectors at 0.0 (FMPy's SSP runner) never wires the slip."""
+    c = StartController(P)
+    d = Drive(c)
+    d.until(ShiftPhase.INERTIA, slip=0.0)
+    for _ in range(100):
+        out = d.step(slip=0.0)
+    assert out["shift_phase"] == ShiftPhase.INERTIA and out["sigma_cmd"] == 1.0
+    assert c.drain_notices() == [UNWIRED_NOTICE] and c.drain_notices() == []
+
+
+def test_shift_a_slip_seen_during_the_fill_then_zero_is_synchronised():
+    c = StartController(P)
+    d = Drive(c)
+    d.until(ShiftPhase.FILL, slip=0.0)
+    d.step(slip=3.0)  # the open c1 slips
+    d.until(ShiftPhase.INERTIA, slip=0.0)
+    assert d.step(slip=0.0)["shift_phase"] == ShiftPhase.HM1
+    assert c.drain_notices() == []
