@@ -144,6 +144,7 @@ _INITIAL_STATE = MappingProxyType(
 )
 _WINDOWS = ("ratio_window", "engine_window")
 _SLIP = PORTS.c1_slip_speed.name
+_HM1 = int(ShiftPhase.HM1)  # a plain int: cheaper to compare than the IntEnum member
 _TIME_TOL = 1e-9  # fraction of a period: guards k*T against rounding
 
 
@@ -351,7 +352,7 @@ class StartController:
         s["backoff"] = deviation < pr.backoff_deviation
         s["released"] = pedal < p.release.pedal_threshold
         sigma = s["sigma_cmd"]
-        hm1 = s["shift_phase"] == ShiftPhase.HM1
+        hm1 = s["shift_phase"] == _HM1
         sign, low = (-1.0, -1.0) if hm1 else (1.0, 0.0)  # HM1: the ratio rises as sigma falls
         if s["released"] and (hm1 or not s["start_complete"]):
             new = sigma - sign * (p.release.sigma_rate * period)

@@ -27,7 +27,7 @@ shift (phase 5: c1 open, c0 applied). The synchronisation check of phase 3 runs 
 (a locked c1 is a fact of the plant). It needs the slip to have been nonzero at a sample
 since the fill began: an open c1 never reports exactly 0 (the plant's 0.0 means locked), so a
 slip of exactly 0 throughout is a host that starts its connectors at 0.0 without wiring the
-plant's slip (FMPy's SSP runner), not a measurement: the controller then stays in the inertia
+plant's slip, not a measurement: the controller then stays in the inertia
 phase, as with the start value, and says so once (:data:`UNWIRED_NOTICE`).
 ``start_complete``, ``c1_engage`` (the fill began) and ``c0_release`` (the torque phase
 began) latch until reset. See docs/controller.md.
@@ -55,6 +55,9 @@ class ShiftPhase(IntEnum):
     HM1 = 4  #: c1 locked, c0 open: the controller's law acts in the HM1 sense
     ABORTED = 5  #: aborted by the stall protection: c0 applied, c1 open, HM0 control
 
+
+# the codes as plain ints: comparing with an IntEnum member costs 70 ns a time, 11 ns an int
+_HM0, _FILL, _TORQUE, _INERTIA, _HM1, _ABORTED = (int(p) for p in ShiftPhase)
 
 #: The controller-state entries of the shift and their values after a reset.
 SHIFT_STATE = MappingProxyType(
@@ -108,19 +111,19 @@ class ShiftSequence:
         """Return (c0_pressure_cmd, c1_pressure_cmd) [Pa] at sample `n` of `phase`."""
         sp = self.params
         full = sp.apply_pressure
-        if phase == ShiftPhase.FILL:
+        if phase == _FILL:
             return full, sp.fill_pressure if n <= self.pulse_samples else sp.kiss_pressure
-        if phase == ShiftPhase.TORQUE:
+        if phase == _TORQUE:
             m = self.torque_samples
             return full * (m - n) / m, sp.kiss_pressure + (
                 sp.torque_pressure - sp.kiss_pressure
             ) * n / m
-        if phase == ShiftPhase.INERTIA:
+        if phase == _INERTIA:
             m = self.inertia_samples
             if m == 0:
                 return 0.0, full
             return 0.0, sp.torque_pressure + (full - sp.torque_pressure) * min(n, m) / m
-        if phase == ShiftPhase.HM1:
+        if phase == _HM1:
             return 0.0, full
         return full, 0.0
 
@@ -166,36 +169,36 @@ class ShiftSequence:
         notice = None
         if slip != 0.0:
             s["slip_seen"] = True
-        if phase in (ShiftPhase.HM0, ShiftPhase.ABORTED):
+        if phase in (_HM0, _ABORTED):
             if self._hm0_end(s, ratio, n_e):
                 s["start_complete"] = s["c1_engage"] = True
                 s["slip_seen"] = slip != 0.0
-                phase, n = ShiftPhase.FILL, 1
-        elif phase == ShiftPhase.HM1:
+                phase, n = _FILL, 1
+        elif phase == _HM1:
             pass
         elif s["backoff"] and self.abort:
-            phase, n = ShiftPhase.ABORTED, 0
-        elif phase == ShiftPhase.FILL:
+            phase, n = _ABORTED, 0
+        elif phase == _FILL:
             if n < self.fill_samples:
                 n += 1
             elif frozen:
                 n = self.fill_samples + 1  # the fill is done: wait at kiss pressure
             else:
-                phase, n = ShiftPhase.TORQUE, 1
+                phase, n = _TORQUE, 1
                 s["c0_release"] = True
-        elif phase == ShiftPhase.TORQUE:
+        elif phase == _TORQUE:
             if frozen:
                 pass
             elif n < self.torque_samples:
                 n += 1
             else:
-                phase, n = ShiftPhase.INERTIA, 1
+                phase, n = _INERTIA, 1
         elif abs(slip) <= self.params.sync_slip_speed and s["slip_seen"]:  # INERTIA
-            phase, n = ShiftPhase.HM1, 0
+            phase, n = _HM1, 0
         else:
             if slip == 0.0 and not s["slip_noticed"]:
                 s["slip_noticed"], notice = True, UNWIRED_NOTICE
             if not frozen:
                 n = min(n + 1, max(1, self.inertia_samples))
-        s["shift_phase"], s["shift_samples"] = int(phase), n
+        s["shift_phase"], s["shift_samples"] = phase, n
         return notice

@@ -134,10 +134,10 @@ def test_controller_time_base_is_per_period(pedal, u):
     out = c.outputs()
     assert out["sigma_cmd"] == 1.0 and out["start_complete"] and out["c1_engage"]
     full = math.ceil(1.0 / (0.001 * u)) * T  # first sample at sigma_cmd = 1
-    assert full < t < full + 0.6  # settle window 0.3 s, overlap 0.1 s, I within 0.01 of row
+    assert full < t < full + 0.6  # settle window 0.3 s, fill 0.1 s, I within 0.01 of row
 
 
-def test_controller_c0_release_follows_c1_engage_by_overlap(ctrl):
+def test_controller_c0_release_follows_c1_engage_by_the_fill_time(ctrl):
     samples = []
     t = 0.0
     while not ctrl.outputs()["c0_release"]:
@@ -145,7 +145,7 @@ def test_controller_c0_release_follows_c1_engage_by_overlap(ctrl):
         samples.append((ctrl.outputs()["c1_engage"], ctrl.outputs()["c0_release"]))
         t += T
     first_engage = next(k for k, (c1, _) in enumerate(samples) if c1)
-    assert len(samples) - 1 - first_engage == 2  # ceil(0.1 / 0.06)
+    assert len(samples) - 1 - first_engage == 2  # shift_fill_time: ceil(0.1 / 0.06)
 
 
 def test_controller_start_waits_for_settled_speed_ratio(ctrl):

@@ -342,7 +342,7 @@ def test_shift_kiss_above_apply_names_both_problems():
 
 
 def test_shift_slip_of_exactly_zero_throughout_is_taken_as_unwired():
-    """A master that starts its connectors at 0.0 (FMPy's SSP runner) never wires the slip."""
+    """A master that starts its connectors at 0.0 and leaves the slip unwired: never HM1."""
     c = StartController(P)
     d = Drive(c)
     d.until(ShiftPhase.INERTIA, slip=0.0)
