@@ -293,6 +293,9 @@ STUDY_CONNECTIONS = (
     Connection(PLANT, "engine_speed_target", CONTROLLER, "engine_speed_target"),
     Connection(PLANT, "speed_ratio", CONTROLLER, "speed_ratio"),
     Connection(CONTROLLER, "sigma_cmd", PLANT, "sigma_cmd"),
+    Connection(PLANT, "c1_slip_speed", CONTROLLER, "c1_slip_speed"),
+    Connection(CONTROLLER, "c0_pressure_cmd", PLANT, "c0_pressure_cmd"),
+    Connection(CONTROLLER, "c1_pressure_cmd", PLANT, "c1_pressure_cmd"),
 )
 """The study's wiring (docs/conventions.md): pedal -> controller and plant, closed loop."""
 

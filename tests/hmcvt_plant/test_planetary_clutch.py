@@ -133,7 +133,7 @@ def test_clutch_fill_lag_and_dead_time_match_the_step_response(params, h_s):
         (
             "c1_pressure_cmd",
             float("nan"),
-            r"c1_pressure_cmd must be a finite number \[Pa\], got nan",
+            r"c1_pressure_cmd must be a finite number within \[0, 4e\+06\] \[Pa\], got nan",
         ),
         ("c1_pressure_cmd", 5.0e6, r"c1_pressure_cmd must be within \[0, 4e\+06\] \[Pa\]"),
     ],
