@@ -362,7 +362,10 @@ class StartController:
             new = sigma
         else:
             sample = Sample(pedal, intention, e, deviation)
-            new = sigma + sign * self._strategy.increment(self, s, sample)
+            step = self._strategy.increment(self, s, sample)
+            if hm1 and deviation < 0.0:  # HM1: the ratio rises only with speed in hand
+                step = min(step, 0.0)
+            new = sigma + sign * step
         new = clamp(new, low, 1.0)
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from cosim.study.shift import end_mode, shift_outcome
 from fuzzy_ctrl import rules_fired
 from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
 
@@ -25,7 +26,7 @@ __all__ = [
 ]
 
 SETTLING_BAND_FRAC = 0.02
-"""The speed ratio counts as settled within 2 % of its final value (docs/paper.md section 8)."""
+"""A signal counts as settled within 2 % of its final value (the identified step tests)."""
 
 _SIGMA_FULL = 1.0 - 1e-9  # sigma_cmd "reaches 1" (float tolerance of the clamp)
 
@@ -138,59 +139,51 @@ def settling_time(
 def start_time(
     time_s: np.ndarray,
     sigma_cmd: np.ndarray,
-    speed_ratio: np.ndarray,
     pedal_step_time_s: float,
-    *,
-    band_frac: float = SETTLING_BAND_FRAC,
-    min_hold_s: float = 1.0,
+    shift_begin_s: float,
 ) -> float:
-    """Return the start time, measured from the pedal step.
+    """Return the start time, measured from the pedal step: the end of the HM0 sweep.
 
-    Start time = the later of (``sigma_cmd`` reaches 1 and stays there) and (the speed
-    ratio enters and stays within ``band_frac`` of its final value), minus the pedal
-    step instant. A start whose command is backed off below 1 again (stall protection)
-    counts only from its last return to 1.
+    The instant ``sigma_cmd`` last reaches 1 before the controller begins the shift (the
+    c1 fill) at ``shift_begin_s``: the controller then commands the full displacement and
+    holds it until the shift, which follows from it. Known at that instant (causal),
+    unlike a settling band around the run's final value. A command backed off below 1
+    again (stall protection) counts from its last return to 1.
 
     Parameters
     ----------
     time_s : array of float
         Sample times [s].
-    sigma_cmd : array of float within [0, 1]
+    sigma_cmd : array of float
         Commanded pump displacement ratio.
-    speed_ratio : array of float
-        Output/engine speed ratio.
     pedal_step_time_s : float
         Instant of the pedal step [s].
-    band_frac : float, > 0
-        Settling band relative to the final speed ratio.
-    min_hold_s : float, >= 0
-        The recording must continue at least this long after the start instant,
-        otherwise "stays within the band" is not shown and nan is returned [s].
+    shift_begin_s : float
+        Instant the controller began the shift [s]; nan: no shift in the run.
 
     Returns
     -------
     float
-        Start time [s], or nan if sigma_cmd is below 1 at the end or the run is too short.
+        Start time [s], or nan without a shift (or with sigma_cmd below 1 at its begin).
     """
-    t, _ = _arrays(time_s, sigma_cmd)
-    after = t >= pedal_step_time_s
-    if not after.any():
+    t, x = _arrays(time_s, sigma_cmd)
+    window = (t >= pedal_step_time_s) & (t <= shift_begin_s)
+    if not math.isfinite(shift_begin_s) or not window.any():
         return float("nan")
-    t_sigma = held_at_or_above_time(t[after], np.asarray(sigma_cmd)[after], _SIGMA_FULL)
-    t_ratio = settling_time(t[after], np.asarray(speed_ratio)[after], band_frac)
-    instant = max(t_sigma, t_ratio)
-    if not np.isfinite(instant) or t[-1] - instant < min_hold_s:
-        return float("nan")
-    return float(instant - pedal_step_time_s)
+    return held_at_or_above_time(t[window], x[window], _SIGMA_FULL) - pedal_step_time_s
 
 
 def engine_speed_drop(
-    time_s: np.ndarray, engine_speed: np.ndarray, pedal_step_time_s: float
+    time_s: np.ndarray,
+    engine_speed: np.ndarray,
+    pedal_step_time_s: float,
+    until_s: float = math.inf,
 ) -> tuple[float, float, float]:
     """Return the engine speed drop during the start.
 
     Drop = engine speed just before the start (the last sample at or before the pedal
-    step: the no-load governed speed) minus the minimum engine speed after the step.
+    step: the no-load governed speed) minus the minimum engine speed after the step, up
+    to ``until_s``.
 
     Parameters
     ----------
@@ -200,6 +193,8 @@ def engine_speed_drop(
         Engine speed [rad/s].
     pedal_step_time_s : float
         Instant of the pedal step [s].
+    until_s : float
+        The last instant of the start [s] (the study: the shift begins); inf: the run.
 
     Returns
     -------
@@ -213,14 +208,16 @@ def engine_speed_drop(
             f"the recording starts at {t[0]} s, after the pedal step at {pedal_step_time_s} s"
         )
     before = float(w[before_idx[-1]])
-    minimum = float(np.min(w[before_idx[-1] :]))
+    minimum = float(np.min(w[before_idx[-1] :][t[before_idx[-1] :] <= until_s]))
     return before - minimum, before, minimum
 
 
-def peak_abs(time_s: np.ndarray, values: np.ndarray, from_time_s: float) -> float:
-    """Return ``max |values|`` over the samples at or after ``from_time_s`` (nan if none)."""
+def peak_abs(
+    time_s: np.ndarray, values: np.ndarray, from_time_s: float, until_s: float = math.inf
+) -> float:
+    """Return ``max |values|`` over the samples from ``from_time_s`` to ``until_s`` (or nan)."""
     t, x = _arrays(time_s, values)
-    sel = x[t >= from_time_s]
+    sel = x[(t >= from_time_s) & (t <= until_s)]
     return float(np.max(np.abs(sel))) if sel.size else float("nan")
 
 
@@ -233,12 +230,13 @@ class StartMetrics:
     pedal : float
         Pedal opening [1].
     start_time_s : float
-        Start time from the pedal step [s] (nan: no complete start).
+        Start time from the pedal step [s]: sigma_cmd's last arrival at 1 before the shift
+        (:func:`start_time`); nan unless the run ends in HM1 (an incomplete start).
     engine_speed_before_rad_s, min_engine_speed_rad_s, engine_speed_drop_rad_s : float
-        Engine speed before the start, its minimum during the start, and the drop
-        (the difference) [rad/s].
+        Engine speed before the start, its minimum during the start (up to the shift),
+        and the drop (the difference) [rad/s].
     max_jerk_mps3 : float
-        Peak absolute vehicle jerk after the pedal step [m/s^3].
+        Peak absolute vehicle jerk during the start (pedal step to the shift) [m/s^3].
     max_pressure_difference_pa : float
         Peak absolute pressure difference p_H - p_L [Pa].
     sigma_full_time_s : float
@@ -267,6 +265,22 @@ class StartMetrics:
     stall_time_s : float
         From the pedal step until the engine stalled and the run ended [s] (nan: no
         stall); the other metrics are then those of the recording up to the stall.
+    end_mode : str
+        How the run ended (:data:`cosim.study.shift.END_MODES`): ``HM1`` for a complete
+        start.
+    shift_start_s, shift_end_s : float
+        From the pedal step until c1 begins to carry torque, and until c1 is locked with
+        c0 free (the plant's located instants) [s]; nan if not within the run.
+    slip_energy_c0_j, slip_energy_c1_j : float
+        Energy dissipated by slip in c0 and c1 over the run [J].
+    peak_acceleration_mps2 : float
+        Largest vehicle acceleration over the run [m/s^2].
+    shift_peak_jerk_mps3 : float
+        Largest absolute jerk of the continuous dynamics in the shift [m/s^3].
+    torque_interruption_ratio : float
+        The output torque's minimum in the shift over its value at the shift start [1].
+    shift_engine_speed_drop_rad_s : float
+        Engine speed at the shift start minus its minimum in the shift [rad/s].
     """
 
     pedal: float
@@ -287,6 +301,15 @@ class StartMetrics:
     pedal_profile: str = ""
     pedal_profile_parameters: Mapping[str, float | int | list[float]] = field(default_factory=dict)
     stall_time_s: float = math.nan
+    end_mode: str = ""
+    shift_start_s: float = math.nan
+    shift_end_s: float = math.nan
+    slip_energy_c0_j: float = math.nan
+    slip_energy_c1_j: float = math.nan
+    peak_acceleration_mps2: float = math.nan
+    shift_peak_jerk_mps3: float = math.nan
+    torque_interruption_ratio: float = math.nan
+    shift_engine_speed_drop_rad_s: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         """Return the fields as a plain dict (SI units)."""
@@ -310,8 +333,11 @@ class StartMetrics:
         ``engine_speed_drop_rpm``, ``max_jerk_mps3``, ``engine_speed_before_rpm``,
         ``min_engine_speed_rpm``, ``min_engine_speed_time_s``, ``engine_speed_recovery_rpm``,
         ``max_pressure_difference_mpa``, ``sigma_full_time_s``, ``hm0_end_time_s``,
-        ``deviation_min``, ``deviation_max``, ``rules_fired`` (a list); a value that is not
-        defined (nan, e.g. the start time of an incomplete start) is None.
+        ``deviation_min``, ``deviation_max``, ``rules_fired`` (a list), ``end_mode``,
+        ``shift_start_s``, ``shift_end_s``, ``slip_energy_c0_j``, ``slip_energy_c1_j``,
+        ``peak_acceleration_mps2``, ``shift_peak_jerk_mps3``, ``torque_interruption_ratio``,
+        ``shift_engine_speed_drop_rpm``; a value that is not defined (nan, e.g. the start
+        time of an incomplete start) is None.
         """
         row = {
             "pedal": self.pedal,
@@ -334,6 +360,15 @@ class StartMetrics:
             "deviation_min": self.deviation_min,
             "deviation_max": self.deviation_max,
             "rules_fired": list(self.rules_fired),
+            "end_mode": self.end_mode,
+            "shift_start_s": self.shift_start_s,
+            "shift_end_s": self.shift_end_s,
+            "slip_energy_c0_j": self.slip_energy_c0_j,
+            "slip_energy_c1_j": self.slip_energy_c1_j,
+            "peak_acceleration_mps2": self.peak_acceleration_mps2,
+            "shift_peak_jerk_mps3": self.shift_peak_jerk_mps3,
+            "torque_interruption_ratio": self.torque_interruption_ratio,
+            "shift_engine_speed_drop_rpm": rad_s_to_rpm(self.shift_engine_speed_drop_rad_s),
         }
         return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
 
@@ -366,16 +401,20 @@ def start_metrics(
 ) -> StartMetrics:
     """Compute :class:`StartMetrics` from a study recording.
 
-    A start counts as complete only if the controller also released c0 (the HM0 -> HM1
-    shift) within the recording; otherwise its start time is nan.
+    The start lasts from the pedal step to the controller's shift begin (``c1_engage``);
+    it counts as complete only if the run ends in HM1 (:func:`cosim.study.shift.end_mode`),
+    otherwise its start time is nan. The shift's metrics are the plant's outputs at the
+    end (:func:`cosim.study.shift.shift_outcome`).
 
     Parameters
     ----------
     recording : numpy.ndarray
         Structured array with ``time`` and the study's columns ``plant.engine_speed``,
         ``plant.speed_ratio``, ``plant.vehicle_jerk``, ``plant.pressure_difference``,
-        ``controller.sigma_cmd``, ``controller.c0_release``, ``controller.intention``
-        and ``controller.speed_deviation``.
+        ``controller.sigma_cmd``, ``controller.c0_release``, ``controller.c1_engage``,
+        ``controller.shift_phase``, ``controller.intention``,
+        ``controller.speed_deviation``, ``plant.transmission_range`` and the plant's
+        shift outputs (:func:`cosim.study.shift.shift_outcome`).
     pedal : float
         Pedal opening of the run [1].
     pedal_step_time_s : float
@@ -396,25 +435,29 @@ def start_metrics(
     t = recording["time"]
     sigma_cmd = recording["controller.sigma_cmd"]
     engine = recording["plant.engine_speed"]
-    drop, before, minimum = engine_speed_drop(t, engine, pedal_step_time_s)
     after = t >= pedal_step_time_s
     sampled = t > pedal_step_time_s  # the controller's outputs after its first sample
+    shift_begin = first_true_time(t[after], recording["controller.c1_engage"][after])
+    until = shift_begin if math.isfinite(shift_begin) else math.inf
+    drop, before, minimum = engine_speed_drop(t, engine, pedal_step_time_s, until)
     sigma_full = first_time_at_or_above(t[after], sigma_cmd[after], _SIGMA_FULL)
     hm0_end = first_true_time(t[after], recording["controller.c0_release"][after])
-    start = start_time(t, sigma_cmd, recording["plant.speed_ratio"], pedal_step_time_s)
-    lowest = int(np.argmin(np.where(after, engine, np.inf)))
+    mode = end_mode(recording, math.isfinite(stall_time_s))
+    start = start_time(t, sigma_cmd, pedal_step_time_s, shift_begin)
+    lowest = int(np.argmin(np.where(after & (t <= until), engine, np.inf)))
     recovery = math.nan
     if math.isfinite(hm0_end):
         recovery = float(engine[np.searchsorted(t, hm0_end)]) - minimum
     deviation = recording["controller.speed_deviation"][sampled]
     fired = rules_fired(recording["controller.intention"][sampled], deviation)
+    shift = shift_outcome(recording)
     return StartMetrics(
         pedal=float(pedal),
-        start_time_s=start if math.isfinite(hm0_end) else math.nan,
+        start_time_s=start if mode == "HM1" else math.nan,
         engine_speed_before_rad_s=before,
         min_engine_speed_rad_s=minimum,
         engine_speed_drop_rad_s=drop,
-        max_jerk_mps3=peak_abs(t, recording["plant.vehicle_jerk"], pedal_step_time_s),
+        max_jerk_mps3=peak_abs(t, recording["plant.vehicle_jerk"], pedal_step_time_s, until),
         max_pressure_difference_pa=peak_abs(
             t, recording["plant.pressure_difference"], pedal_step_time_s
         ),
@@ -429,4 +472,13 @@ def start_metrics(
         pedal_profile=pedal_profile,
         pedal_profile_parameters=dict(pedal_profile_parameters or {}),
         stall_time_s=stall_time_s - pedal_step_time_s,
+        end_mode=mode,
+        shift_start_s=shift.start_s - pedal_step_time_s,
+        shift_end_s=shift.end_s - pedal_step_time_s,
+        slip_energy_c0_j=shift.slip_energy_c0_j,
+        slip_energy_c1_j=shift.slip_energy_c1_j,
+        peak_acceleration_mps2=shift.peak_acceleration_mps2,
+        shift_peak_jerk_mps3=shift.peak_jerk_mps3,
+        torque_interruption_ratio=shift.torque_interruption_ratio,
+        shift_engine_speed_drop_rad_s=shift.engine_speed_drop_rad_s,
     )

@@ -87,7 +87,29 @@ _COLUMNS = (
     ("min engine", "[r/min]", 10, lambda r: _fmt(r["min_engine_speed_rpm"], ".0f")),
     ("E range", "[-5..5]", 12, lambda r: _span(r["deviation_min"], r["deviation_max"])),
     ("rules", "fired", 5, lambda r: str(len(r["rules_fired"]))),
+    ("shift", "[s]", 11, lambda r: _shift_span(r["shift_start_s"], r["shift_end_s"])),
+    (
+        "slip c0+c1",
+        "[J]",
+        10,
+        lambda r: _fmt(_sum(r["slip_energy_c0_j"], r["slip_energy_c1_j"]), ".0f"),
+    ),
+    ("torque", "kept", 6, lambda r: _fmt(r["torque_interruption_ratio"], ".2f")),
+    ("peak acc", "[m/s^2]", 8, lambda r: _fmt(r["peak_acceleration_mps2"], ".2f")),
+    ("shift jerk", "[m/s^3]", 10, lambda r: _fmt(r["shift_peak_jerk_mps3"], ".1f")),
+    ("shift drop", "[r/min]", 10, lambda r: _fmt(r["shift_engine_speed_drop_rpm"], ".0f")),
+    ("end", "mode", 4, lambda r: r["end_mode"] or "-"),
 )
+
+
+def _sum(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None else a + b
+
+
+def _shift_span(start: float | None, end: float | None) -> str:
+    if start is None:
+        return "-"
+    return f"{start:.2f}.." + ("" if end is None else f"{end:.2f}")
 
 
 def _start_cell(row: dict) -> str:
@@ -110,7 +132,10 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
     step, ``50 ramp0to60``: the paper's values are for its steps only); start time paper /
     simulation / error [s]; engine speed drop paper / simulation / error [r/min]; peak jerk
     [m/s^3]; peak dp [MPa]; time to the HM0 end (c0 release) [s]; minimum engine speed
-    [r/min]; the range of the controller's deviation E; the number of Table 1 rules fired.
+    [r/min]; the range of the controller's deviation E; the number of Table 1 rules fired;
+    the shift: its span [s], the slip energy of c0 and c1 [J], the output torque kept
+    (``torque_interruption_ratio``), the peak acceleration [m/s^2] (over the run), the
+    shift's peak jerk [m/s^3] and engine speed drop [r/min], and how the run ended.
     A start that did not complete shows ``n/c``, one whose engine stalled ``stall`` and a
     line with the stall time.
     """
