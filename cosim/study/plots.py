@@ -28,14 +28,14 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
         f"{PLANT}.{_P.output_speed.name}",
         "output shaft speed [r/min]",
         rad_s_to_rpm,
-        "Output shaft speed during the start (paper Fig. 4)",
+        "Output shaft speed through the start and the HM0 -> HM1 shift (paper Fig. 4)",
         None,
     ),
     "fig5_engine_speed": (
         f"{PLANT}.{_P.engine_speed.name}",
         "engine speed [r/min]",
         rad_s_to_rpm,
-        "Engine speed during the start (paper Fig. 5)",
+        "Engine speed through the start and the HM0 -> HM1 shift (paper Fig. 5)",
         None,
     ),
     _P.sigma.name: (
@@ -50,6 +50,20 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
         "pressure difference p_H - p_L [MPa]",
         pa_to_mpa,
         "Hydrostatic pressure difference",
+        None,
+    ),
+    "clutch_pressure": (
+        f"{PLANT}.{_P.c1_pressure.name}",
+        "clutch piston pressure [MPa]",
+        pa_to_mpa,
+        "Clutch pressures in the shift: c1 (solid) and c0 (dashed)",
+        f"{PLANT}.{_P.c0_pressure.name}",
+    ),
+    _P.output_torque.name: (
+        f"{PLANT}.{_P.output_torque.name}",
+        "output shaft torque [N*m]",
+        _identity,
+        "Torque on the output shaft (the torque hole of the shift)",
         None,
     ),
     _P.vehicle_speed.name: (

@@ -3,7 +3,9 @@
 Every macro step t -> t + H is stepped exactly as the study's Gauss-Seidel master steps the
 three FMUs (docs/conventions.md): the pedal steps to t + H; the controller, at its sample
 instants, reads the pedal now and the plant outputs from t and steps; then the plant steps
-with the new sigma_cmd. The library results therefore equal the FMU study's. Defaults mirror
+with the new sigma_cmd and clutch pressure commands. The wiring is the study's
+(``cosim.engine.system.STUDY_CONNECTIONS``), so the library results equal the FMU study's,
+and the metrics are the study's (:func:`cosim.study.metrics.start_metrics`). Defaults mirror
 cosim.study.runs: pedal held from t = 0 (step profile at 0 s), plant started at the no-load speed
 of that pedal, H = StudySettings().step_size_s, run length StudySettings().stop_time_s.
 """
@@ -14,31 +16,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.study.metrics import engine_speed_drop, peak_abs, start_time
+from cosim.engine.system import CONTROLLER, PLANT, STUDY_CONNECTIONS
+from cosim.study.metrics import StartMetrics, start_metrics
 from cosim.study.settings import PEDAL_STEP_TIME_S, StudySettings
 from fuzzy_ctrl import ControllerParams, StartController, default_controller_params, rules_fired
 from hmcvt_plant import InitialParams, Plant, PlantError, PlantParams, default_params
 from hmcvt_plant.driver import STEP, PedalParams, PedalProfile
-from hmcvt_plant.plant_ports import CLUTCH_START
 
 __all__ = ["Run", "held_pedal", "plant_params", "run"]
 
+_FEEDBACK = {  # controller input <- plant output
+    c.end_variable: c.start_variable
+    for c in STUDY_CONNECTIONS
+    if c.start_component == PLANT and c.end_component == CONTROLLER
+}
+_COMMANDS = {  # plant input <- controller output
+    c.end_variable: c.start_variable
+    for c in STUDY_CONNECTIONS
+    if c.start_component == CONTROLLER and c.end_component == PLANT
+}
 RECORDED = (
     "pedal",
-    "engine_speed",
-    "engine_speed_target",
-    "speed_ratio",
-    "output_speed",
-    "vehicle_jerk",
-    "pressure_difference",
-    "sigma_cmd",
-    "intention",
-    "speed_deviation",
-    "engine_speed_reference",
-    "protection_active",
-    "c0_release",
+    *(f"{PLANT}.{n}" for n in Plant.ports.output_names),
+    *(f"{CONTROLLER}.{n}" for n in StartController.ports.output_names),
 )
-"""Columns of :attr:`Run.rec` (plant outputs after the step, controller outputs held)."""
+"""Columns of :attr:`Run.rec` besides ``time``, named as the study's (plant outputs after the
+step, controller outputs held); the short names of :data:`_SHORT` are kept beside them."""
+_SHORT = {n: f"{PLANT}.{n}" for n in Plant.ports.output_names} | {
+    n: f"{CONTROLLER}.{n}" for n in StartController.ports.output_names
+}
 
 
 @dataclass(frozen=True)
@@ -53,13 +59,21 @@ class Run:
         return math.isfinite(self.stall_time_s)
 
     @property
+    def metrics(self) -> StartMetrics:
+        """The study's metrics of this run (:func:`cosim.study.metrics.start_metrics`)."""
+        names = [k for k in self.rec if "." in k or k == "time"]
+        table = np.rec.fromarrays([self.rec[k] for k in names], names=names)
+        return start_metrics(
+            table, float(self.rec["pedal"][-1]), PEDAL_STEP_TIME_S, "", self.stall_time_s
+        )
+
+    @property
     def start_time_s(self) -> float:
-        r = self.rec
-        return start_time(r["time"], r["sigma_cmd"], r["speed_ratio"], PEDAL_STEP_TIME_S)
+        return self.metrics.start_time_s
 
     @property
     def drop_rad_s(self) -> float:
-        return engine_speed_drop(self.rec["time"], self.rec["engine_speed"], PEDAL_STEP_TIME_S)[0]
+        return self.metrics.engine_speed_drop_rad_s
 
     @property
     def min_engine_speed_rad_s(self) -> float:
@@ -67,7 +81,7 @@ class Run:
 
     @property
     def peak_jerk_mps3(self) -> float:
-        return peak_abs(self.rec["time"], self.rec["vehicle_jerk"], PEDAL_STEP_TIME_S)
+        return self.metrics.max_jerk_mps3
 
     @property
     def c0_release_time_s(self) -> float:
@@ -88,7 +102,8 @@ class Run:
 
 
 def _row(plant_out: dict, ctrl_out: dict) -> list[float]:
-    return [plant_out[n] for n in RECORDED[1:7]] + [float(ctrl_out[n]) for n in RECORDED[7:]]
+    plant_part = [float(plant_out[n]) for n in Plant.ports.output_names]
+    return plant_part + [float(ctrl_out[n]) for n in StartController.ports.output_names]
 
 
 def held_pedal(opening: float) -> PedalParams:
@@ -145,11 +160,13 @@ def run(
         profile.step(t, h)
         u = profile.outputs()["pedal"]
         if k % every == 0:
-            feedback = {n: out[n] for n in ("engine_speed", "engine_speed_target", "speed_ratio")}
+            feedback = {n: out[source] for n, source in _FEEDBACK.items()}
             ctrl.step(t, ctrl.sample_time_s, {"pedal": u, **feedback})
         c_out = ctrl.outputs()
         try:
-            plant_obj.step(t, h, {"pedal": u, "sigma_cmd": c_out["sigma_cmd"], **CLUTCH_START})
+            plant_obj.step(
+                t, h, {"pedal": u, **{n: c_out[source] for n, source in _COMMANDS.items()}}
+            )
         except PlantError:
             stall = t + h
             break
@@ -157,4 +174,4 @@ def run(
         rows.append([t + h, u, *_row(out, c_out)])
     a = np.array(rows, dtype=float)
     rec = {"time": a[:, 0]} | {name: a[:, i + 1] for i, name in enumerate(RECORDED)}
-    return Run(rec, stall)
+    return Run(rec | {short: rec[full] for short, full in _SHORT.items()}, stall)

@@ -60,7 +60,7 @@ def test_json_keys_table_in_docs_lists_every_key_of_a_row_in_order(tmp_path):
     keys = [k for k in row if k != "provenance"]
     keys[keys.index("paper_engine_speed_drop_rpm") + 1 : 0] = ["provenance"]
     assert documented == [*keys, *(f"provenance.{k}" for k in row["provenance"])]
-    assert row["schema_version"] == JSON_SCHEMA_VERSION == 1
+    assert row["schema_version"] == JSON_SCHEMA_VERSION == 2
     assert f"now {JSON_SCHEMA_VERSION}" in table
 
 

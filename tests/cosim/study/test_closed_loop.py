@@ -75,12 +75,14 @@ def test_closed_loop_engine_minimum_comes_at_the_hm0_end(pedal):
     """Fig. 5 honestly: a steady sag whose minimum is where sigma_cmd reaches 1.
 
     The engine load grows with sigma under the constant (Coulomb) start load, so the
-    engine speed falls until the HM0 end; it recovers less than 10 r/min before c0 opens.
+    engine speed falls until the HM0 end; it recovers less than 10 r/min before the shift
+    begins (the c1 fill, ``c1_engage``).
     """
     r = start(pedal)
     t, w = r.rec["time"], r.rec["engine_speed"]
-    before_c0 = t <= r.c0_release_time_s
-    k = int(np.argmin(w[before_c0]))
+    before_shift = t <= t[np.flatnonzero(r.rec["c1_engage"] > 0.5)[0]]
+    k = int(np.argmin(w[before_shift]))
     sigma_full = t[np.flatnonzero(r.rec["sigma_cmd"] >= 1.0)[0]]
     assert abs(t[k] - sigma_full) < 0.3
-    assert (w[before_c0][-1] - w[k]) * RPM < 10.0
+    assert (w[before_shift][-1] - w[k]) * RPM < 10.0
+    assert r.metrics.min_engine_speed_rad_s == w[k]
