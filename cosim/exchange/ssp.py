@@ -87,8 +87,11 @@ def ssd_xml(system: System) -> bytes:
 
     The base step of the OSP ``FixedStepAlgorithm`` is the greatest common divisor of
     the macro step and the components' own steps; each component's own step is an
-    ``osp:StepSizeHint``. Connectors list every input and output of each FMU and the
-    parameters the system sets; the types come from the FMUs' modelDescription.
+    ``osp:StepSizeHint``. Connectors list every output of each FMU, every input a
+    connection drives and the parameters the system sets; the types come from the FMUs'
+    modelDescription. An input no connection drives is left out, so that it keeps its
+    FMU start value in a runner that writes every connector it lists (FMPy's SSP runner
+    starts them all at 0.0: the plant's clutch commands at 0.0 would release c0).
 
     Parameters
     ----------
@@ -120,7 +123,10 @@ def ssd_xml(system: System) -> bytes:
             source=sources[comp.name],
         )
         connectors = ET.SubElement(el, _q("ssd:Connectors"))
+        driven = {c.end_variable for c in system.connections if c.end_component == comp.name}
         for var in md.modelVariables:
+            if var.causality == "input" and var.name not in driven | set(comp.parameters):
+                continue
             if var.causality in ("input", "output") or var.name in comp.parameters:
                 kind = var.causality if var.causality in ("input", "output") else "parameter"
                 con = ET.SubElement(connectors, _q("ssd:Connector"), name=var.name, kind=kind)
