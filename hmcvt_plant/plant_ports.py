@@ -54,9 +54,9 @@ PORTS = Ports(
     Port(
         "sigma_cmd",
         "input",
-        "Commanded pump displacement ratio",
+        "Commanded pump displacement ratio (HM0: 0 to 1; HM1: back from 1 towards -1)",
         start=0.5,
-        min=0.0,
+        min=-1.0,
         max=1.0,
         reference=((0.0, 0.0), (1.0, 0.0), (5.5, 1.0), (10.0, 1.0)),
     ),

@@ -47,7 +47,7 @@ def test_plant_bad_model_string_raises(params):
     ("inputs", "h", "match"),
     [
         ({"pedal": 1.3, "sigma_cmd": 0.0}, 0.01, r"pedal must be within \[0, 1\] \[1\], got 1.3"),
-        ({"pedal": 0.5, "sigma_cmd": -0.1}, 0.01, r"sigma_cmd must be within \[0, 1\]"),
+        ({"pedal": 0.5, "sigma_cmd": -1.1}, 0.01, r"sigma_cmd must be within \[-1, 1\]"),
         ({"pedal": 0.5, "sigma_cmd": float("nan")}, 0.01, r"sigma_cmd .* got nan"),
         ({"pedal": 0.5}, 0.01, r"plant input 'sigma_cmd' missing"),
         (
