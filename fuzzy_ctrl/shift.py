@@ -15,7 +15,8 @@ code  phase       c0_pressure_cmd / c1_pressure_cmd           ends
                   n / N, N = overlap samples
 3     INERTIA     0 / torque + (apply - torque) min(n, M) /   ``|c1_slip_speed| <= sync``,
                   M (M = 0: apply)                            once a slip was seen
-4     HM1         0 / apply                                   (reset)
+4     HM1         0 / apply                                   the back-off: a downshift
+                                                              (phase 5)
 5     ABORTED     apply / 0                                   the start-complete condition
                                                               again: a new fill
 ====  ==========  ==========================================  =============================
@@ -23,7 +24,9 @@ code  phase       c0_pressure_cmd / c1_pressure_cmd           ends
 The stall protection (the controller's ``hold`` / ``backoff``) freezes phases 1 to 3: the
 fill's samples still run (a pulse is never lengthened), but the torque phase does not begin;
 the ramps of phases 2 and 3 stop. With ``shift_protection`` = abort the back-off aborts the
-shift (phase 5: c1 open, c0 applied). The synchronisation check of phase 3 runs while frozen
+shift (phase 5: c1 open, c0 applied). In HM1 the back-off (whatever ``shift_protection``)
+downshifts the same way: HM1's lowest ratio is at sigma = 1, so only HM0 can unload an
+engine that the load drags down there; c0 then slips until it synchronises (the plant). The synchronisation check of phase 3 runs while frozen
 (a locked c1 is a fact of the plant). It needs the slip to have been nonzero at a sample
 since the fill began: an open c1 never reports exactly 0 (the plant's 0.0 means locked), so a
 slip of exactly 0 throughout is a host that starts its connectors at 0.0 without wiring the
@@ -175,7 +178,8 @@ class ShiftSequence:
                 s["slip_seen"] = slip != 0.0
                 phase, n = _FILL, 1
         elif phase == _HM1:
-            pass
+            if s["backoff"]:  # HM1 has no lower ratio than at sigma = 1: back to HM0
+                phase, n = _ABORTED, 0
         elif s["backoff"] and self.abort:
             phase, n = _ABORTED, 0
         elif phase == _FILL:

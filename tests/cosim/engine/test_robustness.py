@@ -81,10 +81,20 @@ def test_robustness_default_protection_prevents_stall(pedal, drawbar_factor):
     protection_share = float(np.mean(r.rec["protection_active"]))
     assert not r.stalled
     assert r.min_engine_speed_rad_s > 1.3 * p.engine.stall_speed
-    if hm0_end_is_reachable(p):  # the start completes, without needing the protection
-        assert r.c0_release_time_s < StudySettings().stop_time_s
-        assert math.isfinite(r.start_time_s)
+    m = r.metrics
+    if hm0_end_is_reachable(p) and (pedal, drawbar_factor) != (0.25, 1.1):
+        # the start completes in HM1, without needing the protection
+        assert m.end_mode == "HM1" and math.isfinite(r.start_time_s)
         assert protection_share == 0.0
+    elif hm0_end_is_reachable(p):
+        # 25 %, +10 %: the engine carries the HM0 end barely (+0.03 m/s^2); HM1 at its lowest
+        # ratio (sigma = 1) carries 1 % less output torque (leakage), the tractor slows with
+        # the engine, and the protection's back-off downshifts to HM0 (docs/controller.md)
+        phase = r.rec["shift_phase"]
+        hm1 = np.flatnonzero(phase == 4)
+        assert hm1.size and m.shift_end_s < StudySettings().stop_time_s
+        assert m.end_mode == "aborted" and np.all(phase[hm1[-1] + 1 :] == 5)
+        assert not np.any(r.rec["protection_active"][r.rec["time"] <= m.shift_end_s])
     else:  # no shift; the protection holds sigma_cmd below the HM0 end, engine running
         assert math.isnan(r.c0_release_time_s)
         assert math.isnan(r.start_time_s)  # no start: sigma_cmd does not stay at 1
@@ -128,19 +138,25 @@ def test_robustness_lookup_modes_barely_move_the_start():
 
 
 def test_robustness_plus_10_percent_drop_is_the_hm0_end_equilibrium():
-    """A completed start ends at the steady state of sigma = 1: the drop is physics.
+    """A start's drop is the sag towards the steady state of sigma = 1: physics.
 
-    At 25 / 50 % pedal the +10 % drop stays within 20 % of the nominal one; at 75 % the
-    equilibrium lies on the falling full-load curve, 518 r/min below the no-load speed.
+    At 25 / 50 % pedal the +10 % drop is that equilibrium's (within 3 %, measured 1.005 /
+    1.020) and within 20 % of the nominal drop; at 75 % the equilibrium lies on the falling
+    full-load curve, 518 r/min below the no-load speed, and the shift begins while the engine
+    still sags towards it (at 0.89 of it), twice the nominal drop.
     """
     for pedal in PAPER_PEDALS:
         p = plant_params(pedal, 1.1)
         w_end = operating_point(p, pedal, 1.0)[0]
         physical = engine.no_load_speed(pedal, p.engine, p.governor) - w_end
         r, nominal = closed_loop(pedal, 1.1), closed_loop(pedal, 1.0)
-        assert r.drop_rad_s == pytest.approx(physical, rel=0.03)
         ratio = r.drop_rad_s / nominal.drop_rad_s
-        assert ratio < 1.2 if pedal < 0.75 else ratio > 2.0  # measured 1.08 / 1.08 / 2.30
+        if pedal < 0.75:
+            assert r.drop_rad_s == pytest.approx(physical, rel=0.03)
+            assert ratio < 1.2  # measured 1.08 / 1.08
+        else:
+            assert 0.85 * physical < r.drop_rad_s < physical
+            assert ratio > 2.0  # measured 2.04
 
 
 @pytest.mark.parametrize("strategy", [0, 1, 2])
