@@ -1,5 +1,6 @@
 """The start-up plant (HM0, the shift, HM1): physical and identified models, one API."""
 
+import copy
 import math
 from typing import Any, ClassVar
 
@@ -274,7 +275,7 @@ class PhysicalPlant(Plant):
     def _advance(
         self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
     ) -> tuple[tuple[float, ...], Mode]:
-        saved = [line.get_state() for line in self._lines], self._metrics.get_state()
+        saved = [line.get_state() for line in self._lines], copy.copy(self._metrics)
         for line, command in zip(self._lines, u[2:], strict=True):
             line.receive(t_s, command)
         try:
@@ -284,7 +285,7 @@ class PhysicalPlant(Plant):
         except PlantError:
             for line, back in zip(self._lines, saved[0], strict=True):
                 line.set_state(back)
-            self._metrics.set_state(saved[1])
+            self._metrics = saved[1]
             raise
 
     def outputs(self) -> dict[str, float]:

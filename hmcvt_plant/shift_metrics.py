@@ -1,7 +1,7 @@
 """Shift metrics kept inside the sub-steps: running extrema and the shift's instants."""
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 __all__ = ["NOT_YET", "ShiftMetrics"]
@@ -76,12 +76,15 @@ class ShiftMetrics:
 
     def get_state(self) -> dict[str, float]:
         """Return the metrics as plain floats."""
-        return asdict(self)
+        return {f.name: getattr(self, f.name) for f in _FIELDS}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore :meth:`get_state` exactly."""
-        for f in fields(self):
+        for f in _FIELDS:
             value = float(state[f.name])
             if not math.isfinite(value):
                 raise ValueError(f"shift metric {f.name} must be finite, got {value!r}")
             setattr(self, f.name, value)
+
+
+_FIELDS = fields(ShiftMetrics)
