@@ -246,15 +246,15 @@ class StartMetrics:
     min_engine_speed_time_s : float
         From the pedal step until the engine speed is lowest (paper Fig. 5) [s].
     engine_speed_recovery_rad_s : float
-        How much the engine speed rises from its minimum until the HM0 end (nan without
-        one) [rad/s].
+        How much the engine speed rises from its minimum until the shift begins (nan
+        without a shift) [rad/s].
     deviation_min, deviation_max : float
-        Range of the controller's engine-speed deviation E after the pedal step
-        (universe units, -5..5).
+        Range of the controller's engine-speed deviation E during the start (universe
+        units, -5..5).
     rules_fired : tuple of int
         Table 1 rules (row-major 1..35) that reached a firing strength of at least 0.2
-        at (I, E) of some sample (:func:`fuzzy_ctrl.rules_fired`); they set the rate only
-        for the fuzzy strategy.
+        at (I, E) of some sample of the start (:func:`fuzzy_ctrl.rules_fired`); they set
+        the rate only for the fuzzy strategy.
     strategy : str
         The controller's strategy (``fuzzy``, ``ramp``, ``pi``), "" if not known.
     pedal_profile : str
@@ -446,10 +446,11 @@ def start_metrics(
     start = start_time(t, sigma_cmd, pedal_step_time_s, shift_begin)
     lowest = int(np.argmin(np.where(after & (t <= until), engine, np.inf)))
     recovery = math.nan
-    if math.isfinite(hm0_end):
-        recovery = float(engine[np.searchsorted(t, hm0_end)]) - minimum
-    deviation = recording["controller.speed_deviation"][sampled]
-    fired = rules_fired(recording["controller.intention"][sampled], deviation)
+    if math.isfinite(shift_begin):
+        recovery = float(engine[np.searchsorted(t, shift_begin)]) - minimum
+    in_start = sampled & (t <= until)
+    deviation = recording["controller.speed_deviation"][in_start]
+    fired = rules_fired(recording["controller.intention"][in_start], deviation)
     shift = shift_outcome(recording)
     return StartMetrics(
         pedal=float(pedal),

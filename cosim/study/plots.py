@@ -14,7 +14,15 @@ from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
 
-__all__ = ["FIGURES", "comparison_figure", "labelled_runs", "signal_figure", "study_figures"]
+__all__ = [
+    "FIGURES",
+    "SHIFT_FIGURES",
+    "SHIFT_WINDOW_S",
+    "comparison_figure",
+    "labelled_runs",
+    "signal_figure",
+    "study_figures",
+]
 
 _P, _C = Plant.ports, StartController.ports
 
@@ -52,6 +60,17 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
         "Hydrostatic pressure difference",
         None,
     ),
+    _P.vehicle_speed.name: (
+        f"{PLANT}.{_P.vehicle_speed.name}",
+        "vehicle speed [km/h]",
+        m_s_to_kmh,
+        "Vehicle speed",
+        None,
+    ),
+}
+"""File stem -> (column, y label with unit, conversion from SI, title, dashed column or None)."""
+
+SHIFT_FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str | None]] = {
     "clutch_pressure": (
         f"{PLANT}.{_P.c1_pressure.name}",
         "clutch piston pressure [MPa]",
@@ -66,15 +85,19 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
         "Torque on the output shaft (the torque hole of the shift)",
         None,
     ),
-    _P.vehicle_speed.name: (
-        f"{PLANT}.{_P.vehicle_speed.name}",
-        "vehicle speed [km/h]",
-        m_s_to_kmh,
-        "Vehicle speed",
+    "shift_acceleration": (
+        f"{PLANT}.{_P.vehicle_acceleration.name}",
+        "vehicle acceleration [m/s^2]",
+        _identity,
+        "Vehicle acceleration in the shift",
         None,
     ),
 }
-"""File stem -> (column, y label with unit, conversion from SI, title, dashed column or None)."""
+"""Figures of the shift, as :data:`FIGURES`, against the time from each run's shift start
+(``plant.shift_start_time``) over :data:`SHIFT_WINDOW_S`."""
+
+SHIFT_WINDOW_S = (-0.5, 1.5)
+"""The span of a shift figure around the shift start [s]."""
 
 
 def labelled_runs(runs: Iterable[Any]) -> list[tuple[str, np.ndarray]]:
@@ -94,14 +117,17 @@ def labelled_runs(runs: Iterable[Any]) -> list[tuple[str, np.ndarray]]:
 
 
 def signal_figure(runs: Iterable[Any], stem: str) -> Figure:
-    """Return the figure of one signal of :data:`FIGURES`, one labelled line per run.
+    """Return the figure of one signal of :data:`FIGURES` or :data:`SHIFT_FIGURES`.
+
+    One labelled line per run; a shift figure shows each run that shifted against the
+    time from its shift start, over :data:`SHIFT_WINDOW_S`.
 
     Parameters
     ----------
     runs : iterable
         Study results or ``(label, recording)`` pairs (:func:`labelled_runs`).
     stem : str
-        A key of :data:`FIGURES`.
+        A key of :data:`FIGURES` or :data:`SHIFT_FIGURES`.
 
     Returns
     -------
@@ -109,35 +135,44 @@ def signal_figure(runs: Iterable[Any], stem: str) -> Figure:
         On its own Agg canvas (independent of pyplot's global state); save it with
         ``fig.savefig(path)`` or show it in a notebook.
     """
-    if stem not in FIGURES:
-        raise ValueError(f"figure {stem!r} is not one of {sorted(FIGURES)}")
-    column, ylabel, convert, title, dashed = FIGURES[stem]
+    shift = stem in SHIFT_FIGURES
+    if not (shift or stem in FIGURES):
+        raise ValueError(f"figure {stem!r} is not one of {sorted({*FIGURES, *SHIFT_FIGURES})}")
+    column, ylabel, convert, title, dashed = (SHIFT_FIGURES if shift else FIGURES)[stem]
     fig = Figure(figsize=(7.0, 4.2))
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     for label, rec in labelled_runs(runs):
-        (line,) = ax.plot(rec["time"], convert(rec[column]), label=label)
+        t, keep = rec["time"], slice(None)
+        if shift:
+            start = float(rec[f"{PLANT}.{_P.shift_start_time.name}"][-1])
+            if start < 0.0:  # no shift in this run
+                continue
+            t = t - start
+            keep = (t >= SHIFT_WINDOW_S[0]) & (t <= SHIFT_WINDOW_S[1])
+        (line,) = ax.plot(t[keep], convert(rec[column][keep]), label=label)
         if dashed is not None:
             ax.plot(
-                rec["time"],
-                convert(rec[dashed]),
+                t[keep],
+                convert(rec[dashed][keep]),
                 linestyle="--",
                 color=line.get_color(),
                 linewidth=0.8,
             )
-    ax.set_xlabel("time [s]")
+    ax.set_xlabel("time from the shift start [s]" if shift else "time [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    if ax.lines:
+        ax.legend()
     fig.tight_layout()
     return fig
 
 
 def study_figures(runs: Iterable[Any]) -> dict[str, Figure]:
-    """Return every figure of :data:`FIGURES` for these runs, by file stem."""
+    """Return every figure of :data:`FIGURES` and :data:`SHIFT_FIGURES` for these runs, by stem."""
     pairs = labelled_runs(runs)
-    return {stem: signal_figure(pairs, stem) for stem in FIGURES}
+    return {stem: signal_figure(pairs, stem) for stem in (*FIGURES, *SHIFT_FIGURES)}
 
 
 def comparison_figure(rows: Sequence[dict]) -> Figure:

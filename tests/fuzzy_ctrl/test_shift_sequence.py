@@ -199,8 +199,8 @@ def test_shift_hm1_pi_reverses_its_correction():
     assert out["sigma_cmd"] == pytest.approx(sigma - T * rate, rel=1e-12)
 
 
-def test_shift_hm1_protection_and_release_lower_the_ratio():
-    """In HM1 back-off and a released pedal raise sigma_cmd (towards +1, the lowest ratio)."""
+def test_shift_hm1_back_off_lowers_the_ratio_and_downshifts():
+    """In HM1 the back-off raises sigma_cmd (towards +1, the lowest ratio) and downshifts."""
     d = _in_hm1(StartController(P))
     for _ in range(20):
         d.step(slip=0.0)
@@ -208,10 +208,26 @@ def test_shift_hm1_protection_and_release_lower_the_ratio():
     out = d.step(slip=0.0, engine=0.55)  # relative deviation -0.45: back-off
     assert out["protection_active"]
     assert out["sigma_cmd"] == pytest.approx(sigma + 0.1 * T, rel=1e-12)
-    d.step(slip=0.0, engine=0.72)  # -0.28: the hold latched at back-off goes on
-    assert d.rows[-1]["sigma_cmd"] == out["sigma_cmd"]
+    assert out["shift_phase"] == ShiftPhase.ABORTED
+    assert (out["c0_pressure_cmd"], out["c1_pressure_cmd"]) == (P.shift.apply_pressure, 0.0)
+    after = d.step(slip=0.0, engine=0.55)  # HM0 control again: the back-off lowers sigma
+    assert after["sigma_cmd"] == pytest.approx(out["sigma_cmd"] - 0.1 * T, rel=1e-12)
+
+
+def test_shift_hm1_lugging_engine_holds_the_ratio():
+    """Engine 5 % below n_t (no protection): the law's ratio increase is dropped in HM1."""
+    d = _in_hm1(StartController(P))
+    sigma = d.rows[-1]["sigma_cmd"]
+    for _ in range(5):
+        out = d.step(slip=0.0, engine=0.95)
+        assert not out["protection_active"] and out["sigma_cmd"] == sigma
+    assert d.step(slip=0.0, engine=1.02)["sigma_cmd"] < sigma  # above n_t: the ratio rises
+
+
+def test_shift_hm1_released_pedal_lowers_the_ratio():
+    d = _in_hm1(StartController(P))
     for _ in range(10):
-        d.step(slip=0.0)  # recovered
+        d.step(slip=0.0)
     sigma = d.rows[-1]["sigma_cmd"]
     out = d.step(slip=0.0, pedal=0.0)
     assert out["sigma_cmd"] == pytest.approx(min(1.0, sigma + 0.5 * T), rel=1e-12)

@@ -191,10 +191,11 @@ def test_start_metrics_from_recording():
     assert m.sigma_full_time_s == pytest.approx(5.0)
     assert m.hm0_end_time_s == pytest.approx(6.0)
     assert m.min_engine_speed_time_s == pytest.approx(3.0)
-    recovery = 10.0 - 10.0 * math.exp(-9.0) - 30.0  # engine at 6 s (in the dip) minus its min
+    recovery = 10.0 - 10.0 * math.exp(-6.25)  # engine at the shift begin, 5.5 s, minus its min
     assert m.engine_speed_recovery_rad_s == pytest.approx(recovery, abs=1e-3)
-    assert (m.deviation_min, m.deviation_max) == (pytest.approx(-3.99), 5.0)  # t = 0 unsampled
-    assert m.rules_fired == (15, 16, 17, 18, 19, 20, 21)  # row M (rules 15..21), all E sets
+    # E over the start (t = 0 unsampled, up to the shift begin at 5.5 s)
+    assert (m.deviation_min, m.deviation_max) == (pytest.approx(-3.99), pytest.approx(1.5))
+    assert m.rules_fired == (15, 16, 17, 18, 19)  # row M of Table 1 up to E = 1.5
     assert m.strategy == "fuzzy" and m.display()["rules_fired"] == list(m.rules_fired)
     assert (m.shift_start_s, m.shift_end_s) == (5.6, 7.0)
     assert (m.slip_energy_c0_j, m.slip_energy_c1_j, m.peak_acceleration_mps2) == (120, 440, 2.5)
