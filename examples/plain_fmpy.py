@@ -3,7 +3,8 @@
 Usage: ``python examples/plain_fmpy.py [FMU_DIR] [PEDAL] [OUT.csv]`` (FMUs from
 ``hmcvt build-fmus``). Each 5 ms step: pedal.do_step; every control period (the
 controller FMU's ``control_sample_period``, 60 ms by default) the controller reads the
-pedal now and the plant from t and steps; the plant reads pedal and sigma_cmd and steps
+pedal now and the plant from t (engine speeds, speed ratio, c1's slip) and steps; the plant
+reads the pedal, sigma_cmd and the two clutch pressure commands and steps
 (docs/conventions.md). Value references are looked up by name.
 """
 
@@ -53,7 +54,8 @@ def run(fmu_dir, pedal):
         s.enterInitializationMode()
     for s in (ped, ctl, plant):
         s.exitInitializationMode()
-    feedback = ["engine_speed", "engine_speed_target", "speed_ratio"]
+    feedback = ["engine_speed", "engine_speed_target", "speed_ratio", "c1_slip_speed"]
+    commands = ["sigma_cmd", "c0_pressure_cmd", "c1_pressure_cmd"]
     period_ns = control_period_ns(fmu_dir)
     rows = []
     for k in range(STOP_NS // H_NS):
@@ -66,8 +68,8 @@ def run(fmu_dir, pedal):
                 [p, *plant.getReal([qv[n] for n in feedback])],
             )
             ctl.doStep(t_ns / 1e9, period_ns / 1e9)
-        sigma_cmd = ctl.getReal([cv["sigma_cmd"]])[0]
-        plant.setReal([qv["pedal"], qv["sigma_cmd"]], [p, sigma_cmd])
+        sigma_cmd, *clutches = ctl.getReal([cv[n] for n in commands])
+        plant.setReal([qv["pedal"]] + [qv[n] for n in commands], [p, sigma_cmd, *clutches])
         plant.doStep(t_ns / 1e9, H_NS / 1e9)
         w_e, w_o = plant.getReal([qv["engine_speed"], qv["output_speed"]])
         rows.append(((t_ns + H_NS) / 1e9, w_e, w_o, sigma_cmd))

@@ -290,8 +290,9 @@ def _doc_table_rows(path: Path, heading: str) -> list[list[str]]:
 def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp_path):
     """FMPy's own SSP runner (Jacobi, one step size, connectors from 0.0) on our archives.
 
-    It loses the controller's t = 0 sample, so the start ends one period later; the engine
-    speed drop agrees within 0.05 r/min; docs/cosim.md's table is what this measures.
+    It loses the controller's t = 0 sample, so the start and the shift come one period
+    later; the engine speed drop agrees within 0.05 r/min; docs/cosim.md's table is what
+    this measures (the output speeds compared before the shift).
     """
     from cosim.study.metrics import start_metrics
 
@@ -315,9 +316,13 @@ def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp
         assert abs(drop - row["engine_speed_drop_rpm"]) < 0.05
         ours = read_csv(out / run_file_name(pedal))[1:]
         np.testing.assert_allclose(theirs["time"], ours["time"], rtol=1e-12)
-        y = ours["plant.output_speed"]
-        gap = 100.0 * np.max(np.abs(theirs["plant.output_speed"] - y)) / np.max(np.abs(y))
+        start_window = ours["time"] <= row["shift_start_s"]  # before the shift (one period apart)
+        y = ours["plant.output_speed"][start_window]
+        gap = np.max(np.abs(theirs["plant.output_speed"][start_window] - y)) / np.max(np.abs(y))
+        gap *= 100.0
         assert gap < 3.0
+        assert metrics.end_mode == "HM1"
+        assert 0.0 < metrics.shift_start_s - row["shift_start_s"] <= period_s + step_s
         computed = [
             f"{round(100 * pedal)} %",
             f"{start:.3f} / {row['start_time_s']:.3f}",
