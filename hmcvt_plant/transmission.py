@@ -83,6 +83,7 @@ class TransmissionConstants:
 
     base: ModelConstants
     inertias: tuple[float, float, float]
+    inverse_inertias: tuple[float, float, float]
     output_resistance: float
     g0: tuple[float, float, float]
     g1: tuple[float, float, float]
@@ -100,9 +101,11 @@ class TransmissionConstants:
         d, v = p.driveline, p.vehicle
         j_out = driveline.motor_shaft_inertia(0.0, d, v) * d.gear_ratio**2
         base = ModelConstants.from_params(p)
+        inertias = (p.engine.inertia, p.hydraulic.motor_inertia, j_out)
         return cls(
             base=base,
-            inertias=(p.engine.inertia, p.hydraulic.motor_inertia, j_out),
+            inertias=inertias,
+            inverse_inertias=tuple(1.0 / j for j in inertias),
             output_resistance=base.resistance * d.gear_ratio,
             g0=(0.0, 1.0 / d.gear_ratio, -1.0),
             g1=planetary.c1_slip_gradient(p.planetary),
@@ -253,17 +256,26 @@ def evaluate(
             rows.append(("c1", k.g1))
         if mode.vehicle == 0:
             rows.append(("stuck", (0.0, 0.0, 1.0)))
-        inv = [1.0 / j for j in k.inertias]
-        if rows:
-            a = [r for _, r in rows]
-            s = [[sum(ra[j] * inv[j] * rb[j] for j in range(3)) for rb in a] for ra in a]
-            lam = _solve(s, [sum(ra[j] * inv[j] * force[j] for j in range(3)) for ra in a])
+        inv = k.inverse_inertias
+        if len(rows) == 1:  # one constraint (HM1: c1 locked): the same arithmetic, unrolled
+            r = rows[0][1]
+            den = r[0] * inv[0] * r[0] + r[1] * inv[1] * r[1] + r[2] * inv[2] * r[2]
+            if den == 0.0:
+                raise PlantError("transmission mode has dependent constraints (no motion left)")
+            m = r[0] * inv[0] * force[0] + r[1] * inv[1] * force[1] + r[2] * inv[2] * force[2]
+            lam = [m / den]
+            acc = [inv[j] * (force[j] - r[j] * lam[0]) for j in range(3)]
         else:
-            a, lam = [], []
-        acc = [
-            inv[j] * (force[j] - sum(r[j] * m for r, m in zip(a, lam, strict=True)))
-            for j in range(3)
-        ]
+            if rows:
+                a = [r for _, r in rows]
+                s = [[sum(ra[j] * inv[j] * rb[j] for j in range(3)) for rb in a] for ra in a]
+                lam = _solve(s, [sum(ra[j] * inv[j] * force[j] for j in range(3)) for ra in a])
+            else:
+                a, lam = [], []
+            acc = [
+                inv[j] * (force[j] - sum(r[j] * m for r, m in zip(a, lam, strict=True)))
+                for j in range(3)
+            ]
         carried = {name: m for (name, _), m in zip(rows, lam, strict=True)}
         t0 = carried.get("c0", t0)
         t1 = carried.get("c1", t1)
