@@ -26,12 +26,13 @@ fill's samples still run (a pulse is never lengthened), but the torque phase doe
 the ramps of phases 2 and 3 stop. With ``shift_protection`` = abort the back-off aborts the
 shift (phase 5: c1 open, c0 applied). In HM1 the back-off (whatever ``shift_protection``)
 downshifts the same way: HM1's lowest ratio is at sigma = 1, so only HM0 can unload an
-engine that the load drags down there; c0 then slips until it synchronises (the plant). The synchronisation check of phase 3 runs while frozen
-(a locked c1 is a fact of the plant). It needs the slip to have been nonzero at a sample
-since the fill began: an open c1 never reports exactly 0 (the plant's 0.0 means locked), so a
-slip of exactly 0 throughout is a host that starts its connectors at 0.0 without wiring the
-plant's slip, not a measurement: the controller then stays in the inertia
-phase, as with the start value, and says so once (:data:`UNWIRED_NOTICE`).
+engine that the load drags down there; c0 then slips until it synchronises (the plant). The
+synchronisation check of phase 3 runs while frozen (a locked c1 is a fact of the plant). It
+needs the slip to have been nonzero at a sample since the fill began: an open c1 never
+reports exactly 0 (the plant's 0.0 means locked), so a slip of exactly 0 throughout is a
+host that starts its connectors at 0.0 without wiring the plant's slip, not a measurement:
+the controller then stays in the inertia phase, as with the start value, and says so once
+(:data:`UNWIRED_NOTICE`).
 ``start_complete``, ``c1_engage`` (the fill began) and ``c0_release`` (the torque phase
 began) latch until reset. See docs/controller.md.
 """
