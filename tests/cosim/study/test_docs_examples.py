@@ -47,7 +47,9 @@ def test_fmpy_show_plot_commands_of_the_docs_work_after_the_quick_start(workdir)
             line.strip()
             for doc in ("README.md", "docs/fmus.md")
             for line in (ROOT / doc).read_text().splitlines()
-            if re.fullmatch(r"\s*fmpy simulate fmus/\w+\.fmu --show-plot", line)
+            if re.fullmatch(
+                r"\s*fmpy simulate fmus/\w+\.fmu --show-plot( --output-variables [\w ]+)?", line
+            )
         }
     )
     assert len(commands) == 3  # the three FMUs
