@@ -117,23 +117,33 @@ def _worst(values: Sequence[float | None]) -> float:
     return max(finite) if finite else math.nan
 
 
+def _least(values: Sequence[float | None]) -> float:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return min(finite) if finite else math.nan
+
+
 def comparison_summary(rows: Sequence[dict]) -> str:
     """Return the summary table: per strategy stalls, completions, worst drop and time.
 
     Columns: runs; stalls; completed starts (c0 released); worst engine speed drop over the
     runs without a stall and over completed starts [r/min]; the drop at +10 % drawbar
     relative to the nominal drop, per pedal [1]; the worst completed start time [s]; the
-    peak jerk of the runs without a stall [m/s^3].
+    peak jerk of the runs without a stall [m/s^3]; of the runs that shifted, the least output
+    torque kept in the shift (``torque_interruption_ratio``) [1], the largest shift jerk
+    [m/s^3] and shift engine speed drop [r/min], and the most slip energy of c0 + c1 [J].
     """
     pedals = sorted({r["pedal"] for r in rows})
     head = ["strategy", "runs", "stalls", "done", "worst drop", "worst drop done"]
     head += [f"+10% x nom. {100 * p:g}%" for p in pedals] + ["worst start", "peak jerk"]
+    head += ["torque kept", "shift jerk", "shift drop", "slip energy"]
     units = ["", "", "", "", "[r/min]", "[r/min]", *[""] * len(pedals), "[s]", "[m/s^3]"]
+    units += ["", "[m/s^3]", "[r/min]", "[J]"]
     lines = [head, units]
     for name in dict.fromkeys(r["strategy"] for r in rows):
         mine = [r for r in rows if r["strategy"] == name]
         ran = [r for r in mine if not r["stalled"]]
         done = [r for r in ran if r["start_complete"]]
+        shifted = [r for r in ran if r["shift_start_s"] is not None]
         ratios = []
         for p in pedals:
             nominal = _nominal(rows, name, p)
@@ -158,6 +168,10 @@ def comparison_summary(rows: Sequence[dict]) -> str:
                 *ratios,
                 f"{_worst([r['start_time_s'] for r in done]):.2f}",
                 f"{_worst([r['max_jerk_mps3'] for r in ran]):.2f}",
+                f"{_least([r['torque_interruption_ratio'] for r in shifted]):.2f}",
+                f"{_worst([r['shift_peak_jerk_mps3'] for r in shifted]):.1f}",
+                f"{_worst([r['shift_engine_speed_drop_rpm'] for r in shifted]):.1f}",
+                f"{_worst([r['slip_energy_c0_j'] + r['slip_energy_c1_j'] for r in shifted]):.0f}",
             ]
         )
     widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
