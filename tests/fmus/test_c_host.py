@@ -266,8 +266,9 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
     built_fmus, start_container, tmp_path, when
 ):
     # "before": fmusim's order (set right after fmi2Instantiate); "after": fmpy's order.
-    # The start time, derived from the outputs as the study does, equals `hmcvt simulate`'s.
-    from cosim.study.metrics import start_time
+    # When sigma_cmd reaches 1, derived from the outputs as the study does, equals
+    # `hmcvt simulate`'s (sigma_full_time_s): the pedal and the loads took effect.
+    from cosim.study.metrics import first_time_at_or_above
     from cosim.study.runs import run_start
     from cosim.study.settings import PEDAL_STEP_TIME_S
 
@@ -303,10 +304,13 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
         rows = np.array(
             [[float(x) for x in line.split()[1:]] for line in lines if line[:4] == "row "]
         )
-        got[pedal] = start_time(rows[:, 0], rows[:, 1], rows[:, 2], PEDAL_STEP_TIME_S)
+        after = rows[:, 0] >= PEDAL_STEP_TIME_S
+        full = first_time_at_or_above(rows[after, 0], rows[after, 1], 1.0 - 1e-9)
+        got[pedal] = full - PEDAL_STEP_TIME_S
         overrides = {"plant.vehicle_drawbar_force": LOADS["drawbar_force"]}
         overrides["plant.vehicle_mass"] = LOADS["vehicle_mass"]
-        expected[pedal] = run_start(built_fmus, pedal, overrides=overrides).metrics.start_time_s
+        metrics = run_start(built_fmus, pedal, overrides=overrides).metrics
+        expected[pedal] = metrics.sigma_full_time_s
     assert got == pytest.approx(expected, rel=1e-9)
     assert expected[0.25] > expected[0.75] + 5.0  # the pedal takes effect (the paper: 21 s vs 7 s)
     doc = (Path(__file__).resolve().parents[2] / "docs" / "fmus.md").read_text()
@@ -316,7 +320,7 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
         doc,
         flags=re.S,
     )
-    assert said, "docs/fmus.md no longer states the C host's start times"
+    assert said, "docs/fmus.md no longer states the C host's instants of sigma_cmd at 1"
     assert (1e3 * float(said[1]), float(said[2])) == (LOADS["drawbar_force"], LOADS["vehicle_mass"])
     assert [float(said[3]), float(said[4])] == pytest.approx(
         [expected[0.25], expected[0.75]], abs=5e-4

@@ -59,7 +59,7 @@ def test_master_nan_from_a_source_is_rejected_by_the_plant(toys, built_fmus):
     # Gauss-Seidel: the sensor steps 0.49 -> 0.5 to nan, then the plant refuses its step
     assert err.time_s == pytest.approx(0.49)
     assert any(
-        "sigma_cmd must be a finite number within [0, 1] [1], got nan" in line for line in err.log
+        "sigma_cmd must be a finite number within [-1, 1] [1], got nan" in line for line in err.log
     )
     assert "component 'plant'" in str(err) and "got nan" in str(err)
 
