@@ -315,7 +315,7 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
     assert expected[0.25] > expected[0.75] + 5.0  # the pedal takes effect (the paper: 21 s vs 7 s)
     doc = (Path(__file__).resolve().parents[2] / "docs" / "fmus.md").read_text()
     said = re.search(
-        r"`drawbar_force` (\d+) kN and `vehicle_mass` (\d+) kg, set before .*? with those "
+        r"`drawbar_force` (\d+) kN and `vehicle_mass` (\d+) kg, set before .*? with those\s+"
         r"values: ([\d.]+) s and\s+([\d.]+) s",
         doc,
         flags=re.S,
