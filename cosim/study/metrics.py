@@ -377,7 +377,7 @@ class StartMetrics:
         start = (
             f"start {d['start_time_s']:.2f} s"
             if d["start_complete"]
-            else "start not complete within the run"
+            else f"start not complete within the run (it ends {self.end_mode or 'unknown'})"
         )
         if self.stalled:
             start = f"engine stalled at {self.stall_time_s:.2f} s (metrics up to the stall)"

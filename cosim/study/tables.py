@@ -148,7 +148,10 @@ def comparison_table(metrics: Sequence[StartMetrics]) -> str:
         *("  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in cells),
     ]
     if not all(r["start_complete"] or r["stalled"] for r in rows):
-        lines.append(f"{_INCOMPLETE}: start not complete within the run (no start time to compare)")
+        lines.append(
+            f"{_INCOMPLETE}: start not complete within the run: it does not end in HM1 (end mode; "
+            "no start time to compare)"
+        )
     for row in rows:
         if row["stalled"]:
             lines.append(
