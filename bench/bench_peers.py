@@ -90,9 +90,20 @@ class _Checks:
         return _agree(who, self._pairs(rec, self.jacobi[1:], "{i}.{v}"), RELATIVE_TOLERANCE)
 
     def fmpy_ssp(self, who: str, rec: np.ndarray | dict) -> float:
-        """FMPy's SSP runner (Jacobi, connectors from 0.0) against our Gauss-Seidel run."""
+        """FMPy's SSP runner (Jacobi, connectors from 0.0) against our Gauss-Seidel run.
+
+        Before our shift starts: its lost t = 0 sample puts its shift one controller period
+        after ours, and through the shift's fast transients that offset is not a gap.
+        """
         label = "output speed"
-        pairs = {k: v for k, v in self._pairs(rec, self.gs[1:], "{i}.{v}").items() if k == label}
+        plant, _ = self.columns[label]
+        ours = self.gs[1:]
+        before = ours["time"] <= ours[f"{plant}.shift_start_time"][-1]
+        pairs = {
+            k: (np.asarray(theirs)[before], mine[before])
+            for k, (theirs, mine) in self._pairs(rec, ours, "{i}.{v}").items()
+            if k == label
+        }
         return _agree(who, pairs, FMPY_SSP_GAP)
 
     def container(self, who: str, rec: np.ndarray | dict) -> float:
@@ -436,8 +447,9 @@ speed ratio relative to their largest value, or output speed alone for FMPy's ru
 libcosim is Jacobi and is compared with our Jacobi run (allowed {RELATIVE_TOLERANCE:g}), the
 container (sequential) and the library loop with our Gauss-Seidel run (allowed
 {RELATIVE_TOLERANCE:g}), FMPy's runner (Jacobi, one step for all, connectors started at 0)
-with our Gauss-Seidel run (allowed {100 * FMPY_SSP_GAP:g} % of the maximum output speed,
-docs/cosim.md); a contender outside its bound stops the benchmark.
+with our Gauss-Seidel run before the shift (allowed {100 * FMPY_SSP_GAP:g} % of the maximum
+output speed; its shift comes one controller period after ours, docs/cosim.md); a contender
+outside its bound stops the benchmark.
 
 ### Whole process (start-up, FMU loading and result file included)
 

@@ -176,7 +176,7 @@ class Plant:
         h_s : float, > 0 and <= ``numerics_max_communication_step``
             Communication step [s]; the physical model uses ceil(h_s / max_step)
             equal RK4 sub-steps, the identified model one exact ZOH step. The limit bounds
-            the time one step takes (600 s of simulated time: about 1.5 s of RK4 here).
+            the time one step takes (600 s of simulated time: about 5 s of RK4 here).
         inputs : dict
             ``pedal`` and ``sigma_cmd``, each within [0, 1], ``c0_pressure_cmd`` and
             ``c1_pressure_cmd`` within [0, 4e6] Pa (:data:`PORTS`; ``CLUTCH_START`` holds
