@@ -65,6 +65,38 @@ def test_study_time_series_match_the_reference(fmi2_study):
     assert not off, f"off {REFERENCE.name} (rtol {RTOL:g}):\n" + "\n".join(off)
 
 
+HM0_REFERENCE = REFERENCE.with_name("study_reference_hm0.npz")
+"""The study before the shift was modelled (main cfb7f8e), every 100th row (every 0.5 s)."""
+
+
+def test_a_host_wiring_the_six_hm0_connections_gets_the_hm0_study(built_fmus):
+    """docs/fmus.md: the first six connections alone give the HM0 start and no shift.
+
+    The plant keeps c0 applied and c1 open (its inputs' start values) and the controller
+    never sees c1 synchronise, so every column of the HM0-only study's stored run is
+    reproduced over the whole 30 s (within RTOL), the three new connections left out.
+    """
+    import dataclasses
+
+    from cosim.engine.master import simulate
+    from cosim.engine.system import STUDY_CONNECTIONS
+    from cosim.study.runs import scenario_system
+
+    stored = np.load(HM0_REFERENCE)
+    for pedal in (0.25, 0.5, 0.75):
+        system = scenario_system(built_fmus, pedal, StudySettings())
+        hm0 = dataclasses.replace(system, connections=STUDY_CONNECTIONS[:6])
+        assert {c.end_variable for c in STUDY_CONNECTIONS[6:]} == {
+            "c1_slip_speed",
+            "c0_pressure_cmd",
+            "c1_pressure_cmd",
+        }
+        rec = simulate(hm0)
+        off = column_differences(rec[::100], stored[f"{pedal:g}"], f"pedal {pedal}")
+        assert not off, "\n".join(off)
+        assert int(rec["plant.transmission_range"].max()) == 0
+
+
 def test_study_table_in_readme_is_what_simulate_prints(study):
     table = study[2].split("\n(")[0].strip("\n")
     assert table.count("\n") == 4  # two header lines, three pedals
