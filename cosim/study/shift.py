@@ -7,13 +7,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fuzzy_ctrl import ShiftPhase
+from cosim.engine.system import CONTROLLER, PLANT
+from fuzzy_ctrl import ShiftPhase, StartController
+from hmcvt_plant import Plant
 
 __all__ = ["END_MODES", "ShiftOutcome", "end_mode", "shift_outcome"]
 
 #: How a run ends (``end_mode``): in HM1 (a complete start), still in HM0, in the middle of
 #: the shift, after an aborted shift (back in HM0), or with a stalled engine.
 END_MODES = ("HM1", "HM0", "shifting", "aborted", "stalled")
+
+_P, _C = Plant.ports, StartController.ports
+
+
+def _plant(last: np.void, port_name: str) -> float:
+    """Return the plant output ``port_name`` (a declared port) of a recording's row."""
+    return float(last[f"{PLANT}.{_P[port_name].name}"])
 
 
 @dataclass(frozen=True)
@@ -60,18 +69,18 @@ def shift_outcome(recording: np.ndarray) -> ShiftOutcome:
         shift start minus its minimum in the shift.
     """
     last = recording[-1]
-    start = _instant(last["plant.shift_start_time"])
+    start = _instant(_plant(last, "shift_start_time"))
     started = math.isfinite(start)
-    before = float(last["plant.shift_start_output_torque"])
-    ratio = float(last["plant.shift_min_output_torque"]) / before if started else math.nan
-    drop = float(last["plant.shift_start_engine_speed"] - last["plant.shift_min_engine_speed"])
+    before = _plant(last, "shift_start_output_torque")
+    ratio = _plant(last, "shift_min_output_torque") / before if started else math.nan
+    drop = _plant(last, "shift_start_engine_speed") - _plant(last, "shift_min_engine_speed")
     return ShiftOutcome(
         start_s=start,
-        end_s=_instant(last["plant.shift_end_time"]),
-        slip_energy_c0_j=float(last["plant.slip_energy_c0"]),
-        slip_energy_c1_j=float(last["plant.slip_energy_c1"]),
-        peak_acceleration_mps2=float(last["plant.peak_acceleration"]),
-        peak_jerk_mps3=float(last["plant.shift_peak_jerk"]) if started else math.nan,
+        end_s=_instant(_plant(last, "shift_end_time")),
+        slip_energy_c0_j=_plant(last, "slip_energy_c0"),
+        slip_energy_c1_j=_plant(last, "slip_energy_c1"),
+        peak_acceleration_mps2=_plant(last, "peak_acceleration"),
+        peak_jerk_mps3=_plant(last, "shift_peak_jerk") if started else math.nan,
         torque_interruption_ratio=ratio if before > 0.0 else math.nan,
         engine_speed_drop_rad_s=drop if started else math.nan,
     )
@@ -87,7 +96,7 @@ def end_mode(recording: np.ndarray, stalled: bool) -> str:
     """
     if stalled:
         return "stalled"
-    if int(recording["plant.transmission_range"][-1]) == 1:
+    if int(_plant(recording[-1], "transmission_range")) == 1:
         return "HM1"
-    phase = ShiftPhase(int(recording["controller.shift_phase"][-1]))
+    phase = ShiftPhase(int(recording[f"{CONTROLLER}.{_C['shift_phase'].name}"][-1]))
     return {ShiftPhase.HM0: "HM0", ShiftPhase.ABORTED: "aborted"}.get(phase, "shifting")
