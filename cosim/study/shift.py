@@ -10,6 +10,7 @@ import numpy as np
 from cosim.engine.system import CONTROLLER, PLANT
 from fuzzy_ctrl import ShiftPhase, StartController
 from hmcvt_plant import Plant
+from hmcvt_ports import Port
 
 __all__ = ["END_MODES", "ShiftOutcome", "end_mode", "shift_outcome"]
 
@@ -20,9 +21,9 @@ END_MODES = ("HM1", "HM0", "shifting", "aborted", "stalled")
 _P, _C = Plant.ports, StartController.ports
 
 
-def _plant(last: np.void, port_name: str) -> float:
-    """Return the plant output ``port_name`` (a declared port) of a recording's row."""
-    return float(last[f"{PLANT}.{_P[port_name].name}"])
+def _plant(last: np.void, port: Port) -> float:
+    """Return a plant output (a port of :data:`hmcvt_plant.model.PORTS`) of a recording's row."""
+    return float(last[f"{PLANT}.{port.name}"])
 
 
 @dataclass(frozen=True)
@@ -69,18 +70,18 @@ def shift_outcome(recording: np.ndarray) -> ShiftOutcome:
         shift start minus its minimum in the shift.
     """
     last = recording[-1]
-    start = _instant(_plant(last, "shift_start_time"))
+    start = _instant(_plant(last, _P.shift_start_time))
     started = math.isfinite(start)
-    before = _plant(last, "shift_start_output_torque")
-    ratio = _plant(last, "shift_min_output_torque") / before if started else math.nan
-    drop = _plant(last, "shift_start_engine_speed") - _plant(last, "shift_min_engine_speed")
+    before = _plant(last, _P.shift_start_output_torque)
+    ratio = _plant(last, _P.shift_min_output_torque) / before if started else math.nan
+    drop = _plant(last, _P.shift_start_engine_speed) - _plant(last, _P.shift_min_engine_speed)
     return ShiftOutcome(
         start_s=start,
-        end_s=_instant(_plant(last, "shift_end_time")),
-        slip_energy_c0_j=_plant(last, "slip_energy_c0"),
-        slip_energy_c1_j=_plant(last, "slip_energy_c1"),
-        peak_acceleration_mps2=_plant(last, "peak_acceleration"),
-        peak_jerk_mps3=_plant(last, "shift_peak_jerk") if started else math.nan,
+        end_s=_instant(_plant(last, _P.shift_end_time)),
+        slip_energy_c0_j=_plant(last, _P.slip_energy_c0),
+        slip_energy_c1_j=_plant(last, _P.slip_energy_c1),
+        peak_acceleration_mps2=_plant(last, _P.peak_acceleration),
+        peak_jerk_mps3=_plant(last, _P.shift_peak_jerk) if started else math.nan,
         torque_interruption_ratio=ratio if before > 0.0 else math.nan,
         engine_speed_drop_rad_s=drop if started else math.nan,
     )
@@ -96,7 +97,7 @@ def end_mode(recording: np.ndarray, stalled: bool) -> str:
     """
     if stalled:
         return "stalled"
-    if int(_plant(recording[-1], "transmission_range")) == 1:
+    if int(_plant(recording[-1], _P.transmission_range)) == 1:
         return "HM1"
-    phase = ShiftPhase(int(recording[f"{CONTROLLER}.{_C['shift_phase'].name}"][-1]))
+    phase = ShiftPhase(int(recording[f"{CONTROLLER}.{_C.shift_phase.name}"][-1]))
     return {ShiftPhase.HM0: "HM0", ShiftPhase.ABORTED: "aborted"}.get(phase, "shifting")
