@@ -67,7 +67,7 @@ def outputs(
     else:
         wheel = v.wheel_radius / d.final_drive_ratio
         speed, accel = wheel * w_o, wheel * sol.rates[5]
-        jerk_v = jerk(0.0, x, u, k, mode)
+        jerk_v = jerk(0.0, x, u, k, mode, sol.rates)
     end_ratio = max(0.0, (hydraulics.pump_flow(1.0, w_e, h) - c.leakage * dp)) / (
         h.motor_displacement * d.gear_ratio * w_e
     )

@@ -184,7 +184,7 @@ def _sample(
     sol = _solution(x, mode, uu, k)
     v, d = k.base.p.vehicle, k.base.p.driveline
     a = v.wheel_radius / d.final_drive_ratio * sol.rates[5]
-    j = jerk(0.0, x, uu, k, mode) if metrics.in_shift else 0.0
+    j = jerk(0.0, x, uu, k, mode, sol.rates) if metrics.in_shift else 0.0
     metrics.sample(a, sol.c0_torque + sol.c1_torque, x[0], j)
     return a
 

@@ -395,15 +395,20 @@ def acceleration(
 
 
 def jerk(
-    t_rel: float, x: tuple[float, ...], u: tuple[float, ...], k: TransmissionConstants, mode: Mode
+    t_rel: float,
+    x: tuple[float, ...],
+    u: tuple[float, ...],
+    k: TransmissionConstants,
+    mode: Mode,
+    f: tuple[float, ...],
 ) -> float:
     """Return the jerk of the continuous dynamics of a mode (no mode change) [m/s^3].
 
     The time derivative of :func:`acceleration` along the flow, by a central
-    difference of +-1e-5 s along dX/dt (the mode and the inputs held).
+    difference of +-1e-5 s along ``f`` = dX/dt at ``x`` (:func:`rates`, which the caller
+    has already evaluated), the mode and the inputs held.
     """
     eps = 1.0e-5
-    f = rates(t_rel, x, u, k, mode)
     xp = tuple(xi + eps * fi for xi, fi in zip(x, f, strict=True))
     xm = tuple(xi - eps * fi for xi, fi in zip(x, f, strict=True))
     ap = acceleration(t_rel + eps, xp, u, k, mode)

@@ -125,7 +125,7 @@ def _least(values: Sequence[float | None]) -> float:
 def comparison_summary(rows: Sequence[dict]) -> str:
     """Return the summary table: per strategy stalls, completions, worst drop and time.
 
-    Columns: runs; stalls; completed starts (c0 released); worst engine speed drop over the
+    Columns: runs; stalls; completed starts (ending in HM1); worst engine speed drop over the
     runs without a stall and over completed starts [r/min]; the drop at +10 % drawbar
     relative to the nominal drop, per pedal [1]; the worst completed start time [s]; the
     peak jerk of the runs without a stall [m/s^3]; of the runs that shifted, the least output

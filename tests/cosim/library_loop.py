@@ -11,6 +11,7 @@ of that pedal, H = StudySettings().step_size_s, run length StudySettings().stop_
 """
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -58,9 +59,9 @@ class Run:
     def stalled(self) -> bool:
         return math.isfinite(self.stall_time_s)
 
-    @property
+    @functools.cached_property
     def metrics(self) -> StartMetrics:
-        """The study's metrics of this run (:func:`cosim.study.metrics.start_metrics`)."""
+        """The study's metrics of this run (:func:`cosim.study.metrics.start_metrics`), once."""
         names = [k for k in self.rec if "." in k or k == "time"]
         table = np.rec.fromarrays([self.rec[k] for k in names], names=names)
         return start_metrics(
