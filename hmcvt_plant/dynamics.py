@@ -1,4 +1,4 @@
-"""The physical model's equations: derived constants, dx/dt, breakaway, one RK4 step."""
+"""The physical model's equations: derived constants, dx/dt, breakaway (HM0)."""
 
 from dataclasses import dataclass
 
@@ -12,7 +12,6 @@ __all__ = [
     "derivatives",
     "engine_net_torque",
     "first_order_rates",
-    "rk4_step",
 ]
 
 #: States of the physical model, in order.
@@ -149,43 +148,3 @@ def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
     """
     h = c.p.hydraulic
     return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
-
-
-def rk4_step(
-    x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int, h_s: float
-) -> tuple[float, ...]:
-    """Return the state after one classical Runge-Kutta (RK4) step.
-
-    |dp| is projected onto the relief limit afterwards (the ideal relief valve).
-
-    Parameters
-    ----------
-    x : tuple of 5 float
-        State at the start, see STATE_NAMES (SI).
-    u : tuple of 2 float
-        (pedal [1], sigma_cmd [1]), held over the step.
-    c : ModelConstants
-    mode : {0, 1, -1}
-        Motion mode (stuck, forward, backward), fixed over the step.
-    h_s : float, > 0
-        Step [s].
-
-    Returns
-    -------
-    tuple of 5 float
-        State at the end (SI).
-    """
-    k1 = derivatives(0.0, x, u, c, mode)
-    x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
-    k2 = derivatives(0.0, x2, u, c, mode)
-    x3 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k2, strict=True))
-    k3 = derivatives(0.0, x3, u, c, mode)
-    x4 = tuple(xi + h_s * ki for xi, ki in zip(x, k3, strict=True))
-    k4 = derivatives(0.0, x4, u, c, mode)
-    out = [
-        xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
-        for xi, a, b, cc, d in zip(x, k1, k2, k3, k4, strict=True)
-    ]
-    lim = c.p.hydraulic.relief_pressure
-    out[3] = min(max(out[3], -lim), lim)
-    return tuple(out)

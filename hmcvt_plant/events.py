@@ -3,8 +3,6 @@
 from collections.abc import Callable
 from typing import Any
 
-from hmcvt_plant.dynamics import breakaway_surplus, rk4_step
-
 __all__ = ["locate", "substep"]
 
 _LOCATE_ITERATIONS = 60
@@ -16,12 +14,12 @@ def substep(
     c: Any,
     mode: int,
     dt: float,
-    step: Callable[..., tuple[float, ...]] = rk4_step,
-    surplus: Callable[[tuple[float, ...], Any], float] = breakaway_surplus,
+    step: Callable[..., tuple[float, ...]],
+    surplus: Callable[[tuple[float, ...], Any], float],
 ) -> tuple[tuple[float, ...], int]:
     """Return the state and motion mode after one RK4 sub-step with explicit events.
 
-    A stuck vehicle (mode 0) breaks away where :func:`breakaway_surplus` turns positive;
+    A stuck vehicle (mode 0) breaks away where ``surplus`` turns positive;
     a moving one stops where the motor speed reaches 0, and the rest of the sub-step
     starts stuck. Both instants are located (:func:`locate`), so the mode does not
     chatter.
@@ -32,16 +30,17 @@ def substep(
         State at the start, see :data:`hmcvt_plant.dynamics.STATE_NAMES` (SI).
     u : tuple of 2 float
         (pedal [1], sigma_cmd [1]), held over the sub-step.
-    c : ModelConstants (or the constants ``step`` and ``surplus`` take)
+    c : object
+        The constants ``step`` and ``surplus`` take.
     mode : {0, 1, -1}
         Motion mode at the start (stuck, forward, backward).
     dt : float, > 0
         Sub-step [s].
     step, surplus : callable
         The RK4 step ``step(x, u, c, mode, h)`` and the breakaway surplus
-        ``surplus(x, c)``; the defaults are those of :mod:`hmcvt_plant.dynamics`
-        (:mod:`hmcvt_plant.shifting` passes the shift-capable model's, whose state
-        starts with the same five).
+        ``surplus(x, c)`` (:mod:`hmcvt_plant.shifting` passes the shift-capable model's,
+        whose state starts with the same five, and
+        :func:`hmcvt_plant.dynamics.breakaway_surplus`).
 
     Returns
     -------

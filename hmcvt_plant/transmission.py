@@ -354,10 +354,10 @@ def rk4(
 ) -> tuple[float, ...]:
     """Return the state after one classical RK4 step of a mode, inputs held.
 
-    The arithmetic of the first five states is that of
-    :func:`hmcvt_plant.dynamics.rk4_step` (so HM0 is bit for bit today's); |dp| is
-    projected onto the relief limit, the pressures set to the exact lag solution and the
-    tied speeds projected (:func:`project`).
+    The arithmetic of the first five states is that of the HM0 plant's RK4 step before
+    the shift was modelled (HM0 is bit for bit that); |dp| is projected onto the relief
+    limit, the pressures set to the exact lag solution and the tied speeds projected
+    (:func:`project`).
 
     Parameters
     ----------
