@@ -50,6 +50,7 @@ __all__ = [
 BENCHMARKS = (
     "bench_peers",
     "bench_study",
+    "bench_coupling",
     "bench_master",
     "bench_sweep",
     "bench_accuracy",

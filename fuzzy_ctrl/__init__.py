@@ -1,7 +1,7 @@
 """Fuzzy start controller for the HMCVT (paper section 4), numpy + stdlib only."""
 
 from fuzzy_ctrl import io_fcl, io_fis
-from fuzzy_ctrl.controller import StartController
+from fuzzy_ctrl.controller import SIGMA_FULL, StartController
 from fuzzy_ctrl.errors import ControllerError, FisFormatError, ParameterError
 from fuzzy_ctrl.firing import firing_strengths, rules_fired
 from fuzzy_ctrl.intention import intention_fis, intention_table
@@ -40,6 +40,7 @@ from fuzzy_ctrl.strategies import STRATEGIES, Strategy, ramp_rate, strategy
 from fuzzy_ctrl.table_text import table_text
 
 __all__ = [
+    "SIGMA_FULL",
     "STRATEGIES",
     "ControlParams",
     "ControlStrategy",

@@ -12,9 +12,9 @@ from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
 from fuzzy_ctrl.reference import reference_speed
 from fuzzy_ctrl.shift import SHIFT_STATE, ShiftPhase, ShiftSequence
 from fuzzy_ctrl.strategies import STRATEGIES, Sample, clamp, strategy
-from hmcvt_ports import Port, Ports
+from hmcvt_ports import NOT_YET, Port, Ports
 
-__all__ = ["PORTS", "StartController"]
+__all__ = ["PORTS", "SIGMA_FULL", "StartController"]
 
 _N_REF = 1800.0 * math.pi / 30.0  # 1800 r/min [rad/s]: the inputs' start and reference value
 _RPM = math.pi / 30.0  # [rad/s] per r/min
@@ -121,7 +121,38 @@ PORTS = Ports(
         "Shift phase: 0 HM0, 1 c1 fill, 2 torque phase, 3 inertia phase, 4 HM1, 5 aborted",
         kind=int,
     ),
+    Port(
+        "sigma_full_time",
+        "output",
+        "Sample instant sigma_cmd first reached 1 (-1 before)",
+        "s",
+        variability="discrete",
+    ),
+    Port(
+        "sigma_last_full_time",
+        "output",
+        "Sample instant of sigma_cmd's last arrival at 1 before the shift began, held from "
+        "then on: the end of the HM0 start (-1 while sigma_cmd is below 1)",
+        "s",
+        variability="discrete",
+    ),
+    Port(
+        "shift_begin_time",
+        "output",
+        "Sample instant c1_engage first became true (-1 before)",
+        "s",
+        variability="discrete",
+    ),
+    Port(
+        "c0_release_time",
+        "output",
+        "Sample instant c0_release first became true (-1 before)",
+        "s",
+        variability="discrete",
+    ),
 )
+#: sigma_cmd counts as at 1 from here on (float tolerance of the clamp).
+SIGMA_FULL = 1.0 - 1e-9
 #: State after :meth:`StartController.reset`; its keys are the keys of the state.
 _INITIAL_STATE = MappingProxyType(
     {
@@ -139,6 +170,10 @@ _INITIAL_STATE = MappingProxyType(
         **SHIFT_STATE,
         "measured": False,
         "waited": False,
+        "sigma_full_time": NOT_YET,
+        "sigma_last_full_time": NOT_YET,
+        "shift_begin_time": NOT_YET,
+        "c0_release_time": NOT_YET,
         **{key: value for s in STRATEGIES for key, value in s.state.items()},
     }
 )
@@ -253,7 +288,10 @@ class StartController:
             ``engine_speed_reference`` n_t [rad/s] (0 before the first sample),
             the bool flags ``start_complete``, ``c0_release``, ``c1_engage``,
             ``protection_active``, the clutch commands ``c0_pressure_cmd`` and
-            ``c1_pressure_cmd`` [Pa] and ``shift_phase`` (:class:`~fuzzy_ctrl.shift.ShiftPhase`).
+            ``c1_pressure_cmd`` [Pa], ``shift_phase`` (:class:`~fuzzy_ctrl.shift.ShiftPhase`)
+            and the sample instants of the start's events [s] (-1 before they happen):
+            ``sigma_full_time``, ``sigma_last_full_time``, ``shift_begin_time``,
+            ``c0_release_time``.
         """
         s = self._s
         c0, c1 = self.shift.pressures(s["shift_phase"], s["shift_samples"])
@@ -270,6 +308,10 @@ class StartController:
             "c0_pressure_cmd": c0,
             "c1_pressure_cmd": c1,
             "shift_phase": s["shift_phase"],
+            "sigma_full_time": s["sigma_full_time"],
+            "sigma_last_full_time": s["sigma_last_full_time"],
+            "shift_begin_time": s["shift_begin_time"],
+            "c0_release_time": s["c0_release_time"],
         }
 
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
@@ -327,11 +369,13 @@ class StartController:
         k = max(self._s["next_sample"], math.ceil(t_s / period - _TIME_TOL))
         end = (t_s + h_s) / period - _TIME_TOL
         while k < end:
-            self._sample(pedal, n_e, n_set, ratio, slip)
+            self._sample(k * period, pedal, n_e, n_set, ratio, slip)
             k += 1
             self._s["next_sample"] = k
 
-    def _sample(self, pedal: float, n_e: float, n_set: float, ratio: float, slip: float) -> None:
+    def _sample(
+        self, t_s: float, pedal: float, n_e: float, n_set: float, ratio: float, slip: float
+    ) -> None:
         s, p, period = self._s, self.params, self.sample_time_s
         previous = s["pedal_filtered"] if s["filter_ready"] else pedal
         filtered = previous + self._alpha * (pedal - previous)
@@ -370,6 +414,17 @@ class StartController:
         s["sigma_rate"] = (new - sigma) / period
         s["sigma_cmd"], s["intention"], s["speed_deviation"] = new, intention, e
         s["engine_speed_reference"] = n_t
+        if not s["c1_engage"]:  # the start: sigma_cmd's arrivals at 1 until the shift
+            if new < SIGMA_FULL:
+                s["sigma_last_full_time"] = NOT_YET
+            elif sigma < SIGMA_FULL or s["sigma_last_full_time"] == NOT_YET:
+                s["sigma_last_full_time"] = t_s
+        if new >= SIGMA_FULL and s["sigma_full_time"] == NOT_YET:
+            s["sigma_full_time"] = t_s
         notice = self.shift.update(s, ratio, n_e, slip)
+        if s["c1_engage"] and s["shift_begin_time"] == NOT_YET:
+            s["shift_begin_time"] = t_s
+        if s["c0_release"] and s["c0_release_time"] == NOT_YET:
+            s["c0_release_time"] = t_s
         if notice:
             self._notices.append(notice)

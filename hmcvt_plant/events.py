@@ -16,8 +16,8 @@ def substep(
     dt: float,
     step: Callable[..., tuple[float, ...]],
     surplus: Callable[[tuple[float, ...], Any], float],
-) -> tuple[tuple[float, ...], int]:
-    """Return the state and motion mode after one RK4 sub-step with explicit events.
+) -> tuple[tuple[float, ...], int, float | None]:
+    """Return the state, motion mode and breakaway after one RK4 sub-step with events.
 
     A stuck vehicle (mode 0) breaks away where ``surplus`` turns positive;
     a moving one stops where the motor speed reaches 0, and the rest of the sub-step
@@ -44,25 +44,26 @@ def substep(
 
     Returns
     -------
-    tuple of (tuple of 5 float, int)
-        State (SI) and motion mode at the end.
+    tuple of (tuple of 5 float, int, float or None)
+        State (SI) and motion mode at the end; the time after the start at which the
+        vehicle broke away [s], None if it did not.
     """
     if mode == 0:
         s0 = surplus(x, c)
         if s0 > 0.0:
             direction = _direction(x)
-            return step(x, u, c, direction, dt), direction
+            return step(x, u, c, direction, dt), direction, 0.0
         x1 = step(x, u, c, 0, dt)
         s1 = surplus(x1, c)
         if s1 <= 0.0:
-            return x1, 0
+            return x1, 0, None
         theta = locate(lambda th: surplus(step(x, u, c, 0, th * dt), c), s0, s1)
         xb = step(x, u, c, 0, theta * dt)
         direction = _direction(xb)
-        return step(xb, u, c, direction, (1.0 - theta) * dt), direction
+        return step(xb, u, c, direction, (1.0 - theta) * dt), direction, theta * dt
     x1 = step(x, u, c, mode, dt)
     if x1[4] * mode > 0.0:
-        return x1, mode
+        return x1, mode, None
     # stopped inside the sub-step: locate w_m = 0, then stay stuck for the rest
     w0 = x[4] * mode
 
@@ -74,8 +75,9 @@ def substep(
     xs[4] = 0.0
     rest = (1.0 - theta) * dt
     if rest <= 0.0:
-        return tuple(xs), 0
-    return substep(tuple(xs), u, c, 0, rest, step, surplus)
+        return tuple(xs), 0, None
+    xr, mode_r, broke = substep(tuple(xs), u, c, 0, rest, step, surplus)
+    return xr, mode_r, None if broke is None else theta * dt + broke
 
 
 def _direction(x: tuple[float, ...]) -> int:
@@ -96,6 +98,8 @@ def locate(fun: Callable[[float], float], f0: float, f1: float) -> float:
         if not a < theta < b:
             theta = 0.5 * (a + b)
         ft = fun(theta)
+        if ft == 0.0:
+            return theta
         if ft > 0.0:
             b, fb = theta, ft
             if side == 1:
@@ -106,6 +110,6 @@ def locate(fun: Callable[[float], float], f0: float, f1: float) -> float:
             if side == -1:
                 fb *= 0.5
             side = -1
-        if b - a < 1e-15 or ft == 0.0:
+        if b - a < 1e-15:
             break
     return b

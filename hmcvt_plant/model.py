@@ -11,7 +11,7 @@ from hmcvt_plant.clutch import DeadTime
 from hmcvt_plant.errors import ParameterError, PlantError
 from hmcvt_plant.params import PlantParams
 from hmcvt_plant.plant_ports import MODEL_PARAMETER, MODELS, PORTS, PlantModel
-from hmcvt_plant.shift_metrics import ShiftMetrics
+from hmcvt_plant.run_metrics import RunMetrics
 from hmcvt_plant.transmission import LOCKED, N_STATES, Mode, TransmissionConstants
 from hmcvt_ports import Ports
 
@@ -90,6 +90,13 @@ class Plant:
         self._mode = 0
         self._u = (pedal, 0.0, *tuple(float(q.start) for q in PORTS.inputs[2:]))
         self._reset_extra()
+        self._metrics = RunMetrics()
+        self._begin(self._time)
+        self._begun = False  # taken again at the first step, at its start time
+
+    def _begin(self, t_s: float) -> None:
+        """Take the run metrics' first sample: the present state at ``t_s``."""
+        raise NotImplementedError
 
     def _reset_extra(self) -> None:
         """Reset what a model keeps beside ``x`` (nothing by default)."""
@@ -117,8 +124,9 @@ class Plant:
         -------
         dict
             ``model``, ``time`` [s], ``x`` (list, SI), ``mode``, ``u`` (list, the
-            inputs of :data:`PORTS`, SI) and, for the physical model, the clutch commands
-            in their dead time and the shift metrics: floats, ints, strings and lists.
+            inputs of :data:`PORTS`, SI), ``metrics`` (the running metrics),
+            ``metrics_begun`` and, for the physical model, the clutch commands in their
+            dead time: floats, ints, bools, strings and lists.
         """
         return {
             "model": self.model,
@@ -126,6 +134,8 @@ class Plant:
             "x": list(self._x),
             "mode": self._mode_state(),
             "u": list(self._u),
+            "metrics": self._metrics.get_state(),
+            "metrics_begun": self._begun,
             **self._extra_state(),
         }
 
@@ -159,11 +169,16 @@ class Plant:
             )
         try:
             mode = self._parse_mode(state["mode"])
+            metrics = RunMetrics()
+            metrics.set_state(state["metrics"])
+            begun = state["metrics_begun"]
+            if not isinstance(begun, bool):
+                raise ValueError(f"metrics_begun must be true or false, got {begun!r}")
             self._set_extra_state(state)
         except (KeyError, TypeError, ValueError) as err:
             raise PlantError(f"plant state does not fit a {self.model!r} plant: {err}") from err
         self._time, self._x, self._mode = time, x, mode
-        self._u = u
+        self._u, self._metrics, self._begun = u, metrics, begun
 
     # ------------------------------------------------------------------ stepping
     def step(self, t_s: float, h_s: float, inputs: dict[str, float]) -> None:
@@ -199,7 +214,18 @@ class Plant:
         if not math.isfinite(t_s):
             raise PlantError(f"step start time t_s must be finite [s], got {t_s!r}")
         u = PORTS.read_inputs(inputs, "plant", PlantError)
-        x, mode = self._advance(t_s, h_s, self._x, u)
+        saved = copy.copy(self._metrics), self._begun
+        if not self._begun:
+            self._metrics = RunMetrics()
+            self._begin(t_s)
+            self._begun = True
+        if self._metrics.in_start and u[3] != PORTS.c1_pressure_cmd.start:
+            self._metrics.c1_command(t_s, self._x[0])
+        try:
+            x, mode = self._advance(t_s, h_s, self._x, u)
+        except PlantError:
+            self._metrics, self._begun = saved
+            raise
         self._x, self._mode, self._u = list(x), mode, u
         self._time = t_s + h_s
 
@@ -247,7 +273,10 @@ class PhysicalPlant(Plant):
         p = self.params
         self._mode = Mode(LOCKED, 1, 0)
         self._lines = (DeadTime(p.c0.dead_time, self._u[2]), DeadTime(p.c1.dead_time, self._u[3]))
-        self._metrics = ShiftMetrics()
+
+    def _begin(self, t_s: float) -> None:
+        u = self._u[:2] + tuple(line.effective for line in self._lines)
+        shifting.begin(t_s, tuple(self._x), self._mode, u, self._metrics, self.constants)
 
     def _mode_state(self) -> list[int]:
         return list(self._mode)
@@ -259,23 +288,18 @@ class PhysicalPlant(Plant):
         return Mode(c0, c1, vehicle)
 
     def _extra_state(self) -> dict[str, Any]:
-        return {
-            "commands": [line.get_state() for line in self._lines],
-            "metrics": self._metrics.get_state(),
-        }
+        return {"commands": [line.get_state() for line in self._lines]}
 
     def _set_extra_state(self, state: dict[str, Any]) -> None:
         lines = (DeadTime(self.params.c0.dead_time, 0.0), DeadTime(self.params.c1.dead_time, 0.0))
         for line, saved in zip(lines, state["commands"], strict=True):
             line.set_state(saved)
-        metrics = ShiftMetrics()
-        metrics.set_state(state["metrics"])
-        self._lines, self._metrics = lines, metrics
+        self._lines = lines
 
     def _advance(
         self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
     ) -> tuple[tuple[float, ...], Mode]:
-        saved = [line.get_state() for line in self._lines], copy.copy(self._metrics)
+        saved = [line.get_state() for line in self._lines]
         for line, command in zip(self._lines, u[2:], strict=True):
             line.receive(t_s, command)
         try:
@@ -283,9 +307,8 @@ class PhysicalPlant(Plant):
                 t_s, h_s, tuple(x), self._mode, u[:2], self._lines, self._metrics, self.constants
             )
         except PlantError:
-            for line, back in zip(self._lines, saved[0], strict=True):
+            for line, back in zip(self._lines, saved, strict=True):
                 line.set_state(back)
-            self._metrics = saved[1]
             raise
 
     def outputs(self) -> dict[str, float]:
@@ -340,25 +363,34 @@ class IdentifiedPlant(Plant):
     def _initial_state(self, pedal: float) -> list[float]:
         return [0.0, 0.0, 0.0]
 
-    def _reset_extra(self) -> None:
-        self._peak = 0.0
+    def _begin(self, t_s: float) -> None:
+        w_e, accel, jerk = self._motion(self._x, self._u[0])
+        self._metrics.begin(t_s, w_e, 0.0)
+        self._metrics.sample(t_s, accel, 0.0, w_e, jerk, 0.0)
 
-    def _extra_state(self) -> dict[str, Any]:
-        return {"peak_acceleration": self._peak}
-
-    def _set_extra_state(self, state: dict[str, Any]) -> None:
-        self._peak = float(state["peak_acceleration"])
+    def _motion(self, x: list[float], pedal: float) -> tuple[float, float, float]:
+        """Return (engine speed [rad/s], acceleration [m/s^2], jerk [m/s^3]) at ``x``."""
+        p = self.params
+        sig, eps, eps_dot = x
+        _, a, b = self._id_factors
+        eps_ddot = (p.identified.gain * sig - eps - b * eps_dot) / a
+        w_e = engine.no_load_speed(pedal, p.engine, p.governor)
+        wheel = p.vehicle.wheel_radius / p.driveline.final_drive_ratio
+        return w_e, wheel * eps_dot * w_e, wheel * eps_ddot * w_e
 
     def _advance(
         self, t_s: float, h_s: float, x: list[float], u: tuple[float, ...]
     ) -> tuple[list[float], int]:
-        phi, gamma = self._zoh(h_s)
-        x_new = (phi @ np.asarray(x) + gamma * u[1]).tolist()
-        w_e = engine.no_load_speed(u[0], self.params.engine, self.params.governor)
-        d, v = self.params.driveline, self.params.vehicle
-        accel = v.wheel_radius / d.final_drive_ratio * x_new[2] * w_e
-        self._peak = max(self._peak, accel)
-        return x_new, 0
+        """Exact ZOH over the same sub-steps as the physical model, the metrics sampled."""
+        n = max(1, math.ceil(h_s / self.params.numerics.max_step - 1e-9))
+        dt = h_s / n
+        phi, gamma = self._zoh(dt)
+        state = np.asarray(x)
+        for j in range(n):
+            state = phi @ state + gamma * u[1]
+            w_e, accel, jerk = self._motion(state.tolist(), u[0])
+            self._metrics.sample(t_s + (j + 1) * dt, accel, 0.0, w_e, jerk, 0.0)
+        return state.tolist(), 0
 
     def _zoh(self, h_s: float) -> tuple[np.ndarray, np.ndarray]:
         if h_s not in self._zoh_cache:
@@ -372,10 +404,8 @@ class IdentifiedPlant(Plant):
         p = self.params
         e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
         pedal = self._u[0]
-        sig, eps, eps_dot = self._x
-        _, a, b = self._id_factors
-        eps_ddot = (p.identified.gain * sig - eps - b * eps_dot) / a
-        w_e = engine.no_load_speed(pedal, e, p.governor)
+        sig, eps, _ = self._x
+        w_e, accel, jerk = self._motion(self._x, pedal)
         w_o = eps * w_e
         wheel = v.wheel_radius / d.final_drive_ratio
         out = {
@@ -392,11 +422,11 @@ class IdentifiedPlant(Plant):
             "engine_torque": e.accessory_torque,
             "pump_torque": 0.0,
             "vehicle_speed": wheel * w_o,
-            "vehicle_acceleration": wheel * eps_dot * w_e,
-            "vehicle_jerk": wheel * eps_ddot * w_e,
+            "vehicle_acceleration": accel,
+            "vehicle_jerk": jerk,
             "hm0_end_speed_ratio": p.identified.gain,
             **readout.clutch_outputs_hm0(w_e, w_o, self._u, p),
-            "peak_acceleration": self._peak,
+            **readout.metric_outputs(self._metrics),
         }
         return {name: out[name] for name in PORTS.output_names}
 

@@ -1,10 +1,14 @@
 """The plant's model choice and its ports: every input and output, declared once."""
 
+from dataclasses import fields
+
+from hmcvt_plant.run_metrics import RunMetrics
 from hmcvt_ports import Coded, Port, Ports
 
 __all__ = [
     "APPLY_PRESSURE",
     "CLUTCH_START",
+    "METRIC_OUTPUTS",
     "MODELS",
     "MODEL_PARAMETER",
     "PORTS",
@@ -40,7 +44,8 @@ MODEL_PARAMETER = Port(
 )
 
 #: Inputs and outputs of both models (SI); the only place that names them. The ports of the
-#: shift (issue 19) follow those of HM0, so the value references of the HM0 ports stay.
+#: shift (issue 19) follow those of HM0, and the start's running metrics (issue 20) follow
+#: those, so the value references of earlier ports stay.
 PORTS = Ports(
     Port(
         "pedal",
@@ -159,7 +164,43 @@ PORTS = Ports(
         "Largest acceleration jump at a clutch or motion event in the shift",
         "m/s2",
     ),
+    Port("peak_pressure_difference", "output", "Largest |p_H - p_L| so far", "Pa"),
+    Port("breakaway_time", "output", "First vehicle breakaway (-1 before)", "s"),
+    Port(
+        "c1_command_time",
+        "output",
+        "End of the start: c1_pressure_cmd first leaves its start value (-1 before)",
+        "s",
+    ),
+    Port(
+        "c1_command_engine_speed",
+        "output",
+        "Engine speed at c1_command_time (0 before)",
+        "rad/s",
+    ),
+    Port(
+        "start_min_engine_speed",
+        "output",
+        "Smallest engine speed in the start (until c1_command_time)",
+        "rad/s",
+    ),
+    Port(
+        "start_min_engine_speed_time",
+        "output",
+        "Instant of start_min_engine_speed",
+        "s",
+    ),
+    Port(
+        "start_peak_jerk",
+        "output",
+        "Largest |vehicle_jerk| in the start (until c1_command_time)",
+        "m/s3",
+    ),
 )
 
 #: The clutch commands at their start values (c0 applied, c1 open): today's HM0 plant.
 CLUTCH_START = {q.name: q.start for q in (PORTS.c0_pressure_cmd, PORTS.c1_pressure_cmd)}
+
+#: The outputs that report the running metrics (:class:`hmcvt_plant.run_metrics.RunMetrics`),
+#: in port order: extrema and located instants, the same at every communication step.
+METRIC_OUTPUTS = tuple(n for n in PORTS.output_names if n in {f.name for f in fields(RunMetrics)})

@@ -3,9 +3,9 @@
 from typing import Any
 
 from hmcvt_plant import engine, hydraulics, planetary
-from hmcvt_plant.dynamics import derivatives
 from hmcvt_plant.params import PlantParams
-from hmcvt_plant.shift_metrics import NOT_YET, ShiftMetrics
+from hmcvt_plant.plant_ports import METRIC_OUTPUTS, PORTS
+from hmcvt_plant.run_metrics import RunMetrics
 from hmcvt_plant.transmission import (
     ENERGY_NAMES,
     LOCKED,
@@ -13,11 +13,17 @@ from hmcvt_plant.transmission import (
     TransmissionConstants,
     evaluate,
     is_hm0,
-    jerk,
     slips,
+    vehicle_motion,
 )
 
-__all__ = ["clutch_outputs_hm0", "diagnostics", "outputs", "transmission_range"]
+__all__ = [
+    "clutch_outputs_hm0",
+    "diagnostics",
+    "metric_outputs",
+    "outputs",
+    "transmission_range",
+]
 
 
 def transmission_range(mode: Mode, c0_pressure_pa: float, k: TransmissionConstants) -> int:
@@ -29,7 +35,7 @@ def outputs(
     x: tuple[float, ...],
     u: tuple[float, ...],
     mode: Mode,
-    metrics: ShiftMetrics,
+    metrics: RunMetrics,
     k: TransmissionConstants,
 ) -> dict[str, Any]:
     """Return the outputs of :data:`hmcvt_plant.model.PORTS` (SI).
@@ -44,36 +50,19 @@ def outputs(
     u : tuple of 4 float
         (pedal, sigma_cmd, effective (delayed) c0 and c1 commands [Pa]).
     mode : Mode
-    metrics : ShiftMetrics
+    metrics : RunMetrics
     k : TransmissionConstants
     """
     c, p = k.base, k.base.p
-    e, h, d, v = p.engine, p.hydraulic, p.driveline, p.vehicle
+    e, h, d = p.engine, p.hydraulic, p.driveline
     w_e, t_e, sig, dp, w_m, w_o = x[:6]
     sol = evaluate(0.0, x, u, k, mode)
-    if is_hm0(mode, x, u, k):
-        vehicle = mode.vehicle
-        kd = derivatives(0.0, x[:5], (u[0], u[1]), c, vehicle)
-        if vehicle == 0:
-            jerk_m = 0.0
-        else:
-            sgn_dp = 1.0 if dp >= 0.0 else -1.0
-            ddw = (
-                h.motor_displacement * kd[3] * (1.0 - h.motor_torque_loss * vehicle * sgn_dp)
-                - h.motor_damping * kd[4]
-            )
-            jerk_m = ddw / c.inertia
-        speed, accel, jerk_v = c.speed_gain * w_m, c.speed_gain * kd[4], c.speed_gain * jerk_m
-    else:
-        wheel = v.wheel_radius / d.final_drive_ratio
-        speed, accel = wheel * w_o, wheel * sol.rates[5]
-        jerk_v = jerk(0.0, x, u, k, mode, sol.rates)
+    speed, accel, jerk_v = vehicle_motion(x, u, k, mode, sol)
     end_ratio = max(0.0, (hydraulics.pump_flow(1.0, w_e, h) - c.leakage * dp)) / (
         h.motor_displacement * d.gear_ratio * w_e
     )
     s0, s1 = slips(x, k)
-    m = metrics
-    return {
+    out = {
         "engine_speed": w_e,
         "engine_speed_target": engine.target_speed(u[0], e),
         "output_speed": w_o,
@@ -102,16 +91,9 @@ def outputs(
         "transmission_range": transmission_range(mode, x[6], k),
         "slip_energy_c0": x[8 + ENERGY_NAMES.index("slip_energy_c0")],
         "slip_energy_c1": x[8 + ENERGY_NAMES.index("slip_energy_c1")],
-        "peak_acceleration": m.peak_acceleration,
-        "shift_start_time": m.shift_start_time,
-        "shift_end_time": m.shift_end_time,
-        "shift_start_output_torque": m.shift_start_output_torque,
-        "shift_min_output_torque": m.shift_min_output_torque,
-        "shift_start_engine_speed": m.shift_start_engine_speed,
-        "shift_min_engine_speed": m.shift_min_engine_speed,
-        "shift_peak_jerk": m.shift_peak_jerk,
-        "shift_peak_acceleration_step": m.shift_peak_acceleration_step,
+        **metric_outputs(metrics),
     }
+    return {name: out[name] for name in PORTS.output_names}
 
 
 def diagnostics(
@@ -155,7 +137,7 @@ def clutch_outputs_hm0(
 
     c0 locked, c1 open; the pressures read their commands (no fill is modelled), the
     torques 0 (no torques are modelled), c1's slip the kinematic one of the planetary
-    train with c0 locked; the metrics their values before a shift.
+    train with c0 locked.
     """
     w_m = output_speed_rad_s * p.driveline.gear_ratio
     s1 = planetary.c1_input_speed(engine_speed_rad_s, w_m, p.planetary) - output_speed_rad_s
@@ -172,12 +154,9 @@ def clutch_outputs_hm0(
         "transmission_range": 0,
         "slip_energy_c0": 0.0,
         "slip_energy_c1": 0.0,
-        "shift_start_time": NOT_YET,
-        "shift_end_time": NOT_YET,
-        "shift_start_output_torque": 0.0,
-        "shift_min_output_torque": 0.0,
-        "shift_start_engine_speed": 0.0,
-        "shift_min_engine_speed": 0.0,
-        "shift_peak_jerk": 0.0,
-        "shift_peak_acceleration_step": 0.0,
     }
+
+
+def metric_outputs(metrics: RunMetrics) -> dict[str, float]:
+    """Return the outputs that report the running metrics (:data:`METRIC_OUTPUTS`, SI)."""
+    return {name: getattr(metrics, name) for name in METRIC_OUTPUTS}

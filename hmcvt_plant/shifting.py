@@ -6,7 +6,7 @@ from collections.abc import Callable
 from hmcvt_plant import clutch, events
 from hmcvt_plant.dynamics import breakaway_surplus
 from hmcvt_plant.errors import PlantError
-from hmcvt_plant.shift_metrics import ShiftMetrics
+from hmcvt_plant.run_metrics import RunMetrics
 from hmcvt_plant.transmission import (
     LOCKED,
     Mode,
@@ -18,9 +18,10 @@ from hmcvt_plant.transmission import (
     project,
     rk4,
     slips,
+    vehicle_motion,
 )
 
-__all__ = ["advance"]
+__all__ = ["advance", "begin"]
 
 #: A command change this close to a sub-step boundary [s] takes effect at the boundary.
 _TOLERANCE = 1.0e-9
@@ -38,7 +39,7 @@ def advance(
     mode: Mode,
     u: tuple[float, float],
     lines: tuple[clutch.DeadTime, clutch.DeadTime],
-    metrics: ShiftMetrics,
+    metrics: RunMetrics,
     k: TransmissionConstants,
 ) -> tuple[State, Mode]:
     """Return the state and mode after a communication step (lines, metrics updated).
@@ -57,7 +58,7 @@ def advance(
         (pedal, sigma_cmd), held.
     lines : tuple of 2 DeadTime
         The commands of c0 and c1 on their way through the dead time.
-    metrics : ShiftMetrics
+    metrics : RunMetrics
     k : TransmissionConstants
 
     Raises
@@ -68,7 +69,6 @@ def advance(
     p = k.base.p
     n = max(1, math.ceil(h_s / p.numerics.max_step - 1e-9))
     dt = h_s / n
-    stall = p.engine.stall_speed
     for j in range(n):
         start = t_s + j * dt
         t0, remaining = start, dt
@@ -84,20 +84,19 @@ def advance(
             t0, remaining = t0 + part, remaining - part
             if part == dt:
                 break
-        if not x[0] >= stall:
-            raise PlantError(
-                f"engine stalled at t = {t_s + (j + 1) * dt:.6g} s: engine_speed "
-                f"{x[0]!r} rad/s fell below engine_stall_speed {stall!r} rad/s"
-            )
     return x, mode
 
 
 def _runner(
     hm0: bool, mode: Mode, uu: tuple[float, ...], k: TransmissionConstants
-) -> Callable[[State, float], tuple[State, Mode]]:
-    """Return run(x, h) -> (x, mode): one integration step of the mode's dynamics."""
+) -> Callable[[State, float], tuple[State, Mode, float | None]]:
+    """Return run(x, h) -> (x, mode, breakaway): one integration step of the mode's dynamics.
+
+    ``breakaway`` is the time after the start at which the vehicle broke away inside
+    the step (HM0 locates it there), None if it did not.
+    """
     if not hm0:
-        return lambda x, h: (rk4(x, uu, k, mode, h), mode)
+        return lambda x, h: (rk4(x, uu, k, mode, h), mode, None)
 
     def step(x: State, u: tuple[float, ...], c: object, vehicle: int, h: float) -> State:
         return rk4(x, u, k, Mode(LOCKED, mode.c1, vehicle), h)
@@ -105,10 +104,10 @@ def _runner(
     def surplus(x: State, c: object) -> float:
         return breakaway_surplus(x, k.base)
 
-    def run(x: State, h: float) -> tuple[State, Mode]:
-        x1, vehicle = events.substep(x, uu, k, mode.vehicle, h, step, surplus)
+    def run(x: State, h: float) -> tuple[State, Mode, float | None]:
+        x1, vehicle, broke = events.substep(x, uu, k, mode.vehicle, h, step, surplus)
         m1 = Mode(LOCKED, mode.c1, vehicle)
-        return project(x1, k, m1), m1
+        return project(x1, k, m1), m1, broke
 
     return run
 
@@ -164,7 +163,7 @@ def _crossings(
     x: State,
     mode: Mode,
     uu: tuple[float, ...],
-    metrics: ShiftMetrics,
+    metrics: RunMetrics,
     k: TransmissionConstants,
 ) -> list[tuple[float, str]]:
     """Return (time after the start, kind) of the pressure crossings that are events."""
@@ -178,15 +177,37 @@ def _crossings(
 
 
 def _sample(
-    x: State, mode: Mode, uu: tuple[float, ...], metrics: ShiftMetrics, k: TransmissionConstants
+    time_s: float,
+    x: State,
+    mode: Mode,
+    uu: tuple[float, ...],
+    metrics: RunMetrics,
+    k: TransmissionConstants,
 ) -> float:
-    """Sample the metrics at a state; return its acceleration [m/s^2]."""
+    """Sample the metrics at a state at ``time_s``; return its acceleration [m/s^2]."""
     sol = _solution(x, mode, uu, k)
     v, d = k.base.p.vehicle, k.base.p.driveline
     a = v.wheel_radius / d.final_drive_ratio * sol.rates[5]
-    j = jerk(0.0, x, uu, k, mode, sol.rates) if metrics.in_shift else 0.0
-    metrics.sample(a, sol.c0_torque + sol.c1_torque, x[0], j)
+    j = 0.0
+    if metrics.in_shift:
+        j = jerk(0.0, x, uu, k, mode, sol.rates)
+    elif metrics.in_start:
+        j = vehicle_motion(x, uu, k, mode, sol)[2]  # the vehicle_jerk output's formula
+    metrics.sample(time_s, a, sol.c0_torque + sol.c1_torque, x[0], j, x[3])
     return a
+
+
+def begin(
+    t_s: float,
+    x: State,
+    mode: Mode,
+    u: tuple[float, ...],
+    metrics: RunMetrics,
+    k: TransmissionConstants,
+) -> None:
+    """Take the metrics' first sample: the state ``x`` at the run's start ``t_s``."""
+    metrics.begin(t_s, x[0], x[3])
+    _sample(t_s, x, mode, u, metrics, k)
 
 
 def _sign(value: float) -> int:
@@ -199,7 +220,7 @@ def _transition(
     x: State,
     mode: Mode,
     uu: tuple[float, ...],
-    metrics: ShiftMetrics,
+    metrics: RunMetrics,
     k: TransmissionConstants,
 ) -> tuple[State, Mode]:
     """Return the state and mode after the event ``kind`` at ``time_s``."""
@@ -213,7 +234,7 @@ def _transition(
         j = int(kind[-1])
         trial = mode._replace(**{f"c{j}": LOCKED})
         if trial.c0 == trial.c1 == LOCKED and trial.vehicle == 0:
-            raise PlantError(f"engine stalled at t = {time_s:.6g} s: both clutches locked at rest")
+            raise PlantError(f"engine stalled at t = {time_s!r} s: both clutches locked at rest")
         xp = project(x, k, trial)
         sol = evaluate(0.0, xp, uu, k, trial)
         torque, cap = (
@@ -230,6 +251,7 @@ def _transition(
     elif kind == "breakaway":
         mode = mode._replace(vehicle=_sign(evaluate(0.0, x, uu, k, mode).holding))
         x = project(x, k, mode)
+        metrics.breakaway(time_s)
     elif kind == "stop":
         mode = mode._replace(vehicle=0)
         x = project(x, k, mode)
@@ -250,7 +272,7 @@ def _segment(
     x: State,
     mode: Mode,
     uu: tuple[float, ...],
-    metrics: ShiftMetrics,
+    metrics: RunMetrics,
     k: TransmissionConstants,
 ) -> tuple[State, Mode]:
     """Integrate a piece of a sub-step with its inputs held, events located inside."""
@@ -261,12 +283,12 @@ def _segment(
             kind = next((kd for kd in due if _event_value(kd, x, mode, uu, k) > 0.0), None)
             if kind is None:
                 break
-            before = _sample(x, mode, uu, metrics, k)
+            before = _sample(t0, x, mode, uu, metrics, k)
             x, mode = _transition(kind, t0, x, mode, uu, metrics, k)
-            metrics.jump(before, _sample(x, mode, uu, metrics, k))
+            metrics.jump(before, _sample(t0, x, mode, uu, metrics, k))
         hm0 = is_hm0(mode, x, uu, k)
         run = _runner(hm0, mode, uu, k)
-        x1, mode1 = run(x, length)
+        x1, mode1, broke = run(x, length)
         found = [
             (th / length, kd) for th, kd in _crossings(hm0, x, mode, uu, metrics, k) if th < length
         ]
@@ -277,14 +299,18 @@ def _segment(
                 fun = _along(kind, run, x, length, uu, k)
                 found.append((events.locate(fun, g0, g1), kind))
         if not found:
-            _sample(x1, mode1, uu, metrics, k)
+            _check_stall(t0, length, x, x1, run, k)
+            _moved(t0, broke, metrics)
+            _sample(t0 + length, x1, mode1, uu, metrics, k)
             return x1, mode1
         theta, kind = min(found)
-        xt, mt = run(x, theta * length)
-        before = _sample(xt, mt, uu, metrics, k)
+        xt, mt, broke = run(x, theta * length)
         time_s = t0 + theta * length
+        _check_stall(t0, theta * length, x, xt, run, k)
+        _moved(t0, broke, metrics)
+        before = _sample(time_s, xt, mt, uu, metrics, k)
         x, mode = _transition(kind, time_s, xt, mt, uu, metrics, k)
-        metrics.jump(before, _sample(x, mode, uu, metrics, k))
+        metrics.jump(before, _sample(time_s, x, mode, uu, metrics, k))
         t0, length = time_s, length * (1.0 - theta)
         if length <= 0.0:
             return x, mode
@@ -303,7 +329,42 @@ def _along(
     k: TransmissionConstants,
 ) -> Callable[[float], float]:
     """Return theta -> the event function of ``kind`` after theta * length from ``x``."""
-    return lambda th: _event_value(kind, *run(x, th * length), uu, k)
+    return lambda th: _event_value(kind, *run(x, th * length)[:2], uu, k)
+
+
+def _moved(t0: float, broke: float | None, metrics: RunMetrics) -> None:
+    """Record a breakaway located inside an integration step that started at ``t0``."""
+    if broke is not None:
+        metrics.breakaway(t0 + broke)
+
+
+def _check_stall(
+    t0: float,
+    length: float,
+    x: State,
+    x1: State,
+    run: Callable[[State, float], tuple[State, Mode, float | None]],
+    k: TransmissionConstants,
+) -> None:
+    """Raise PlantError if the engine fell below its stall speed in the step ``x -> x1``.
+
+    The instant is located inside the step (:func:`hmcvt_plant.events.locate`) and given
+    in full precision: a host reads the stall time from the message.
+    """
+    stall = k.base.p.engine.stall_speed
+    if x1[0] >= stall:
+        return
+    theta = 0.0
+    if x[0] >= stall and math.isfinite(x1[0]):
+
+        def below(th: float) -> float:
+            return stall - run(x, th * length)[0][0]
+
+        theta = events.locate(below, stall - x[0], stall - x1[0])
+    raise PlantError(
+        f"engine stalled at t = {t0 + theta * length!r} s: engine_speed fell below "
+        f"engine_stall_speed {stall!r} rad/s"
+    )
 
 
 def _due(kind: str, hm0: bool, mode: Mode) -> bool:

@@ -414,3 +414,30 @@ def jerk(
     ap = acceleration(t_rel + eps, xp, u, k, mode)
     am = acceleration(t_rel - eps, xm, u, k, mode)
     return (ap - am) / (2.0 * eps)
+
+
+def vehicle_motion(
+    x: tuple[float, ...], u: tuple[float, ...], k: TransmissionConstants, mode: Mode, sol: Solution
+) -> tuple[float, float, float]:
+    """Return the vehicle's (speed [m/s], acceleration [m/s^2], jerk [m/s^3]) at ``x``.
+
+    ``sol`` is :func:`evaluate` at ``x``. In HM0 (:func:`is_hm0`) the formulas of the HM0
+    plant at the motor shaft (bit for bit); elsewhere those of the output shaft, the jerk
+    by :func:`jerk`.
+    """
+    c, h = k.base, k.base.p.hydraulic
+    f = sol.rates
+    if is_hm0(mode, x, u, k):
+        vehicle = mode.vehicle
+        if vehicle == 0:
+            jerk_m = 0.0
+        else:
+            sgn_dp = 1.0 if x[3] >= 0.0 else -1.0
+            ddw = (
+                h.motor_displacement * f[3] * (1.0 - h.motor_torque_loss * vehicle * sgn_dp)
+                - h.motor_damping * f[4]
+            )
+            jerk_m = ddw / c.inertia
+        return c.speed_gain * x[4], c.speed_gain * f[4], c.speed_gain * jerk_m
+    wheel = k.base.p.vehicle.wheel_radius / k.base.p.driveline.final_drive_ratio
+    return wheel * x[5], wheel * f[5], jerk(0.0, x, u, k, mode, f)

@@ -28,6 +28,7 @@ from hmcvt_ports.params import (
 from hmcvt_ports.ports import (
     CAUSALITIES,
     KINDS,
+    NOT_YET,
     UNITS,
     VARIABILITIES,
     Port,
@@ -39,6 +40,7 @@ from hmcvt_ports.ports import (
 __all__ = [
     "CAUSALITIES",
     "KINDS",
+    "NOT_YET",
     "UNITS",
     "VARIABILITIES",
     "Coded",

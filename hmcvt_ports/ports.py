@@ -9,6 +9,7 @@ from typing import Any
 __all__ = [
     "CAUSALITIES",
     "KINDS",
+    "NOT_YET",
     "UNITS",
     "VARIABILITIES",
     "Port",
@@ -16,6 +17,9 @@ __all__ = [
     "number_problem",
     "range_text",
 ]
+
+#: What an output that holds an event's instant reads before the event [s].
+NOT_YET = -1.0
 
 #: FMI unit string -> (SI base-unit exponents, display units as (name, factor)); the first
 #: display unit is a port's default ``display_unit``. value [display] = factor * value [SI].

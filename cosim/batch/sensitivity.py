@@ -270,7 +270,8 @@ def run_sensitivity(
     samples, method, seed
         See :func:`sensitivity_design`.
     settings : StudySettings or None
-        Run length, macro step, algorithm.
+        Run length, macro step, algorithm; None: ``StudySettings.coupled()`` (the coupling
+        step).
     options : BatchOptions or None
         As for :func:`cosim.batch.runner.run_scenarios`; ``out`` keeps the runs' table.
 
@@ -283,7 +284,7 @@ def run_sensitivity(
     names = [d.name for d in dimensions]
     columns = (PEDAL, *(n for n in names if n != PEDAL))
     runs, stats = run_scenarios(
-        scenarios, settings or StudySettings(), names=columns, options=options
+        scenarios, settings or StudySettings.coupled(), names=columns, options=options
     )
     indices, missing = {}, {}
     for metric in METRIC_LABELS:

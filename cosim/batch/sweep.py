@@ -191,7 +191,7 @@ class SweepSpec:
     samples: int | None = None
     method: str = "lhs"
     seed: int = 0
-    settings: StudySettings = field(default_factory=StudySettings)
+    settings: StudySettings = field(default_factory=StudySettings.coupled)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dimensions", tuple(self.dimensions))
@@ -366,7 +366,7 @@ def load_study(path: str | Path) -> SweepSpec:
     if problems:
         raise ConfigurationError(problems)
     try:
-        return SweepSpec(tuple(dims), settings=StudySettings.from_options(**settings), **options)
+        return SweepSpec(tuple(dims), settings=StudySettings.coupled(**settings), **options)
     except ConfigurationError as err:
         raise ConfigurationError([f"{path}: {p}" for p in err.problems]) from err
 

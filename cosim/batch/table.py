@@ -37,7 +37,7 @@ def _typed(table: pd.DataFrame) -> pd.DataFrame:
     from pandas.api.types import is_object_dtype, is_string_dtype  # lazy: optional extra pandas
 
     steps = [k for k in PROVENANCE_COLUMNS if k.endswith("_s")]
-    numeric = [*METRICS, *steps, "wall_time_s", "stop_time_s", "step_size_s"]
+    numeric = [*METRICS, *steps, "wall_time_s", "stop_time_s"]
     words = [k for k in PROVENANCE_COLUMNS if k not in steps]  # a commit may be all digits
     text = {"": None, "True": 1.0, "False": 0.0}  # start_complete, a flag: 1.0 / 0.0
     table[numeric] = table[numeric].replace(text).astype(float)
@@ -45,6 +45,7 @@ def _typed(table: pd.DataFrame) -> pd.DataFrame:
     for name in ("error", *words):
         table[name] = table[name].fillna("").astype(str)
     table["algorithm"] = table["algorithm"].astype(str)
+    # step_size_s: a number, or "coupling" (each run at its controller period)
     for name in table.columns.difference([*numeric, *words, "scenario", "error", "algorithm"]):
         column = table[name]
         if is_object_dtype(column) or is_string_dtype(column):

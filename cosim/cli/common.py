@@ -178,9 +178,9 @@ def overrides(args: argparse.Namespace) -> dict[str, str | int]:
     return found
 
 
-def add_experiment(parser: argparse.ArgumentParser) -> None:
-    """Add ``--stop-time`` and ``--step``; defaults: StudySettings."""
-    from cosim.study.settings import StudySettings  # lazy: start-up time
+def add_experiment(parser: argparse.ArgumentParser, *, coupled: bool = False) -> None:
+    """Add ``--stop-time`` and ``--step`` (``coupled``: the coupling step by default)."""
+    from cosim.study.settings import COUPLING, StudySettings  # lazy: start-up time
 
     parser.add_argument(
         "--stop-time",
@@ -188,13 +188,28 @@ def add_experiment(parser: argparse.ArgumentParser) -> None:
         default=None,
         help=f"run length [s] (default: {StudySettings.stop_time_s:g})",
     )
+    default = COUPLING if coupled else f"{StudySettings.step_size_s:g}"
     parser.add_argument(
         "--step",
-        type=float,
+        type=_step,
         default=None,
-        help="macro step = plant step [s]; must divide the controller period "
-        f"(default: {StudySettings.step_size_s:g})",
+        help="communication step of the plant and the pedal = the recording interval [s], "
+        f"a divisor of the controller period, or {COUPLING!r}: the controller period itself "
+        f"(the metrics do not depend on it; docs/cosim.md) (default: {default})",
     )
+
+
+def _step(text: str) -> float | str:
+    from cosim.study.settings import COUPLING  # lazy: start-up time
+
+    if text == COUPLING:
+        return COUPLING
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"a step in seconds or {COUPLING!r}, got {text!r}"
+        ) from None
 
 
 def progress(line: str) -> None:
@@ -224,7 +239,7 @@ def add_execution(parser: argparse.ArgumentParser) -> None:
         "--no-progress", action="store_true", help="no progress bar (default: on a terminal)"
     )
     add_fmu_dir(parser)
-    add_experiment(parser)
+    add_experiment(parser, coupled=True)
 
 
 def add_param(parser: argparse.ArgumentParser, help_text: str) -> None:

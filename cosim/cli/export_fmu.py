@@ -41,7 +41,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
         help="folder with the three FMI 2.0 FMUs (default: fmus/ if it holds them, else built "
         "once into the user cache)",
     )
-    add_experiment(parser)
+    add_experiment(parser, coupled=True)
     add_set(parser)
     add_strategy(parser)
 
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from cosim.study.export import export_study_fmu  # lazy: start-up time
     from cosim.study.settings import StudySettings  # lazy: start-up time
 
-    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    settings = StudySettings.coupled(stop_time_s=args.stop_time, step_size_s=args.step)
     path = export_study_fmu(
         args.out,
         pedal=args.pedal,

@@ -34,7 +34,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
     )
     add_fmu_dir(parser)
     add_fmi(parser)
-    add_experiment(parser)
+    add_experiment(parser, coupled=True)
     add_set(parser)
     add_strategy(parser)
 
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from cosim.study.export import export_study_ssp  # lazy: start-up time
     from cosim.study.settings import StudySettings  # lazy: start-up time
 
-    settings = StudySettings.from_options(
+    settings = StudySettings.coupled(
         stop_time_s=args.stop_time, step_size_s=args.step, fmi_version=args.fmi
     )
     path = export_study_ssp(

@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         samples=args.samples,
         method=args.method,
         seed=args.seed,
-        settings=StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step),
+        settings=StudySettings.coupled(stop_time_s=args.stop_time, step_size_s=args.step),
         options=options,
         as_json=args.json,
         plot=args.plot,

@@ -19,6 +19,7 @@ from cosim.study.runs import _check_pedal, _scenario_system, scenario_system
 from cosim.study.settings import EXPORT_PEDAL, StudySettings
 from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
+from hmcvt_plant.plant_ports import METRIC_OUTPUTS
 
 __all__ = [
     "CONTAINER_OUTPUTS",
@@ -30,6 +31,7 @@ __all__ = [
 
 
 _P, _C = Plant.ports, StartController.ports
+_RUN_METRICS = frozenset(METRIC_OUTPUTS) | {_P.slip_energy_c0.name, _P.slip_energy_c1.name}
 
 CONTAINER_OUTPUTS = (
     (PLANT, _P.engine_speed.name),
@@ -41,9 +43,15 @@ CONTAINER_OUTPUTS = (
     (PLANT, _P.vehicle_speed.name),
     (PLANT, _P.vehicle_jerk.name),
     (CONTROLLER, _C.start_complete.name),
+    *((CONTROLLER, q.name) for q in _C.outputs if q.unit == "s"),
+    (CONTROLLER, _C.shift_phase.name),
+    (PLANT, _P.transmission_range.name),
+    *((PLANT, q.name) for q in _P.outputs if q.name in _RUN_METRICS),
 )
-"""The container's outputs: (instance, output) of the study's signals; the container output
-has the embedded output's name."""
+"""The container's outputs: (instance, output) of the study's signals, the controller's event
+instants and the plant's running metrics (what the study's metrics read, so a host stepping
+the container at any divisor of the controller period gets them exactly); the container
+output has the embedded output's name."""
 
 
 CONTAINER_PARAMETERS: dict[str, ContainerParameter] = {
@@ -91,7 +99,8 @@ def export_study_ssp(
     fmu_dir : path or None
         Folder holding the three FMUs; None: see :func:`find_fmus`.
     settings : StudySettings or None
-        Run length and macro step written to the DefaultExperiment.
+        Run length and macro step written to the DefaultExperiment; None:
+        ``StudySettings.coupled()`` (the coupling step, the controller period).
     overrides : mapping or None
         FMU parameter values (see :func:`run_start`), written to the archive.
 
@@ -100,7 +109,7 @@ def export_study_ssp(
     Path
     """
     pedal, changes = _check_pedal(pedal), check_overrides(overrides)
-    settings = settings or StudySettings()
+    settings = settings or StudySettings.coupled()
     fmus = find_fmus(fmu_dir, settings.fmi_version)
     system = _scenario_system(fmus, pedal, settings, changes)
     return write_ssp(system, out_path)
@@ -129,7 +138,8 @@ def export_study_fmu(
     fmu_dir : path or None
         Folder holding the three FMI 2.0 FMUs; None: see :func:`find_fmus`.
     settings : StudySettings or None
-        Stop time and macro step (the container's step and DefaultExperiment).
+        Stop time and macro step (the container's step and DefaultExperiment); None:
+        ``StudySettings.coupled()`` (the coupling step, the controller period).
     overrides : mapping or None
         FMU parameter values by ``"component.variable"``
         (:func:`check_overrides`).
@@ -139,7 +149,7 @@ def export_study_fmu(
     Path
     """
     check_toolbox()  # fail early, before any FMU is built
-    settings = settings or StudySettings()
+    settings = settings or StudySettings.coupled()
     if settings.fmi_version not in (None, 2):
         raise ConfigurationError(
             ["the FMU Container embeds FMI 2.0 FMUs (its boolean outputs are FMI 2.0 ones)"]

@@ -8,27 +8,23 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from cosim.study.shift import end_mode, shift_outcome
-from fuzzy_ctrl import rules_fired
+from cosim.engine.system import CONTROLLER, PLANT
+from cosim.study.shift import end_mode, instant, shift_outcome
+from fuzzy_ctrl import StartController, rules_fired
+from hmcvt_plant import Plant
 from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
 
 __all__ = [
     "SETTLING_BAND_FRAC",
     "StartMetrics",
-    "engine_speed_drop",
     "first_time_at_or_above",
     "first_true_time",
-    "held_at_or_above_time",
-    "peak_abs",
     "settling_time",
     "start_metrics",
-    "start_time",
 ]
 
 SETTLING_BAND_FRAC = 0.02
 """A signal counts as settled within 2 % of its final value (the identified step tests)."""
-
-_SIGMA_FULL = 1.0 - 1e-9  # sigma_cmd "reaches 1" (float tolerance of the clamp)
 
 
 def _arrays(time_s: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -64,29 +60,6 @@ def first_time_at_or_above(time_s: np.ndarray, values: np.ndarray, level: float)
     t, x = _arrays(time_s, values)
     hit = np.flatnonzero(x >= level)
     return float(t[hit[0]]) if hit.size else float("nan")
-
-
-def held_at_or_above_time(time_s: np.ndarray, values: np.ndarray, level: float) -> float:
-    """Return the sample time from which ``values >= level`` holds to the end.
-
-    Parameters
-    ----------
-    time_s : array of float
-        Sample times [s], strictly increasing.
-    values : array of float
-    level : float
-
-    Returns
-    -------
-    float
-        The time [s]: the first sample after the last one below ``level``; nan if the
-        last sample is below ``level``.
-    """
-    t, x = _arrays(time_s, values)
-    below = np.flatnonzero(x < level)
-    if below.size == 0:
-        return float(t[0])
-    return float(t[below[-1] + 1]) if below[-1] < t.size - 1 else float("nan")
 
 
 def first_true_time(time_s: np.ndarray, flags: np.ndarray) -> float:
@@ -136,91 +109,6 @@ def settling_time(
     return float(t[i] + frac * (t[i + 1] - t[i]))
 
 
-def start_time(
-    time_s: np.ndarray,
-    sigma_cmd: np.ndarray,
-    pedal_step_time_s: float,
-    shift_begin_s: float,
-) -> float:
-    """Return the start time, measured from the pedal step: the end of the HM0 sweep.
-
-    The instant ``sigma_cmd`` last reaches 1 before the controller begins the shift (the
-    c1 fill) at ``shift_begin_s``: the controller then commands the full displacement and
-    holds it until the shift, which follows from it. Known at that instant (causal),
-    unlike a settling band around the run's final value. A command backed off below 1
-    again (stall protection) counts from its last return to 1.
-
-    Parameters
-    ----------
-    time_s : array of float
-        Sample times [s].
-    sigma_cmd : array of float
-        Commanded pump displacement ratio.
-    pedal_step_time_s : float
-        Instant of the pedal step [s].
-    shift_begin_s : float
-        Instant the controller began the shift [s]; nan: no shift in the run.
-
-    Returns
-    -------
-    float
-        Start time [s], or nan without a shift (or with sigma_cmd below 1 at its begin).
-    """
-    t, x = _arrays(time_s, sigma_cmd)
-    window = (t >= pedal_step_time_s) & (t <= shift_begin_s)
-    if not math.isfinite(shift_begin_s) or not window.any():
-        return float("nan")
-    return held_at_or_above_time(t[window], x[window], _SIGMA_FULL) - pedal_step_time_s
-
-
-def engine_speed_drop(
-    time_s: np.ndarray,
-    engine_speed: np.ndarray,
-    pedal_step_time_s: float,
-    until_s: float = math.inf,
-) -> tuple[float, float, float]:
-    """Return the engine speed drop during the start.
-
-    Drop = engine speed just before the start (the last sample at or before the pedal
-    step: the no-load governed speed) minus the minimum engine speed after the step, up
-    to ``until_s``.
-
-    Parameters
-    ----------
-    time_s : array of float
-        Sample times [s].
-    engine_speed : array of float
-        Engine speed [rad/s].
-    pedal_step_time_s : float
-        Instant of the pedal step [s].
-    until_s : float
-        The last instant of the start [s] (the study: the shift begins); inf: the run.
-
-    Returns
-    -------
-    drop, before, minimum : float
-        All in rad/s.
-    """
-    t, w = _arrays(time_s, engine_speed)
-    before_idx = np.flatnonzero(t <= pedal_step_time_s)
-    if before_idx.size == 0:
-        raise ValueError(
-            f"the recording starts at {t[0]} s, after the pedal step at {pedal_step_time_s} s"
-        )
-    before = float(w[before_idx[-1]])
-    minimum = float(np.min(w[before_idx[-1] :][t[before_idx[-1] :] <= until_s]))
-    return before - minimum, before, minimum
-
-
-def peak_abs(
-    time_s: np.ndarray, values: np.ndarray, from_time_s: float, until_s: float = math.inf
-) -> float:
-    """Return ``max |values|`` over the samples from ``from_time_s`` to ``until_s`` (or nan)."""
-    t, x = _arrays(time_s, values)
-    sel = x[(t >= from_time_s) & (t <= until_s)]
-    return float(np.max(np.abs(sel))) if sel.size else float("nan")
-
-
 @dataclass(frozen=True)
 class StartMetrics:
     """Start-quality metrics of one run (SI units; definitions in docs/cosim.md).
@@ -230,24 +118,28 @@ class StartMetrics:
     pedal : float
         Pedal opening [1].
     start_time_s : float
-        Start time from the pedal step [s]: sigma_cmd's last arrival at 1 before the shift
-        (:func:`start_time`); nan unless the run ends in HM1 (an incomplete start).
+        Start time from the pedal step [s]: sigma_cmd's last arrival at 1 before the
+        shift began (the controller's ``sigma_last_full_time``, a sample instant); nan
+        unless the run ends in HM1 (an incomplete start).
     engine_speed_before_rad_s, min_engine_speed_rad_s, engine_speed_drop_rad_s : float
-        Engine speed before the start, its minimum during the start (up to the shift),
-        and the drop (the difference) [rad/s].
+        Engine speed before the start (the last row at or before the pedal step), its
+        minimum during the start (the plant's ``start_min_engine_speed``: up to the
+        first c1 command), and the drop (the difference) [rad/s].
     max_jerk_mps3 : float
-        Peak absolute vehicle jerk during the start (pedal step to the shift) [m/s^3].
+        Peak absolute vehicle jerk during the start (the plant's ``start_peak_jerk``)
+        [m/s^3].
     max_pressure_difference_pa : float
-        Peak absolute pressure difference p_H - p_L [Pa].
+        Peak absolute pressure difference p_H - p_L over the run [Pa].
     sigma_full_time_s : float
-        From the pedal step until sigma_cmd reaches 1 [s].
+        From the pedal step until sigma_cmd first reaches 1 (a sample instant) [s].
     hm0_end_time_s : float
         From the pedal step until the controller releases c0 (HM0 -> HM1) [s].
     min_engine_speed_time_s : float
-        From the pedal step until the engine speed is lowest (paper Fig. 5) [s].
+        From the pedal step until the engine speed is lowest in the start (paper Fig. 5)
+        [s].
     engine_speed_recovery_rad_s : float
-        How much the engine speed rises from its minimum until the shift begins (nan
-        without a shift) [rad/s].
+        How much the engine speed rises from its minimum until the first c1 command (nan
+        without one) [rad/s].
     deviation_min, deviation_max : float
         Range of the controller's engine-speed deviation E during the start (universe
         units, -5..5).
@@ -401,24 +293,23 @@ def start_metrics(
 ) -> StartMetrics:
     """Compute :class:`StartMetrics` from a study recording.
 
-    The start lasts from the pedal step to the controller's shift begin (``c1_engage``);
-    it counts as complete only if the run ends in HM1 (:func:`cosim.study.shift.end_mode`),
-    otherwise its start time is nan. The shift's metrics are the plant's outputs at the
-    end (:func:`cosim.study.shift.shift_outcome`).
+    The start lasts from the pedal step to the controller's shift begin; it counts as
+    complete only if the run ends in HM1 (:func:`cosim.study.shift.end_mode`), otherwise
+    its start time is nan. Extrema and instants are the plant's and the controller's
+    outputs at the end of the recording (docs/cosim.md, "Metrics and the communication
+    step"): located and sampled inside the FMUs, they do not depend on the communication
+    step. Only E's range and the fired rules come from the rows: every controller
+    sample is recorded at least once at any step that divides the controller period.
 
     Parameters
     ----------
     recording : numpy.ndarray
-        Structured array with ``time`` and the study's columns ``plant.engine_speed``,
-        ``plant.speed_ratio``, ``plant.vehicle_jerk``, ``plant.pressure_difference``,
-        ``controller.sigma_cmd``, ``controller.c0_release``, ``controller.c1_engage``,
-        ``controller.shift_phase``, ``controller.intention``,
-        ``controller.speed_deviation``, ``plant.transmission_range`` and the plant's
-        shift outputs (:func:`cosim.study.shift.shift_outcome`).
+        Structured array with ``time`` and every output of the study's plant and
+        controller (``plant.*``, ``controller.*``).
     pedal : float
         Pedal opening of the run [1].
     pedal_step_time_s : float
-        Instant of the pedal step [s].
+        Instant of the pedal step [s]; the recording must start at or before it.
     strategy : str
         The controller's strategy, reported as is.
     stall_time_s : float
@@ -433,38 +324,45 @@ def start_metrics(
     StartMetrics
     """
     t = recording["time"]
-    sigma_cmd = recording["controller.sigma_cmd"]
-    engine = recording["plant.engine_speed"]
-    after = t >= pedal_step_time_s
-    sampled = t > pedal_step_time_s  # the controller's outputs after its first sample
-    shift_begin = first_true_time(t[after], recording["controller.c1_engage"][after])
-    until = shift_begin if math.isfinite(shift_begin) else math.inf
-    drop, before, minimum = engine_speed_drop(t, engine, pedal_step_time_s, until)
-    sigma_full = first_time_at_or_above(t[after], sigma_cmd[after], _SIGMA_FULL)
-    hm0_end = first_true_time(t[after], recording["controller.c0_release"][after])
-    mode = end_mode(recording, math.isfinite(stall_time_s))
-    start = start_time(t, sigma_cmd, pedal_step_time_s, shift_begin)
-    lowest = int(np.argmin(np.where(after & (t <= until), engine, np.inf)))
+    if t.size == 0 or t[0] > pedal_step_time_s:
+        first = t[0] if t.size else math.nan
+        raise ValueError(
+            f"the recording starts at {first} s, after the pedal step at {pedal_step_time_s} s"
+        )
+    last = recording[-1]
+
+    def plant(port: object) -> float:
+        return float(last[f"{PLANT}.{port.name}"])
+
+    def controller(port: object) -> float:
+        return float(last[f"{CONTROLLER}.{port.name}"])
+
+    before = float(recording[f"{PLANT}.{_P.engine_speed.name}"][t <= pedal_step_time_s][-1])
+    minimum = plant(_P.start_min_engine_speed)
+    shift_begin = instant(controller(_C.shift_begin_time))
     recovery = math.nan
-    if math.isfinite(shift_begin):
-        recovery = float(engine[np.searchsorted(t, shift_begin)]) - minimum
-    in_start = sampled & (t <= until)
-    deviation = recording["controller.speed_deviation"][in_start]
-    fired = rules_fired(recording["controller.intention"][in_start], deviation)
+    if math.isfinite(instant(plant(_P.c1_command_time))):
+        recovery = plant(_P.c1_command_engine_speed) - minimum
+    mode = end_mode(recording, math.isfinite(stall_time_s))
+    start = instant(controller(_C.sigma_last_full_time)) if math.isfinite(shift_begin) else math.nan
+    engaged = recording[f"{CONTROLLER}.{_C.c1_engage.name}"]
+    rows = t > pedal_step_time_s  # the controller's outputs after its first sample
+    if engaged.any():
+        rows &= np.arange(t.size) <= int(np.argmax(engaged))
+    deviation = recording[f"{CONTROLLER}.{_C.speed_deviation.name}"][rows]
+    fired = rules_fired(recording[f"{CONTROLLER}.{_C.intention.name}"][rows], deviation)
     shift = shift_outcome(recording)
     return StartMetrics(
         pedal=float(pedal),
-        start_time_s=start if mode == "HM1" else math.nan,
+        start_time_s=start - pedal_step_time_s if mode == "HM1" else math.nan,
         engine_speed_before_rad_s=before,
         min_engine_speed_rad_s=minimum,
-        engine_speed_drop_rad_s=drop,
-        max_jerk_mps3=peak_abs(t, recording["plant.vehicle_jerk"], pedal_step_time_s, until),
-        max_pressure_difference_pa=peak_abs(
-            t, recording["plant.pressure_difference"], pedal_step_time_s
-        ),
-        sigma_full_time_s=sigma_full - pedal_step_time_s,
-        hm0_end_time_s=hm0_end - pedal_step_time_s,
-        min_engine_speed_time_s=float(t[lowest]) - pedal_step_time_s,
+        engine_speed_drop_rad_s=before - minimum,
+        max_jerk_mps3=plant(_P.start_peak_jerk),
+        max_pressure_difference_pa=plant(_P.peak_pressure_difference),
+        sigma_full_time_s=instant(controller(_C.sigma_full_time)) - pedal_step_time_s,
+        hm0_end_time_s=instant(controller(_C.c0_release_time)) - pedal_step_time_s,
+        min_engine_speed_time_s=plant(_P.start_min_engine_speed_time) - pedal_step_time_s,
         engine_speed_recovery_rad_s=recovery,
         deviation_min=float(np.min(deviation)) if deviation.size else math.nan,
         deviation_max=float(np.max(deviation)) if deviation.size else math.nan,
@@ -483,3 +381,6 @@ def start_metrics(
         torque_interruption_ratio=shift.torque_interruption_ratio,
         shift_engine_speed_drop_rad_s=shift.engine_speed_drop_rad_s,
     )
+
+
+_P, _C = Plant.ports, StartController.ports

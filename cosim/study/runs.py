@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import re
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -20,9 +21,11 @@ from cosim.engine.system import (
     PEDAL,
     PLANT,
     STUDY_INSTANCES,
+    TICKS_PER_SECOND,
     Experiment,
     System,
     hmcvt_system,
+    to_ticks,
 )
 from cosim.errors import ConfigurationError, CosimStepError, RunError
 from cosim.study.locate import _controller_period_s
@@ -32,6 +35,7 @@ from cosim.study.profiles import pedal_profile, study_step
 from cosim.study.provenance import provenance
 from cosim.study.settings import (
     CONTROLLER_PERIOD_PARAMETER,
+    COUPLING,
     PAPER_PEDALS,
     PEDAL_STEP_TIME_S,
     StudyResult,
@@ -44,11 +48,13 @@ from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 __all__ = [
     "archive_pedal",
     "check_pedals",
+    "coupling_step_s",
     "default_label",
     "run_start",
     "run_study",
     "run_to_stall",
     "scenario_system",
+    "stall_instant",
 ]
 
 if TYPE_CHECKING:
@@ -152,13 +158,48 @@ def _scenario_system(
     controller_fmu = Path(fmus.get("FuzzyStartController", ""))
     if period is None and controller_fmu.is_file():
         period = _controller_period_s(controller_fmu)
+    step = settings.step_size_s
+    if step == COUPLING:
+        if period is None:
+            raise ConfigurationError(
+                [f'step "{COUPLING}" needs the controller FMU (its sample period); none given']
+            )
+        step = coupling_step_s(period, settings.stop_time_s)
     return hmcvt_system(
         fmus,
-        Experiment(stop_time_s=settings.stop_time_s, step_size_s=settings.step_size_s),
+        Experiment(stop_time_s=settings.stop_time_s, step_size_s=step),
         parameters=parameters,
         step_sizes_s={} if period is None else {CONTROLLER: period},
         name=f"hmcvt_start_pedal{round(100 * pedal)}",
     )
+
+
+COUPLING_FLOOR_S = 0.001
+"""The smallest coupling step taken [s]: below it a run needs an explicit step."""
+
+
+def coupling_step_s(period_s: float, run_s: float) -> float:
+    """Return the coupling step: the largest step dividing the controller period and the run.
+
+    The period itself when it divides the run length (0.06 s into 30 s); else their
+    common divisor in the master's nanosecond ticks (0.055 s, 30 s: 5 ms).
+
+    Raises
+    ------
+    ConfigurationError
+        If that divisor is below :data:`COUPLING_FLOOR_S` (0.0523 s into 30 s: 0.1 ms).
+    """
+    ticks = math.gcd(to_ticks(period_s, "controller period"), to_ticks(run_s, "run length"))
+    step = ticks / TICKS_PER_SECOND
+    if step < COUPLING_FLOOR_S:
+        raise ConfigurationError(
+            [
+                f"no coupling step: the controller period {period_s!r} s and the run length "
+                f"{run_s!r} s have no common step of at least {COUPLING_FLOOR_S:g} s (their "
+                f"largest is {step:g} s); give a step (--step) that divides both"
+            ]
+        )
+    return step
 
 
 def run_start(
@@ -229,8 +270,9 @@ def _run_start(
     )
 
 
-_STALL = "engine stalled"
-"""What the plant FMU logs when its engine falls below the stall speed (hmcvt_plant.model)."""
+_STALL = re.compile(r"engine stalled at t = ([-+0-9.eE]+) s")
+"""What the plant FMU logs when its engine stalls: the instant located inside the step, in
+full precision (hmcvt_plant.shifting)."""
 
 
 def run_to_stall(
@@ -250,7 +292,8 @@ def run_to_stall(
     recording : numpy.ndarray
         To the stop time, or after a stall to the last macro step before it.
     stall_time_s : float
-        The instant of the step in which the engine stalled [s]; nan without a stall.
+        The instant the engine stalled, as the plant located it inside its step [s]; nan
+        without a stall.
 
     Raises
     ------
@@ -260,10 +303,16 @@ def run_to_stall(
     try:
         return run(system, algorithm=algorithm), math.nan
     except CosimStepError as err:
-        stalled = err.instance == PLANT and any(_STALL in line for line in err.log)
-        if not stalled or err.recording is None:
+        found = [t for line in err.log if math.isfinite(t := stall_instant(line))]
+        if err.instance != PLANT or not found or err.recording is None:
             raise
-        return err.recording, err.time_s
+        return err.recording, found[-1]
+
+
+def stall_instant(message: str) -> float:
+    """Return the stall instant a plant message names [s]; nan if it reports no stall."""
+    found = _STALL.search(message)
+    return float(found.group(1)) if found else math.nan
 
 
 def default_label(pedal: float, overrides: Mapping[str, object]) -> str:

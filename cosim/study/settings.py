@@ -16,6 +16,7 @@ from fmus.models import FMI_VERSIONS
 __all__ = [
     "CLOSED_LOOP_PEDAL",
     "CONTROLLER_PERIOD_PARAMETER",
+    "COUPLING",
     "EXPORT_PEDAL",
     "PAPER_PEDALS",
     "PAPER_RESULTS",
@@ -44,6 +45,12 @@ engine speed of that pedal (``initial_pedal``), so that speed is "just before th
 CONTROLLER_PERIOD_PARAMETER = "control_sample_period"
 """FuzzyStartController parameter holding its sample period [s]; the controller's step."""
 
+COUPLING = "coupling"
+"""The step that means "the coupling step": each run communicates at its controller's sample
+period. Between two samples nothing the plant receives changes (a step pedal), so the plant
+integrates the whole period inside (RK4 sub-steps of ``numerics_max_step``) and every metric
+is that of a 5 ms step (docs/cosim.md, "Metrics and the communication step")."""
+
 
 @dataclass(frozen=True)
 class StudySettings:
@@ -53,9 +60,12 @@ class StudySettings:
     ----------
     stop_time_s : float, > 0
         Length of each run [s].
-    step_size_s : float, > 0
-        Macro step = the plant's step = the recording interval [s]; it must divide
-        the controller's sample period (read from the controller FMU).
+    step_size_s : float > 0 or "coupling"
+        Macro step = the plant's and the pedal's communication step = the recording
+        interval [s]; it must divide the controller's sample period (read from the
+        controller FMU or a scenario's override). :data:`COUPLING`: that period itself.
+        The default, 5 ms, records the study's figures at the plant's sub-step; the
+        metrics do not depend on it (batch work defaults to :data:`COUPLING`).
     algorithm : {"gauss-seidel", "jacobi"}
         Master algorithm (see :class:`cosim.engine.master.Master`).
     fmi_version : {2, 3} or None
@@ -64,7 +74,7 @@ class StudySettings:
     """
 
     stop_time_s: float = 30.0
-    step_size_s: float = 0.005
+    step_size_s: float | str = 0.005
     algorithm: str = "gauss-seidel"
     fmi_version: int | None = None
 
@@ -72,8 +82,11 @@ class StudySettings:
         problems = []
         for name, label in (("stop_time_s", "stop time"), ("step_size_s", "step")):
             value = getattr(self, name)
+            if name == "step_size_s" and value == COUPLING:
+                continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                problems.append(f"{label} must be a finite number > 0 s, got {value!r}")
+                allowed = f' or "{COUPLING}"' if name == "step_size_s" else ""
+                problems.append(f"{label} must be a finite number > 0 s{allowed}, got {value!r}")
         if self.algorithm not in ALGORITHMS:
             problems.append(
                 f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
@@ -93,7 +106,20 @@ class StudySettings:
         The pattern of FMPy's ``simulate_fmu``: the command line passes every option,
         None where the user gave none, and the defaults come from this class alone.
         """
-        return cls(**{k: v for k, v in options.items() if v is not None})
+        return cls(**_given(options))
+
+    @classmethod
+    def coupled(cls, **options: float | str | None) -> StudySettings:
+        """Return :meth:`from_options` with the step :data:`COUPLING` unless one is given.
+
+        The defaults of batch work (sweeps, sensitivity) and of the exports (SSP, the
+        closed-loop FMU), which need no 5 ms figures.
+        """
+        return cls.from_options(**{"step_size_s": COUPLING, **_given(options)})
+
+
+def _given(options: Mapping[str, object]) -> dict[str, object]:
+    return {k: v for k, v in options.items() if v is not None}
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from fuzzy_ctrl import ShiftPhase, StartController
 from hmcvt_plant import Plant
 from hmcvt_ports import Port
 
-__all__ = ["END_MODES", "ShiftOutcome", "end_mode", "shift_outcome"]
+__all__ = ["END_MODES", "ShiftOutcome", "end_mode", "instant", "shift_outcome"]
 
 #: How a run ends (``end_mode``): in HM1 (a complete start), still in HM0, in the middle of
 #: the shift, after an aborted shift (back in HM0), or with a stalled engine.
@@ -45,8 +45,8 @@ class ShiftOutcome:
     engine_speed_drop_rad_s: float
 
 
-def _instant(value: float) -> float:
-    """Return a plant instant output, nan for its "not yet" reading (negative)."""
+def instant(value: float) -> float:
+    """Return an instant output of the plant or the controller, nan for "not yet" (-1)."""
     return float(value) if value >= 0.0 else math.nan
 
 
@@ -70,14 +70,14 @@ def shift_outcome(recording: np.ndarray) -> ShiftOutcome:
         shift start minus its minimum in the shift.
     """
     last = recording[-1]
-    start = _instant(_plant(last, _P.shift_start_time))
+    start = instant(_plant(last, _P.shift_start_time))
     started = math.isfinite(start)
     before = _plant(last, _P.shift_start_output_torque)
     ratio = _plant(last, _P.shift_min_output_torque) / before if started else math.nan
     drop = _plant(last, _P.shift_start_engine_speed) - _plant(last, _P.shift_min_engine_speed)
     return ShiftOutcome(
         start_s=start,
-        end_s=_instant(_plant(last, _P.shift_end_time)),
+        end_s=instant(_plant(last, _P.shift_end_time)),
         slip_energy_c0_j=_plant(last, _P.slip_energy_c0),
         slip_energy_c1_j=_plant(last, _P.slip_energy_c1),
         peak_acceleration_mps2=_plant(last, _P.peak_acceleration),

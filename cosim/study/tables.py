@@ -33,7 +33,7 @@ def summary_rows(metrics: Sequence[StartMetrics]) -> list[dict[str, float | bool
     return rows
 
 
-JSON_SCHEMA_VERSION = 2
+JSON_SCHEMA_VERSION = 3
 """Version of the rows of ``hmcvt simulate --json`` and ``metrics.json`` (their keys:
 docs/cosim.md); raised when a key changes its meaning or is removed."""
 

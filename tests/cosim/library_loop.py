@@ -19,6 +19,7 @@ import numpy as np
 
 from cosim.engine.system import CONTROLLER, PLANT, STUDY_CONNECTIONS
 from cosim.study.metrics import StartMetrics, start_metrics
+from cosim.study.runs import stall_instant
 from cosim.study.settings import PEDAL_STEP_TIME_S, StudySettings
 from fuzzy_ctrl import ControllerParams, StartController, default_controller_params, rules_fired
 from hmcvt_plant import InitialParams, Plant, PlantError, PlantParams, default_params
@@ -168,8 +169,8 @@ def run(
             plant_obj.step(
                 t, h, {"pedal": u, **{n: c_out[source] for n, source in _COMMANDS.items()}}
             )
-        except PlantError:
-            stall = t + h
+        except PlantError as err:
+            stall = stall_instant(str(err))  # the instant the plant located inside the step
             break
         out = plant_obj.outputs()
         rows.append([t + h, u, *_row(out, c_out)])

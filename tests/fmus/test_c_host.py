@@ -212,8 +212,9 @@ def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
     unzipdir = Path(extract(str(container), str(tmp_path / "unzipped")))
     md = read_model_description(str(unzipdir))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    steps, h = 200, 0.005
-    reals = [o for o in outputs if o != "start_complete"]
+    steps, h = 20, 0.06  # the container's step: the coupling step
+    real = {v.name for v in md.modelVariables if v.type == "Real"}
+    reals = [o for o in outputs if o in real]
     done = subprocess.run(
         [
             str(compile_host(2, tmp_path)),
@@ -235,7 +236,7 @@ def test_c_host_runs_the_fmu_container_like_our_master(built_fmus, tmp_path):
     assert lines[-1] == "freed"
     assert all(line.endswith(" 0") for line in lines if line.startswith("call "))
     got = {int(v): float(x) for _, v, x in (line.split() for line in lines if line[:4] == "out ")}
-    settings = StudySettings(stop_time_s=steps * h)
+    settings = StudySettings.coupled(stop_time_s=steps * h)
     expected = simulate(scenario_system(built_fmus, 0.5, settings), record=record)
     for name in reals:
         column = record[outputs.index(name)]
@@ -261,14 +262,14 @@ def start_container(built_fmus, tmp_path_factory) -> tuple[Path, dict[str, int]]
     return unzipdir, {v.name: v.valueReference for v in md.modelVariables}
 
 
-@pytest.mark.parametrize("when", ["before", "after"])
+@pytest.mark.parametrize(("when", "step"), [("before", 0.005), ("after", 0.005), ("before", 0.06)])
 def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
-    built_fmus, start_container, tmp_path, when
+    built_fmus, start_container, tmp_path, when, step
 ):
     # "before": fmusim's order (set right after fmi2Instantiate); "after": fmpy's order.
-    # When sigma_cmd reaches 1, derived from the outputs as the study does, equals
-    # `hmcvt simulate`'s (sigma_full_time_s): the pedal and the loads took effect.
-    from cosim.study.metrics import first_time_at_or_above
+    # The container's sigma_full_time (the controller's sample instant sigma_cmd reached 1)
+    # equals `hmcvt simulate`'s sigma_full_time_s: the pedal and the loads took effect, at
+    # the study's 5 ms and at the coupling step (the controller period) alike.
     from cosim.study.runs import run_start
     from cosim.study.settings import PEDAL_STEP_TIME_S
 
@@ -281,10 +282,10 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
             [
                 str(exe),
                 *host_arguments(unzipdir),
-                "0.005",
-                "6000",  # the study's 30 s at its 5 ms step
+                repr(step),
+                str(round(30.0 / step)),  # the study's 30 s
                 "-",
-                f"{vr['sigma_cmd']},{vr['speed_ratio']}",
+                f"{vr['sigma_full_time']},{vr['speed_ratio']}",
                 "-",
                 ",".join(f"{vr[name]}={value!r}" for name, value in starts.items()),
                 when,
@@ -304,9 +305,8 @@ def test_c_host_start_values_set_before_or_after_setup_experiment_are_kept(
         rows = np.array(
             [[float(x) for x in line.split()[1:]] for line in lines if line[:4] == "row "]
         )
-        after = rows[:, 0] >= PEDAL_STEP_TIME_S
-        full = first_time_at_or_above(rows[after, 0], rows[after, 1], 1.0 - 1e-9)
-        got[pedal] = full - PEDAL_STEP_TIME_S
+        assert rows[-1, 0] == pytest.approx(30.0)
+        got[pedal] = rows[-1, 1] - PEDAL_STEP_TIME_S
         overrides = {"plant.vehicle_drawbar_force": LOADS["drawbar_force"]}
         overrides["plant.vehicle_mass"] = LOADS["vehicle_mass"]
         metrics = run_start(built_fmus, pedal, overrides=overrides).metrics

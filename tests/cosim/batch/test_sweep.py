@@ -160,7 +160,8 @@ def test_study_file_gives_the_scenarios_of_the_same_options(tmp_path):
         seed=7,
         stop_time_s=12.0,
     )
-    assert from_file.settings == from_options.settings == StudySettings(stop_time_s=12.0)
+    expected = StudySettings.coupled(stop_time_s=12.0)  # batch work: the coupling step
+    assert from_file.settings == from_options.settings == expected
     assert from_file.scenarios() == from_options.scenarios()
     assert len(from_file.scenarios()) == 2 * 3 * 2 * 3
     mixed = SweepSpec.from_options(path, pedals=[0.7], samples=2)  # options win
@@ -256,8 +257,12 @@ def test_an_error_of_many_scenarios_is_reported_once_with_their_count(tmp_path, 
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        (["--stop-time", "0.0123"], "whole number of macro steps"),
-        (["--param", "controller.control_sample_period=0.05,0.0523"], "must divide the macro"),
+        (["--stop-time", "0.0123", "--step", "0.005"], "whole number of macro steps"),
+        (
+            ["--param", "controller.control_sample_period=0.05,0.0523", "--step", "0.005"],
+            "must divide the macro",
+        ),
+        (["--param", "controller.control_sample_period=0.05,0.0523"], "no coupling step"),
     ],
 )
 def test_runs_the_master_would_refuse_exit_2_before_any_run(
@@ -342,7 +347,7 @@ def test_sweep_on_two_workers_equals_serial_runs_and_records_failures(
         if dict(scenario.overrides)[LIMIT] == REFUSED:
             continue
         got = table.loc[scenario.index, list(METRICS)].to_numpy(dtype=float)
-        np.testing.assert_array_equal(got, _serial_metrics(built_fmus, scenario, SHORT))
+        np.testing.assert_array_equal(got, _serial_metrics(built_fmus, scenario, spec.settings))
     import pandas as pd
 
     pd.testing.assert_frame_equal(read_table(out), table)

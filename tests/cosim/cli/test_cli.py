@@ -30,7 +30,7 @@ def test_simulate_rejects_pedal_outside_unit_interval(capsys, tmp_path, pedal):
 @pytest.mark.parametrize("step", ["0", "-0.005"])
 def test_simulate_rejects_non_positive_step(capsys, step):
     err = _fail(capsys, ["simulate", "--step", step])
-    assert f"step must be a finite number > 0 s, got {float(step)}" in err
+    assert f'step must be a finite number > 0 s or "coupling", got {float(step)}' in err
 
 
 def test_simulate_rejects_bad_stop_time_and_names_missing_fmus(capsys, tmp_path):

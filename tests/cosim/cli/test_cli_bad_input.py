@@ -231,7 +231,10 @@ def test_output_under_a_regular_file_exits_2_before_any_work(capsys, fmu_dir, tm
         (["table", "--centroid", "middle"], "(choose from 'exact', 'discrete')"),
         (["identify", "--bench", "loose"], "(choose from 'held', 'free')"),
         (["compare", "--strategy", strategies()[0], "magic"], STRATEGY_CHOICES),
-        (["export-fmu", "--out", "x.fmu", "--step", "fast"], "invalid float value: 'fast'"),
+        (
+            ["export-fmu", "--out", "x.fmu", "--step", "fast"],
+            "a step in seconds or 'coupling', got 'fast'",
+        ),
     ],
 )
 def test_unknown_option_value_is_one_line_naming_the_choices(capsys, argv, allowed):

@@ -75,7 +75,8 @@ def test_a_stall_is_an_outcome_with_the_metrics_up_to_it(capsys, fmu_dir, tmp_pa
     assert row["stalled"] is True and row["stall_time_s"] == pytest.approx(1.29, abs=0.01)
     assert row["start_complete"] is False and row["start_time_s"] is None
     rec = read_csv(tmp_path / "json" / "start_pedal75.csv")
-    assert rec["time"][-1] == row["stall_time_s"]  # the run ends at the stall
+    step = rec["time"][1] - rec["time"][0]  # the run ends at the last whole step: the plant
+    assert rec["time"][-1] < row["stall_time_s"] <= rec["time"][-1] + step  # located it inside
     lowest = rec["plant.engine_speed"].min() * 30 / 3.141592653589793  # [r/min]
     assert row["min_engine_speed_rpm"] == pytest.approx(lowest, rel=1e-12)
     assert row["engine_speed_drop_rpm"] == pytest.approx(row["engine_speed_before_rpm"] - lowest)
@@ -112,11 +113,13 @@ def test_ssp_honours_or_refuses_every_option_and_reports_a_study_archive(capsys,
         assert "exclude each other" in capsys.readouterr().err
     out = tmp_path / "r"
     assert (
-        main(["simulate", "--ssp", str(ssp), "--out", str(out), "--stop-time", "1", "--json"]) == 0
+        main(["simulate", "--ssp", str(ssp), "--out", str(out), "--stop-time", "1.2", "--json"])
+        == 0
     )
     rows = json.loads(capsys.readouterr().out)
     assert [r["pedal"] for r in rows] == [0.75] and rows[0]["paper_start_time_s"] == 7.0
-    assert len(read_csv(out / "study.csv")) == 201  # 1 s of 5 ms steps: --stop-time honoured
+    # 1.2 s of the archive's 60 ms steps (the coupling step): --stop-time honoured
+    assert len(read_csv(out / "study.csv")) == 21
     assert (out / "study.units.json").is_file() and (out / "fig5_engine_speed.png").is_file()
     assert main(["simulate", "--ssp", str(tmp_path), "--out", str(out)]) == 2
     assert (

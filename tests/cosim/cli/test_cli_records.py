@@ -60,7 +60,7 @@ def test_json_keys_table_in_docs_lists_every_key_of_a_row_in_order(tmp_path):
     keys = [k for k in row if k != "provenance"]
     keys[keys.index("paper_engine_speed_drop_rpm") + 1 : 0] = ["provenance"]
     assert documented == [*keys, *(f"provenance.{k}" for k in row["provenance"])]
-    assert row["schema_version"] == JSON_SCHEMA_VERSION == 2
+    assert row["schema_version"] == JSON_SCHEMA_VERSION == 3
     assert f"now {JSON_SCHEMA_VERSION}" in table
 
 
@@ -243,7 +243,8 @@ def test_results_json_and_metrics_carry_schema_version_and_provenance(
     assert made["controller_step_size_s"] == 0.06 and made["step_size_s"] == 0.005
     assert {stat.S_IMODE(p.stat().st_mode) for p in out.iterdir()} == {0o600}
     ssp = tmp_path / "study.ssp"
-    assert main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
+    argv = ["export-ssp", "--step", "0.005", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]
+    assert main(argv) == 0  # the archive at the run's 5 ms: the same provenance
     assert stat.S_IMODE(ssp.stat().st_mode) == 0o600
     capsys.readouterr()
     assert (
@@ -275,7 +276,7 @@ def test_sweep_rows_carry_the_provenance_of_their_run(built_fmus, fmu_dir, dask_
     spec = SweepSpec.from_options(pedals=[0.5], stop_time_s=2.0)
     out = tmp_path / "sweep.csv"
     table = run_sweep(spec, BatchOptions(fmu_dir=fmu_dir, scheduler=dask_cluster, out=out))
-    ran = run_start(built_fmus, 0.5, StudySettings(stop_time_s=2.0)).provenance
+    ran = run_start(built_fmus, 0.5, StudySettings.coupled(stop_time_s=2.0)).provenance
     assert list(table["error"]) == [""]
     assert {k: table.loc[0, k] for k in PROVENANCE_COLUMNS} == {
         k: "" if ran[k] is None else ran[k] for k in PROVENANCE_COLUMNS

@@ -83,28 +83,34 @@ def test_master_runs_again_after_fatal_and_discarded_runs(toys, built_fmus):
 
 
 def test_a_start_makes_the_fmi_calls_docs_cosim_md_counts(built_fmus, monkeypatch):
-    """Every FMI call goes through FmuInstance.call; unchanged inputs are not set again."""
+    """Every FMI call goes through FmuInstance.call; unchanged inputs are not set again.
+
+    At the study's 5 ms and at the coupling step (60 ms): docs/cosim.md states both counts.
+    """
     from pathlib import Path
 
     from cosim.engine.instance import FmuInstance
     from cosim.study.runs import run_start
+    from cosim.study.settings import COUPLING, StudySettings
 
-    calls = {"all": 0}
+    docs = " ".join((Path(__file__).parents[3] / "docs" / "cosim.md").read_text().split())
     original = FmuInstance.call
+    for step in (0.005, COUPLING):
+        calls = {"all": 0}
 
-    def counting(self, t, fn, *args):
-        calls["all"] += 1
-        calls[self.name, fn.__qualname__] = calls.get((self.name, fn.__qualname__), 0) + 1
-        return original(self, t, fn, *args)
+        def counting(self, t, fn, *args, calls=calls):
+            calls["all"] += 1
+            calls[self.name, fn.__qualname__] = calls.get((self.name, fn.__qualname__), 0) + 1
+            return original(self, t, fn, *args)
 
-    monkeypatch.setattr(FmuInstance, "call", counting)
-    result = run_start(built_fmus, 0.5)
-    steps = len(result.recording) - 1
-    setter = "FmuInstance._writer.<locals>.write"
-    assert calls["plant", setter] < steps / 10  # sigma_cmd moves at most every 12th step
-    docs = (Path(__file__).parents[3] / "docs" / "cosim.md").read_text(encoding="utf-8")
-    claim = f"a start of the study makes {calls['all']} FMI calls for its {steps} macro steps"
-    assert claim in " ".join(docs.split())
+        monkeypatch.setattr(FmuInstance, "call", counting)
+        result = run_start(built_fmus, 0.5, StudySettings(step_size_s=step))
+        steps = len(result.recording) - 1
+        setter = "FmuInstance._writer.<locals>.write"
+        if step != COUPLING:
+            assert calls["plant", setter] < steps / 10  # sigma_cmd moves at most every 12th step
+        claim = f"makes {calls['all']} FMI calls for its {steps} macro steps"
+        assert claim in docs, claim
 
 
 def test_master_refuses_values_the_fmi_types_cannot_hold(built_fmus):

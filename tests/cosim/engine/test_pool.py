@@ -51,7 +51,8 @@ def test_pool_stalled_run_ends_at_the_stall_with_the_metrics_up_to_it(built_fmus
     with InstancePool() as pool:
         result = run_start(built_fmus, 0.75, SHORT, overrides=STALL, pool=pool)
     assert result.metrics.stalled and result.metrics.stall_time_s == pytest.approx(1.29, abs=0.01)
-    assert result.recording["time"][-1] == result.metrics.stall_time_s  # the last whole step
+    t = result.recording["time"]  # to the last whole step; the plant located the stall in the next
+    assert t[-1] < result.metrics.stall_time_s <= t[-1] + (t[1] - t[0])
     assert not result.metrics.start_complete
     stall_speed = 450.0 * 2 * np.pi / 60  # engine_stall_speed [rad/s]
     assert result.recording["plant.engine_speed"][-1] < 1.1 * stall_speed

@@ -29,7 +29,8 @@ from cosim.study.settings import StudySettings  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
-H = 0.005  # the study's macro step = the container's step [s]
+H = 0.06  # the container's step by default: the coupling step, the controller period [s]
+COUPLED = StudySettings.coupled()
 RECORD = [f"{instance}.{output}" for instance, output in CONTAINER_OUTPUTS]
 OUTPUTS = [output for _, output in CONTAINER_OUTPUTS]
 
@@ -50,6 +51,7 @@ def _container_run(container: Path, stop_s: float = 30.0, **start_values) -> np.
     return simulate_fmu(
         str(container),
         stop_time=stop_s,
+        step_size=H,
         output_interval=H,
         output=OUTPUTS,
         start_values=start_values,
@@ -67,7 +69,7 @@ def _max_relative_difference(result: np.ndarray, recording: np.ndarray) -> float
 
 
 def test_container_description_is_the_study_system(built_fmus):
-    system = scenario_system(built_fmus, 0.5)
+    system = scenario_system(built_fmus, 0.5, COUPLED)
     description = container_description(system, STUDY_CONTAINER, "HmcvtStart.fmu")
     assert description["fmu"] == ["pedal", "controller", "plant"]  # the master's step order
     assert description["sequential"] is True and description["step_size"] == H
@@ -93,7 +95,7 @@ def test_container_description_is_the_study_system(built_fmus):
 def test_container_passes_fmpy_validate(container):
     assert validate_fmu(str(container)) == []
     md = read_model_description(str(container))
-    assert (md.defaultExperiment.stopTime, md.defaultExperiment.stepSize) == ("30.0", "0.005")
+    assert (md.defaultExperiment.stopTime, md.defaultExperiment.stepSize) == ("30.0", "0.06")
     names = {v.name: v for v in md.modelVariables}
     assert {n for n in names if names[n].causality == "parameter"} == set(CONTAINER_PARAMETERS)
     assert {n for n in names if names[n].causality == "output"} == set(OUTPUTS)
@@ -101,8 +103,28 @@ def test_container_passes_fmpy_validate(container):
 
 
 def test_container_equals_our_gauss_seidel_master(built_fmus, container):
-    expected = simulate(scenario_system(built_fmus, 0.5), record=RECORD)
+    expected = simulate(scenario_system(built_fmus, 0.5, COUPLED), record=RECORD)
     assert _max_relative_difference(_container_run(container), expected) <= 1e-9
+
+
+def test_container_stepped_finer_holds_between_its_steps_and_keeps_the_metrics(
+    built_fmus, container
+):
+    """A host at 5 ms: the container steps its FMUs every 60 ms and holds its outputs between;
+    the metric outputs at the end are those of the study at 5 ms (the plant's and the
+    controller's, step-independent)."""
+    fine = simulate_fmu(
+        str(container), stop_time=30.0, step_size=0.005, output_interval=0.005, output=OUTPUTS
+    )
+    coarse = simulate(scenario_system(built_fmus, 0.5, COUPLED), record=RECORD)
+    on_grid = fine[::12]  # 60 ms / 5 ms
+    assert _max_relative_difference(on_grid, coarse) <= 1e-9
+    between = fine["engine_speed"][1:12]
+    assert np.all(between == fine["engine_speed"][0])  # held until the container's next step
+    study = simulate(scenario_system(built_fmus, 0.5), record=RECORD)  # 5 ms
+    for name, column in zip(OUTPUTS, RECORD, strict=True):
+        if name.endswith("_time") or name.startswith(("start_", "shift_", "peak_", "slip_")):
+            assert fine[name][-1] == pytest.approx(study[column][-1], rel=1e-9, abs=1e-9), name
 
 
 def test_container_parameters_take_effect(built_fmus, container):
@@ -115,18 +137,19 @@ def test_container_parameters_take_effect(built_fmus, container):
     for pedal in (0.25, 0.75):
         result = _container_run(container, pedal_opening=pedal)
         starts[pedal] = first_true(result["time"], result["start_complete"])
-        master = simulate(scenario_system(built_fmus, pedal), record=RECORD)
+        master = simulate(scenario_system(built_fmus, pedal, COUPLED), record=RECORD)
         expected = first_true(master["time"], master["controller.start_complete"])
         assert starts[pedal] == pytest.approx(expected, abs=1e-9)  # fmpy's time grid
     assert starts[0.25] > starts[0.75] + 5.0  # the paper: 21 s vs 7 s
 
     changes = {"vehicle_mass": 8000.0, "drawbar_force": 15000.0}
-    result = _container_run(container, 10.0, **changes)
+    result = _container_run(container, 12.0, **changes)
     overrides = {"plant.vehicle_mass": 8000.0, "plant.vehicle_drawbar_force": 15000.0}
-    system = scenario_system(built_fmus, 0.5, StudySettings(stop_time_s=10.0), overrides=overrides)
+    settings = StudySettings.coupled(stop_time_s=12.0)
+    system = scenario_system(built_fmus, 0.5, settings, overrides=overrides)
     expected = simulate(system, record=RECORD)
     assert _max_relative_difference(result, expected) <= 1e-9
-    default = simulate(scenario_system(built_fmus, 0.5, StudySettings(stop_time_s=10.0)))
+    default = simulate(scenario_system(built_fmus, 0.5, settings))
     assert not np.array_equal(expected["plant.vehicle_speed"], default["plant.vehicle_speed"])
 
 
@@ -151,7 +174,7 @@ def test_embedded_copies_start_at_the_system_values(built_fmus, container):
 
 def test_our_master_sets_container_parameters_before_setup_and_they_hold(built_fmus, container):
     # our master sets parameters before fmi2SetupExperiment (fmusim's order, not fmpy's)
-    stop = 10.0
+    stop = 12.0  # a whole number of the container's steps
     record = [f"start.{output}" for output in OUTPUTS]
     for pedal in (0.25, 0.75):
         values = {"pedal_opening": pedal, "vehicle_mass": 5500.0}
@@ -159,7 +182,7 @@ def test_our_master_sets_container_parameters_before_setup_and_they_hold(built_f
         result = simulate(one, record=record)
         result.dtype.names = ("time", *OUTPUTS)
         overrides = {"plant.vehicle_mass": 5500.0}
-        settings = StudySettings(stop_time_s=stop)
+        settings = StudySettings.coupled(stop_time_s=stop)
         expected = simulate(
             scenario_system(built_fmus, pedal, settings, overrides=overrides), record=RECORD
         )

@@ -76,11 +76,11 @@ def test_closed_loop_engine_minimum_comes_at_the_hm0_end(pedal):
 
     The engine load grows with sigma under the constant (Coulomb) start load, so the
     engine speed falls until the HM0 end; it recovers less than 10 r/min before the shift
-    begins (the c1 fill, ``c1_engage``).
+    begins (the c1 fill, ``shift_begin_time``).
     """
     r = start(pedal)
     t, w = r.rec["time"], r.rec["engine_speed"]
-    before_shift = t <= t[np.flatnonzero(r.rec["c1_engage"] > 0.5)[0]]
+    before_shift = t <= r.rec["shift_begin_time"][-1] + 1e-9  # up to the first c1 command
     k = int(np.argmin(w[before_shift]))
     sigma_full = t[np.flatnonzero(r.rec["sigma_cmd"] >= 1.0)[0]]
     assert abs(t[k] - sigma_full) < 0.3

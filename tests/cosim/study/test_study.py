@@ -31,6 +31,8 @@ pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[3]
 EXAMPLES = ROOT / "examples"
+EXPORT_5MS = ("export-ssp", "--step", "0.005")
+"""The cross-checks compare at the study's 5 ms (the export's default is the coupling step)."""
 
 
 def _example(name: str) -> ModuleType:
@@ -207,7 +209,7 @@ def test_libcosim_runs_exported_ssp_like_our_jacobi_master(fmu_dir, tmp_path):
     """
     pytest.importorskip("libcosimpy")
     ssp = tmp_path / "study.ssp"
-    assert main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
+    assert main([*EXPORT_5MS, "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
     lib_csv = tmp_path / "libcosim.csv"
     assert _example("libcosim_ssp").main(["libcosim_ssp.py", str(ssp), str(lib_csv)]) == 0
     runs = {}
@@ -336,7 +338,7 @@ def test_fmpy_ssp_runner_agrees_with_the_study_as_documented(study, fmu_dir, tmp
     for row, doc in zip(rows, documented, strict=True):
         pedal = row["pedal"]
         ssp = tmp_path / f"pedal{pedal}.ssp"
-        argv = ["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir), "--pedal", str(pedal)]
+        argv = [*EXPORT_5MS, "--out", str(ssp), "--fmu-dir", str(fmu_dir), "--pedal", str(pedal)]
         assert main(argv) == 0
         theirs = run_ssp(ssp)
         assert len(theirs) == 6000 and theirs["time"][-1] == pytest.approx(30.0)
@@ -380,7 +382,7 @@ def test_ecos_runs_exported_ssp_like_our_jacobi_master_at_the_base_step(fmu_dir,
     except (ImportError, OSError) as err:
         pytest.skip(f"ecospy or libtbb12 is not installable here: {err}")
     ssp, csv = tmp_path / "study.ssp", tmp_path / "ecos.csv"
-    assert main(["export-ssp", "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
+    assert main([*EXPORT_5MS, "--out", str(ssp), "--fmu-dir", str(fmu_dir)]) == 0
     script = [sys.executable, str(EXAMPLES / "ecos_ssp.py"), str(ssp), str(csv)]
     subprocess.run(script, check=True, capture_output=True, timeout=300)
     theirs = read_csv(csv)

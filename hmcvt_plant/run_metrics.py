@@ -1,20 +1,21 @@
-"""Shift metrics kept inside the sub-steps: running extrema and the shift's instants."""
+"""Run metrics kept inside the sub-steps: running extrema and located instants."""
 
 import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-__all__ = ["NOT_YET", "ShiftMetrics"]
+from hmcvt_ports import NOT_YET
 
-#: What an instant reads before it happens [s].
-NOT_YET = -1.0
+__all__ = ["NOT_YET", "RunMetrics"]
 
 
 @dataclass
-class ShiftMetrics:
-    """The running shift metrics of one run (SI), updated at every sub-step end and event.
+class RunMetrics:
+    """The running metrics of one run (SI), updated at every sub-step end and event.
 
-    The shift lasts from c1 first transmitting torque (its piston pressure rising through
+    The start lasts from the run's start to the first instant the c1 command leaves its
+    start value (the controller begins the shift); its extrema hold from then on. The
+    shift lasts from c1 first transmitting torque (its piston pressure rising through
     the kiss point) to c1 locked with c0 carrying nothing (c0's pressure at or below its
     kiss point); both instants are located inside the sub-step. Before the shift starts
     the instants read :data:`NOT_YET` and the shift values 0.0; after it ends they hold.
@@ -23,6 +24,13 @@ class ShiftMetrics:
     """
 
     peak_acceleration: float = 0.0  #: max of the vehicle acceleration over the run [m/s^2]
+    peak_pressure_difference: float = 0.0  #: max |p_H - p_L| over the run [Pa]
+    breakaway_time: float = NOT_YET  #: first instant the vehicle broke away [s]
+    c1_command_time: float = NOT_YET  #: first instant of a c1 command [s]
+    c1_command_engine_speed: float = 0.0  #: engine speed then [rad/s]
+    start_min_engine_speed: float = 0.0  #: min of the engine speed in the start [rad/s]
+    start_min_engine_speed_time: float = 0.0  #: its (first) instant [s]
+    start_peak_jerk: float = 0.0  #: max |vehicle jerk| in the start [m/s^3]
     shift_start_time: float = NOT_YET  #: [s]
     shift_end_time: float = NOT_YET  #: [s]
     shift_start_output_torque: float = 0.0  #: at the shift start [N*m]
@@ -33,6 +41,29 @@ class ShiftMetrics:
     shift_peak_acceleration_step: float = 0.0  #: max |a jump| at an event in the shift [m/s^2]
     c0_unlock_time: float = NOT_YET  #: last instant c0 broke loose [s] (a diagnostic)
     c1_lock_time: float = NOT_YET  #: last instant c1 locked [s] (a diagnostic)
+
+    def begin(
+        self, time_s: float, engine_speed_rad_s: float, pressure_difference_pa: float
+    ) -> None:
+        """Take the first sample: the state at the run's start (at rest, no jerk)."""
+        self.start_min_engine_speed = engine_speed_rad_s
+        self.start_min_engine_speed_time = time_s
+        self.peak_pressure_difference = abs(pressure_difference_pa)
+
+    @property
+    def in_start(self) -> bool:
+        """Return True until the first c1 command."""
+        return self.c1_command_time == NOT_YET
+
+    def c1_command(self, time_s: float, engine_speed_rad_s: float) -> None:
+        """Record the first c1 command (the start's extrema hold from now on)."""
+        self.c1_command_time = time_s
+        self.c1_command_engine_speed = engine_speed_rad_s
+
+    def breakaway(self, time_s: float) -> None:
+        """Record a breakaway of the vehicle (the first one is kept)."""
+        if self.breakaway_time == NOT_YET:
+            self.breakaway_time = time_s
 
     @property
     def started(self) -> bool:
@@ -56,13 +87,23 @@ class ShiftMetrics:
 
     def sample(
         self,
+        time_s: float,
         acceleration_mps2: float,
         output_torque_nm: float,
         engine_speed_rad_s: float,
         jerk_mps3: float,
+        pressure_difference_pa: float,
     ) -> None:
-        """Update the extrema with one sample (the jerk only counts in the shift)."""
+        """Update the extrema with one sample (the jerk counts in the start and the shift)."""
         self.peak_acceleration = max(self.peak_acceleration, acceleration_mps2)
+        self.peak_pressure_difference = max(
+            self.peak_pressure_difference, abs(pressure_difference_pa)
+        )
+        if self.in_start:
+            if engine_speed_rad_s < self.start_min_engine_speed:
+                self.start_min_engine_speed = engine_speed_rad_s
+                self.start_min_engine_speed_time = time_s
+            self.start_peak_jerk = max(self.start_peak_jerk, abs(jerk_mps3))
         if self.in_shift:
             self.shift_min_output_torque = min(self.shift_min_output_torque, output_torque_nm)
             self.shift_min_engine_speed = min(self.shift_min_engine_speed, engine_speed_rad_s)
@@ -87,4 +128,4 @@ class ShiftMetrics:
             setattr(self, f.name, value)
 
 
-_FIELDS = fields(ShiftMetrics)
+_FIELDS = fields(RunMetrics)
