@@ -127,11 +127,16 @@ class _Checks:
 
 
 def _prepare(ctx: Context) -> tuple[Path, Path]:
-    """Export the .ssp and the FMU Container of the 50 % start with the CLI."""
+    """Export the .ssp and the FMU Container of the 50 % start with the CLI, at 5 ms.
+
+    The peers are compared at the study's 5 ms (the exports default to the coupling step;
+    bench_coupling.py compares the steps).
+    """
     hmcvt = ctx.tool("hmcvt")
     ssp, fmu = ctx.work_dir / "X.ssp", ctx.work_dir / "HmcvtStart.fmu"
     for sub, out in (("export-ssp", ssp), ("export-fmu", fmu)):
-        command(hmcvt, sub, "--out", out, "--pedal", PEDAL, "--fmu-dir", ctx.fmu_dir)()
+        argv = (sub, "--out", out, "--pedal", PEDAL, "--fmu-dir", ctx.fmu_dir, "--step", STEP_S)
+        command(hmcvt, *argv)()
     return ssp, fmu
 
 
@@ -438,7 +443,9 @@ def run(ctx: Context) -> Section:
     body = f"""
 One {STOP_S:g} s start at pedal {PEDAL} ({round(STOP_S / STEP_S)} macro steps of
 {1000 * STEP_S:g} ms, the controller at its 60 ms period), the same three FMI 2.0 FMUs,
-exported by `hmcvt export-ssp --out X.ssp --pedal {PEDAL}` (and `hmcvt export-fmu` for the
+exported by `hmcvt export-ssp --out X.ssp --pedal {PEDAL} --step {
+        STEP_S
+    }` (and `hmcvt export-fmu` for the
 FMU Container of fmu-manipulation-toolbox, a C master inside one FMU). Medians of
 {ctx.rounds} interleaved rounds; spread = slowest / fastest round - 1. "ours / runner"
 below 1 means ours is faster. Before any ratio is reported, each contender's result is

@@ -369,12 +369,16 @@ def rk4(
     h_s : float, >= 0
         Step [s].
     """
+    # the stages need only the states the rates read: the six dynamic ones and the two
+    # pressures (whose rate is 0: the lag is exact); the energy integrals feed nothing back
+    # (zip stops at the six: the rates run on)
     k1 = rates(0.0, x, u, k, mode)
-    x2 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k1, strict=True))
+    held = x[_P0 : _P1 + 1]
+    x2 = (*(xi + 0.5 * h_s * ki for xi, ki in zip(x[:_P0], k1, strict=False)), *held)
     k2 = rates(0.5 * h_s, x2, u, k, mode)
-    x3 = tuple(xi + 0.5 * h_s * ki for xi, ki in zip(x, k2, strict=True))
+    x3 = (*(xi + 0.5 * h_s * ki for xi, ki in zip(x[:_P0], k2, strict=False)), *held)
     k3 = rates(0.5 * h_s, x3, u, k, mode)
-    x4 = tuple(xi + h_s * ki for xi, ki in zip(x, k3, strict=True))
+    x4 = (*(xi + h_s * ki for xi, ki in zip(x[:_P0], k3, strict=False)), *held)
     k4 = rates(h_s, x4, u, k, mode)
     out = [
         xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)

@@ -135,6 +135,13 @@ def test_readme_speed_paragraph_quotes_the_recorded_run_and_its_cpu(runner):
     assert f"measured on {cpu} ({date})" in speed
     (floor,) = [a for s in quoted_sections for a in s.aims if "library floor" in a.text]
     assert ("not the 1.5 x we aimed at" in speed) == (not floor.met)
+    (coupling,) = [s for s in sections if s.title.startswith("Communication step")]
+    assert coupling.machine == machine  # the same run
+    step = coupling.figures
+    assert f"{step['one start, ours: 60 ms / 5 ms']:.3g} x the time of one at 5 ms" in speed
+    assert f"{step['1000-scenario sweep on 2 workers [s]']:.3g} s on 2 workers" in speed
+    (sweep,) = coupling.aims
+    assert ("missing the aim of 3 minutes" in speed) == (not sweep.met)
 
 
 def _text(name: str) -> str:
