@@ -45,7 +45,7 @@ DEFAULT_PEDAL = 0.5
 
 ParameterValue = float | int | bool | str
 
-SETTINGS_COLUMNS = ("stop_time_s", "step_size_s", "algorithm")
+SETTINGS_COLUMNS = ("stop_time_s", "step_size_s", "algorithm", "until")
 """The run settings in each row (:class:`cosim.study.settings.StudySettings`): a row names its
 run."""
 

@@ -154,8 +154,9 @@ _TOML_KEYS = {
     "samples": "number of Monte Carlo samples",
     "method": f"one of {', '.join(METHODS)}",
     "seed": "integer seed of the samples",
-    "stop_time": "run length [s]",
-    "step": "macro step [s]",
+    "stop_time": 'run length [s] (the limit with until = "complete")',
+    "step": 'macro step [s] or "coupling"',
+    "until": 'how each run ends: "time" or "complete"',
 }
 
 
@@ -231,7 +232,8 @@ class SweepSpec:
         method: str | None = None,
         seed: int | None = None,
         stop_time_s: float | None = None,
-        step_size_s: float | None = None,
+        step_size_s: float | str | None = None,
+        until: str | None = None,
     ) -> SweepSpec:
         """Return the study of a study file and command-line options.
 
@@ -255,7 +257,7 @@ class SweepSpec:
                     [f"give the strategy once: --strategy or --param {STRATEGY_PARAMETER}=..."]
                 )
             dims[dim.name] = dim
-        given = {"stop_time_s": stop_time_s, "step_size_s": step_size_s}
+        given = {"stop_time_s": stop_time_s, "step_size_s": step_size_s, "until": until}
         settings = dataclasses.replace(
             base.settings, **{k: v for k, v in given.items() if v is not None}
         )
@@ -361,7 +363,11 @@ def load_study(path: str | Path) -> SweepSpec:
             dims.append(_toml_dimension(name, value))
         except ConfigurationError as err:
             problems += [f"{path}: {p}" for p in err.problems]
-    settings = {"stop_time_s": data.get("stop_time"), "step_size_s": data.get("step")}
+    settings = {
+        "stop_time_s": data.get("stop_time"),
+        "step_size_s": data.get("step"),
+        "until": data.get("until"),
+    }
     options = {k: data[k] for k in ("samples", "method", "seed") if k in data}
     if problems:
         raise ConfigurationError(problems)

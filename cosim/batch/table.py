@@ -44,9 +44,11 @@ def _typed(table: pd.DataFrame) -> pd.DataFrame:
     table["scenario"] = table["scenario"].astype(int)
     for name in ("error", *words):
         table[name] = table[name].fillna("").astype(str)
-    table["algorithm"] = table["algorithm"].astype(str)
+    for name in ("algorithm", "until"):
+        table[name] = table[name].astype(str)
     # step_size_s: a number, or "coupling" (each run at its controller period)
-    for name in table.columns.difference([*numeric, *words, "scenario", "error", "algorithm"]):
+    skip = [*numeric, *words, "scenario", "error", "algorithm", "until"]
+    for name in table.columns.difference(skip):
         column = table[name]
         if is_object_dtype(column) or is_string_dtype(column):
             table[name] = _parsed(column)

@@ -22,6 +22,7 @@ __all__ = [
     "add_param",
     "add_set",
     "add_strategy",
+    "add_until",
     "failure",
     "overrides",
     "progress",
@@ -199,6 +200,20 @@ def add_experiment(parser: argparse.ArgumentParser, *, coupled: bool = False) ->
     )
 
 
+def add_until(parser: argparse.ArgumentParser) -> None:
+    """Add ``--until`` (how each run ends; the choices of StudySettings.until)."""
+    from cosim.study.settings import UNTIL  # lazy: start-up time
+
+    parser.add_argument(
+        "--until",
+        choices=UNTIL,
+        default=None,
+        help="end each run at the stop time (time, the default) or as soon as its start "
+        "completes (complete: the plant in HM1; --stop-time is then the limit); a stall "
+        "ends every run",
+    )
+
+
 def _step(text: str) -> float | str:
     from cosim.study.settings import COUPLING  # lazy: start-up time
 
@@ -240,6 +255,7 @@ def add_execution(parser: argparse.ArgumentParser) -> None:
     )
     add_fmu_dir(parser)
     add_experiment(parser, coupled=True)
+    add_until(parser)
 
 
 def add_param(parser: argparse.ArgumentParser, help_text: str) -> None:

@@ -3,7 +3,7 @@
 import argparse
 from pathlib import Path
 
-from cosim.cli.common import UsageError, add_experiment, add_fmu_dir, progress
+from cosim.cli.common import UsageError, add_experiment, add_fmu_dir, add_until, progress
 
 __all__ = ["add", "run"]
 
@@ -53,6 +53,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
         help="pedal openings (default: %(default)s)",
     )
     add_experiment(parser)
+    add_until(parser)
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument("--no-plots", action="store_true", help="skip compare.png")
 
@@ -66,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
         bad = [v for v in values if not (v > 0 and v < 100)]
         if bad:
             raise UsageError(f"{name} factors must be within (0, 100), got {bad}")
-    settings = StudySettings.from_options(stop_time_s=args.stop_time, step_size_s=args.step)
+    settings = StudySettings.from_options(
+        stop_time_s=args.stop_time, step_size_s=args.step, until=args.until
+    )
     print(
         comparison_report(
             out_dir=args.out,

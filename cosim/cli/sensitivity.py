@@ -83,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
         samples=args.samples,
         method=args.method,
         seed=args.seed,
-        settings=StudySettings.coupled(stop_time_s=args.stop_time, step_size_s=args.step),
+        settings=StudySettings.coupled(
+            stop_time_s=args.stop_time, step_size_s=args.step, until=args.until
+        ),
         options=options,
         as_json=args.json,
         plot=args.plot,

@@ -10,6 +10,7 @@ from cosim.cli.common import (
     add_fmu_dir,
     add_set,
     add_strategy,
+    add_until,
     overrides,
     progress,
 )
@@ -59,6 +60,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
     add_fmi(parser)
     parser.add_argument("--json", action="store_true", help="print a JSON list instead")
     add_experiment(parser)
+    add_until(parser)
     add_set(parser)
     add_strategy(parser)
     parser.add_argument(
@@ -82,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         step_size_s=args.step,
         algorithm=args.algorithm,
         fmi_version=args.fmi,
+        until=args.until,
     )
     print(
         study_report(
@@ -107,6 +110,7 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     refused["--strategy"] = args.strategy is not None
     refused["--fmu-dir"] = args.fmu_dir is not None
     refused["--fmi"] = args.fmi is not None
+    refused["--until"] = args.until is not None
     for option, given in refused.items():
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")

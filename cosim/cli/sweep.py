@@ -87,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         stop_time_s=args.stop_time,
         step_size_s=args.step,
+        until=args.until,
     )
     options = BatchOptions(
         fmu_dir=args.fmu_dir,

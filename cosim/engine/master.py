@@ -6,30 +6,23 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from cosim.engine.instance import FmuInstance, Variable
+from cosim.engine.observers import Observer, StopWhen
 from cosim.engine.recorder import Recorder
 from cosim.engine.schedule import find_algebraic_loop, output_dependencies, step_order
 from cosim.engine.system import TICKS_PER_SECOND, Connection, System, to_ticks
 from cosim.errors import AlgebraicLoopError, ConfigurationError, CosimStepError
 
-__all__ = ["ALGORITHMS", "Master", "Observer", "StepPlan", "Transfer", "simulate"]
+__all__ = ["ALGORITHMS", "Master", "StepPlan", "Transfer", "simulate"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 """Gauss-Seidel: each component sees the outputs of the components stepped before it in
 the same macro step. Jacobi: every component sees the outputs from the start of the step."""
 
 _SETTABLE = {"parameter", "input"}
-
-
-class Observer(Protocol):
-    """Receives the recorded values at every communication point (as libcosim's observers)."""
-
-    def observe(self, time_s: float, values: Sequence[float | int | bool]) -> None:
-        """Take the values of :attr:`Master.record` at ``time_s`` [s], in that order."""
 
 
 @dataclass(frozen=True)
@@ -286,7 +279,7 @@ class Master:
         return names
 
     # -- run ------------------------------------------------------------------------
-    def run(self, observers: Sequence[Observer] = ()) -> np.ndarray:
+    def run(self, observers: Sequence[Observer] = (), until: StopWhen | None = None) -> np.ndarray:
         """Instantiate, run (:meth:`run_loaded`) and free the instances.
 
         Parameters
@@ -294,6 +287,8 @@ class Master:
         observers : sequence of Observer
             Called with the recorded values at every communication point, after the
             master's own recorder.
+        until : StopWhen or None
+            Ends the run before the stop time; None: run to the stop time.
 
         Returns
         -------
@@ -313,12 +308,14 @@ class Master:
         try:
             for name in self.order:
                 self._instances[name].load(start_s)
-            return self.run_loaded(observers)
+            return self.run_loaded(observers, until)
         finally:
             for inst in self._instances.values():
                 inst.release()
 
-    def run_loaded(self, observers: Sequence[Observer] = ()) -> np.ndarray:
+    def run_loaded(
+        self, observers: Sequence[Observer] = (), until: StopWhen | None = None
+    ) -> np.ndarray:
         """Set up and initialize the instantiated instances, step to the stop time, terminate.
 
         Each instance must be freshly instantiated or reset (``fmi2Reset``); parameters
@@ -328,6 +325,8 @@ class Master:
         ----------
         observers : sequence of Observer
             As for :meth:`run`.
+        until : StopWhen or None
+            As for :meth:`run`: the run then terminates at that point.
 
         Returns
         -------
@@ -362,17 +361,21 @@ class Master:
         recorded = [(n, outputs.slots[n][v]) for n, _, v in (r.partition(".") for r in self.record)]
         sources = list(dict.fromkeys(name for name, _ in recorded))
 
-        def observe(t: int) -> None:
+        watch = None if until is None else until.column(self.record)
+
+        def observe(t: int) -> bool:  # record the point; True: ``until`` ends the run there
             now = {name: outputs.current(name, t) for name in sources}
             row = [now[name][slot] for name, slot in recorded]
             for watcher in watchers:
                 watcher.observe(t / TICKS_PER_SECOND, row)
+            return watch is not None and bool(until.test(row[watch]))
 
         plan = self._plan(incoming)
         delayed = self._delayed(plan, outputs)
-        observe(start)
+        end = start
         try:
-            for k in range((stop - start) // macro):
+            ended = observe(start)
+            for k in range(0 if ended else (stop - start) // macro):
                 t = start + k * macro
                 for step in plan:
                     if k % step.every:
@@ -387,12 +390,14 @@ class Master:
                 for transfer, both in delayed:
                     if (k + 1) % both == 0:
                         outputs.transfer(transfer, t + macro)
-                observe(t + macro)
+                end = t + macro
+                if observe(end):
+                    break
         except CosimStepError as err:
             err.recording = recorder.result()  # up to the last complete macro step
             raise
         for inst in insts:
-            inst.call(stop, inst.slave.terminate)
+            inst.call(end, inst.slave.terminate)
         return recorder.result()
 
     def _into(self, name: str) -> list[Connection]:
@@ -460,7 +465,11 @@ class Master:
 
 
 def simulate(
-    system: System, *, algorithm: str = "gauss-seidel", record: Sequence[str] | None = None
+    system: System,
+    *,
+    algorithm: str = "gauss-seidel",
+    record: Sequence[str] | None = None,
+    until: StopWhen | None = None,
 ) -> np.ndarray:
     """Run ``system`` with the fixed-step master; return the recording.
 
@@ -471,10 +480,12 @@ def simulate(
         See :class:`Master`.
     record : sequence of str or None
         Variables as ``instance.variable``; None records every output.
+    until : StopWhen or None
+        Ends the run at the first point where its test holds (:class:`StopWhen`).
 
     Returns
     -------
     numpy.ndarray
         Structured array, ``time`` [s] first.
     """
-    return Master(system, algorithm=algorithm, record=record).run()
+    return Master(system, algorithm=algorithm, record=record).run(until=until)

@@ -10,6 +10,7 @@ import numpy as np
 
 from cosim.engine.instance import FmuInstance
 from cosim.engine.master import Master
+from cosim.engine.observers import StopWhen
 from cosim.engine.system import System
 from cosim.errors import CosimError
 
@@ -53,6 +54,7 @@ class InstancePool:
         *,
         algorithm: str = "gauss-seidel",
         record: Sequence[str] | None = None,
+        until: StopWhen | None = None,
     ) -> np.ndarray:
         """Run ``system`` on the pool's instances; as :func:`cosim.engine.master.simulate`.
 
@@ -62,6 +64,8 @@ class InstancePool:
         algorithm : {"gauss-seidel", "jacobi"}
         record : sequence of str or None
             Variables as ``instance.variable``; None records every output.
+        until : StopWhen or None
+            Ends the run at the first point where its test holds.
 
         Returns
         -------
@@ -77,7 +81,7 @@ class InstancePool:
             instances[comp.name] = self._ready(comp.name, Path(comp.fmu), start_s)
         master = Master(system, algorithm=algorithm, record=record, instances=instances)
         self._used.update(instances)
-        return master.run_loaded()
+        return master.run_loaded(until=until)
 
     def _ready(self, name: str, fmu: Path, start_s: float) -> FmuInstance:
         """Return the instance of component ``name``: loaded, or reset after a run."""

@@ -16,7 +16,7 @@ _DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
 class Recorder:
     """Collect one row per communication point into a preallocated array.
 
-    The master's own observer (:class:`cosim.engine.master.Observer`).
+    The master's own observer (:class:`cosim.engine.observers.Observer`).
 
     Parameters
     ----------

@@ -16,6 +16,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from cosim.engine.master import simulate
+from cosim.engine.observers import StopWhen
 from cosim.engine.system import (
     CONTROLLER,
     PEDAL,
@@ -42,6 +43,7 @@ from cosim.study.settings import (
     StudySettings,
 )
 from cosim.study.strategies import strategy_name
+from hmcvt_plant import Plant
 from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
 from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
@@ -248,7 +250,7 @@ def _run_start(
 ) -> StudyResult:
     system = _scenario_system(fmus, pedal, settings, overrides)
     run = simulate if pool is None else pool.simulate
-    recording, stall = run_to_stall(run, system, settings.algorithm)
+    recording, stall = run_to_stall(run, system, settings.algorithm, settings.until)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
     profile, parameters = pedal_profile(system)
     metrics = start_metrics(
@@ -276,7 +278,7 @@ full precision (hmcvt_plant.shifting)."""
 
 
 def run_to_stall(
-    run: Callable[..., np.ndarray], system: System, algorithm: str
+    run: Callable[..., np.ndarray], system: System, algorithm: str, until: str = "time"
 ) -> tuple[np.ndarray, float]:
     """Run the study's system; a stall of the plant's engine is an outcome, not an error.
 
@@ -286,11 +288,15 @@ def run_to_stall(
         :func:`cosim.engine.master.simulate` or :meth:`cosim.engine.pool.InstancePool.simulate`.
     system : System
     algorithm : str
+    until : {"time", "complete"}
+        ``complete``: end the run at the first point where the plant is in HM1
+        (:data:`cosim.study.settings.UNTIL`).
 
     Returns
     -------
     recording : numpy.ndarray
-        To the stop time, or after a stall to the last macro step before it.
+        To the stop time (or the start's completion), or after a stall to the last macro
+        step before it.
     stall_time_s : float
         The instant the engine stalled, as the plant located it inside its step [s]; nan
         without a stall.
@@ -300,8 +306,11 @@ def run_to_stall(
     CosimStepError
         For every other failure of an FMU call.
     """
+    stop = None
+    if until == "complete":
+        stop = StopWhen(f"{PLANT}.{Plant.ports.transmission_range.name}", lambda v: v == 1)
     try:
-        return run(system, algorithm=algorithm), math.nan
+        return run(system, algorithm=algorithm, until=stop), math.nan
     except CosimStepError as err:
         found = [t for line in err.log if math.isfinite(t := stall_instant(line))]
         if err.instance != PLANT or not found or err.recording is None:

@@ -21,6 +21,7 @@ __all__ = [
     "PAPER_PEDALS",
     "PAPER_RESULTS",
     "PEDAL_STEP_TIME_S",
+    "UNTIL",
     "StudyResult",
     "StudySettings",
 ]
@@ -45,6 +46,11 @@ engine speed of that pedal (``initial_pedal``), so that speed is "just before th
 CONTROLLER_PERIOD_PARAMETER = "control_sample_period"
 """FuzzyStartController parameter holding its sample period [s]; the controller's step."""
 
+UNTIL = ("time", "complete")
+"""How a run ends: at the stop time, or (``complete``) as soon as its start completes (the
+plant in HM1: c1 locked, c0 without capacity), the stop time then the limit. A stall ends
+every run."""
+
 COUPLING = "coupling"
 """The step that means "the coupling step": each run communicates at its controller's sample
 period. Between two samples nothing the plant receives changes (a step pedal), so the plant
@@ -68,6 +74,8 @@ class StudySettings:
         metrics do not depend on it (batch work defaults to :data:`COUPLING`).
     algorithm : {"gauss-seidel", "jacobi"}
         Master algorithm (see :class:`cosim.engine.master.Master`).
+    until : {"time", "complete"}
+        How a run ends (:data:`UNTIL`).
     fmi_version : {2, 3} or None
         FMI version of the FMUs that :func:`find_fmus` looks for; None: those of the
         given FMU folder, whichever version, or FMI 2.0 from ``fmus/`` or the user cache.
@@ -77,6 +85,7 @@ class StudySettings:
     step_size_s: float | str = 0.005
     algorithm: str = "gauss-seidel"
     fmi_version: int | None = None
+    until: str = "time"
 
     def __post_init__(self) -> None:
         problems = []
@@ -87,6 +96,8 @@ class StudySettings:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 allowed = f' or "{COUPLING}"' if name == "step_size_s" else ""
                 problems.append(f"{label} must be a finite number > 0 s{allowed}, got {value!r}")
+        if self.until not in UNTIL:
+            problems.append(f"until must be one of {', '.join(UNTIL)}, got {self.until!r}")
         if self.algorithm not in ALGORITHMS:
             problems.append(
                 f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}"
