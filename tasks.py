@@ -2,7 +2,7 @@
 """Bootstrap and run the project: ``python3 tasks.py study``, ``test`` or ``bench``.
 
 Creates ``.venv`` beside this file if needed, installs the project with its extras (test, plot,
-export, sweep, parquet; skipped when ``pyproject.toml`` is unchanged since the last install),
+export, sweep, parquet, tune; skipped when ``pyproject.toml`` is unchanged since the last install),
 keeps a wheelhouse of the installed dependency versions (``.venv/wheelhouse``, for the tests of
 the installed wheel) and runs the job in the venv: ``study`` builds the FMUs into ``fmus/`` and
 runs the paper's start study; ``test`` installs Debian's ``fuzzylite`` CLI, ``libtbb12`` (for
@@ -26,9 +26,9 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".install-stamp"
-EXTRAS = "test,plot,export,sweep,parquet"
+EXTRAS = "test,plot,export,sweep,parquet,tune"
 #: The extras a user installs; tests/test_installed.py installs the wheel with them.
-USER_EXTRAS = ("sweep", "export", "parquet", "plot")
+USER_EXTRAS = ("sweep", "export", "parquet", "plot", "tune")
 WHEELHOUSE = VENV / "wheelhouse"
 
 

@@ -103,12 +103,31 @@ def strategy_table() -> str:
     return "\n".join(rows)
 
 
+def tunable_table() -> str:
+    """Return a Markdown table of what ``hmcvt tune`` searches for each strategy."""
+    rows = [
+        "| strategy | parameter | range | drawn |",
+        "|---|---|---|---|",
+    ]
+    for s in STRATEGIES:
+        for t in s.tunable:
+            if t.above:
+                what = f"{t.above} + a gap"
+            elif t.step:
+                what = f"on a grid of {t.step:g}"
+            else:
+                what = "log-uniform" if t.log else "uniform"
+            rows.append(f"| {s.name} | `{t.name}` | {t.low:g} .. {t.high:g} | {what} |")
+    return "\n".join(rows)
+
+
 def _sections() -> dict[str, dict[str, str]]:
     """Return doc file name -> marker name -> generated text."""
     return {
         "fmus.md": {name: variable_table(model_description(name)) for name in MODELS},
         "conventions.md": {f"ports {name}": port_table(name) for name in MODELS},
         "controller.md": {"strategies": strategy_table()},
+        "tune.md": {"tunable": tunable_table()},
     }
 
 

@@ -29,6 +29,7 @@ __all__ = [
     "Ramp",
     "Sample",
     "Strategy",
+    "Tunable",
     "clamp",
     "ramp_rate",
     "strategy",
@@ -69,6 +70,23 @@ def ramp_rate(pedal: float, p: RampParams) -> float:
     return max(rate, 0.0)
 
 
+class Tunable(NamedTuple):
+    """A parameter the tuner searches (``hmcvt tune``), its bounds kept with its strategy.
+
+    ``name`` is a flat FMU parameter (``params_to_flat``); the value is drawn from
+    [``low``, ``high``], log-uniformly if ``log``, on a grid of ``step`` if given. With
+    ``above`` (another tunable's name) the value drawn is a gap added to that one's, so
+    that the two stay ordered.
+    """
+
+    name: str
+    low: float
+    high: float
+    log: bool = False
+    step: float | None = None
+    above: str | None = None
+
+
 class Sample(NamedTuple):
     """What the controller measured at one sample instant."""
 
@@ -102,6 +120,8 @@ class Strategy(ABC):
     parameters: ClassVar[tuple[str, ...]] = ()
     #: Its own entries of the controller state and their values after a reset.
     state: ClassVar[Mapping[str, float]] = MappingProxyType({})
+    #: What the tuner searches and within which bounds (``hmcvt tune``, docs/tune.md).
+    tunable: ClassVar[tuple[Tunable, ...]] = ()
 
     @property
     def name(self) -> str:
@@ -120,6 +140,13 @@ class Fuzzy(Strategy):
     summary = "paper Table 1: the rate U(I, E) of the fuzzy rate system"
     law = "`scale_factor * U(I, E)`"
     parameters = ("control_lookup_mode", "control_scale_factor")
+    tunable = (
+        Tunable("control_quantization_factor", 3.0, 30.0, log=True),
+        Tunable("control_scale_factor", 3e-4, 3e-3, log=True),
+        Tunable("control_sample_period", 0.03, 0.09, step=0.005),  # a multiple of the plant's
+        Tunable("reference_load_fraction_min", 0.2, 0.6),
+        Tunable("reference_load_fraction_max", 0.0, 0.4, above="reference_load_fraction_min"),
+    )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:
         """Return ``scale_factor * U(I, E)``, U read as ``control_lookup_mode`` says."""
@@ -135,6 +162,11 @@ class Ramp(Strategy):
     summary = "open-loop ramp, its rate calibrated against the pedal opening"
     law = "`T * clip(r(pedal), r_lo, r_hi)`"
     parameters = ("ramp_rate_pedal_25", "ramp_rate_pedal_50", "ramp_rate_pedal_75")
+    tunable = (
+        Tunable("ramp_rate_pedal_25", 0.02, 0.1),
+        Tunable("ramp_rate_pedal_50", 0.0, 0.1, above="ramp_rate_pedal_25"),
+        Tunable("ramp_rate_pedal_75", 0.0, 0.1, above="ramp_rate_pedal_50"),
+    )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:
         """Return ``T * clip(r(pedal), r_lo, r_hi)`` (:func:`ramp_rate`, the rate limits)."""
@@ -152,6 +184,11 @@ class Pi(Strategy):
     )
     parameters = (*Ramp.parameters, "pi_proportional_gain", "pi_reset_rate")
     state = MappingProxyType({"pi_integral": 0.0})
+    tunable = (
+        *Ramp.tunable,
+        Tunable("pi_proportional_gain", 0.1, 10.0, log=True),
+        Tunable("pi_reset_rate", 0.01, 1.0, log=True),
+    )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:
         """Return the PI-corrected ramp increment; integrate dev unless it saturates.

@@ -15,6 +15,7 @@ from cosim.cli import (
     simulate,
     sweep,
     table,
+    tune,
 )
 from cosim.cli.common import INTERRUPTED, Parser, failure
 from cosim.errors import SweepInterrupted
@@ -33,6 +34,7 @@ COMMANDS = (
     compare,
     sweep,
     sensitivity,
+    tune,
 )
 """The commands in ``hmcvt --help``'s order; each module has ``add(subparsers)`` and ``run``."""
 

@@ -28,6 +28,7 @@ from cosim.engine.system import (
     to_ticks,
 )
 from cosim.errors import ConfigurationError, SspError
+from cosim.exchange.ssv import SSV_NAMESPACE, literal
 from hmcvt_ports.files import replace_atomically
 
 __all__ = [
@@ -44,7 +45,7 @@ __all__ = [
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssv": SSV_NAMESPACE,
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
 """XML namespaces of the SSD; ``osp`` is the Open Simulation Platform annotation."""
@@ -148,7 +149,7 @@ def ssd_xml(system: System) -> bytes:
                     continue
                 typ = base_type(variables[name].type)
                 par = ET.SubElement(params, _q("ssv:Parameter"), name=name)
-                ET.SubElement(par, _q(f"ssv:{typ}"), value=_literal(typ, value))
+                ET.SubElement(par, _q(f"ssv:{typ}"), value=literal(typ, value))
         annotations = ET.SubElement(el, _q("ssd:Annotations"))
         annotation = ET.SubElement(annotations, _q("ssc:Annotation"), type=OSP_ANNOTATION)
         ET.SubElement(annotation, _q("osp:StepSizeHint"), value=_seconds(own[comp.name]))
@@ -177,16 +178,6 @@ def ssd_xml(system: System) -> bytes:
     ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=_seconds(base))
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
-
-
-def _literal(typ: str, value: object) -> str:
-    if typ == "Real":
-        return repr(float(value))
-    if typ == "Integer":
-        return str(int(value))
-    if typ == "Boolean":
-        return "true" if value else "false"
-    return str(value)
 
 
 def write_ssp(system: System, path: str | os.PathLike) -> Path:

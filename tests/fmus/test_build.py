@@ -134,7 +134,7 @@ def test_generated_doc_tables_are_current():
 def test_generated_doc_tables_report_stale_and_missing_sections(tmp_path):
     from fmus.docs import DOCS_DIR, update_docs
 
-    for name in ("fmus.md", "conventions.md", "controller.md"):
+    for name in ("fmus.md", "conventions.md", "controller.md", "tune.md"):
         (tmp_path / name).write_text((DOCS_DIR / name).read_text())
     stale = (tmp_path / "fmus.md").read_text().replace("| `sigma_cmd` |", "| `sigma_cmd!` |")
     (tmp_path / "fmus.md").write_text(stale)

@@ -276,7 +276,7 @@ def test_runs_the_master_would_refuse_exit_2_before_any_run(
     assert not out.exists()
 
 
-EXTRAS = ("dask", "distributed", "pandas", "SALib", "tqdm", "pyarrow")
+EXTRAS = ("dask", "distributed", "pandas", "SALib", "tqdm", "pyarrow", "optuna")
 
 
 def test_the_help_and_the_other_commands_import_no_optional_extra():

@@ -57,6 +57,16 @@ STALL = ["--set", "plant.engine_accessory_torque=600"]  # at 75 % the engine sta
 MORRIS = ["--param", "plant.vehicle_mass=5000:7000", "--samples", "2", "--method", "morris"]
 ONE_CASE = ["--strategy", "fuzzy", "--drawbar", "1", "--mass", "1", "--no-plots"]
 
+
+def _tune(f: Folders, faulty: bool = False) -> list[str]:
+    """A one-trial tuning of the ramp law on the 75 % nominal start (its defaults: feasible)."""
+    cases = f.out / "cases.toml"
+    cases.parent.mkdir(parents=True, exist_ok=True)
+    cases.write_text("pedal = [0.75]\npopulation = 2\n")
+    argv = ["tune", "--strategy", "ramp", "--trials", "1", "--cases", str(cases)]
+    return [*argv, "--out", str(f.out / "t"), *f.dask(local=faulty), *f.fmus(faulty)]
+
+
 Case = Callable[[Folders], list[str]]
 RUNS: dict[tuple[int, str], Case] = {
     (0, "table"): lambda f: ["table", "--csv"],
@@ -80,6 +90,8 @@ RUNS: dict[tuple[int, str], Case] = {
     (0, "sensitivity"): lambda f: [
         *("sensitivity", "--pedal", "0.75", *MORRIS, "--stop-time", "9", *f.dask(), *f.fmus()),
     ],
+    (0, "tune"): _tune,
+    (1, "tune"): lambda f: _tune(f, faulty=True),
     (1, "simulate"): lambda f: [
         *("simulate", "--pedal", "0.5", "--stop-time", "1", "--no-plots"),
         *("--out", str(f.out), *f.fmus(faulty=True)),
@@ -108,6 +120,7 @@ RUNS: dict[tuple[int, str], Case] = {
     (2, "compare"): lambda f: ["compare", "--drawbar", "0", *f.fmus()],
     (2, "sweep"): lambda f: ["sweep", "--param", "plant.vehicle_mas=1:2:3", *f.fmus()],
     (2, "sensitivity"): lambda f: ["sensitivity", "--samples", "0", *f.fmus()],
+    (2, "tune"): lambda f: ["tune", "--strategy", "pi", "--trials", "0", "--out", str(f.out)],
 }
 """The case of each (status, command) but 130 (a Ctrl-C while ``hmcvt`` imports). Statuses 0
 and 2 run in this process; 1 in an ``hmcvt`` process: the faulty plant's modules have the

@@ -1,0 +1,312 @@
+"""Multi-objective tuning of the start controller (``hmcvt tune``): optuna's NSGA-II on Dask.
+
+Each trial is one parameter set of a strategy (what its :attr:`fuzzy_ctrl.strategies.Strategy.
+tunable` declares, within the bounds kept there), run on every case of a scenario set
+(pedal x drawbar pull x vehicle mass) through the batch engine of ``hmcvt sweep``
+(:func:`cosim.batch.runner.run_scenarios`), one generation of trials as one batch. The
+objectives (all minimised) are :data:`OBJECTIVES`; the constraint: every case completes
+(HM1) without a stall. The study is kept in an optuna journal file in the output folder, so a
+run resumes. docs/tune.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.batch.options import BatchOptions, require_extra
+from cosim.batch.runner import run_scenarios
+from cosim.batch.scenarios import PEDAL, check_scenarios
+from cosim.batch.tune_report import OBJECTIVES, TuneResult, write_outputs
+from cosim.errors import ConfigurationError
+from cosim.study.settings import COUPLING, PAPER_RESULTS, StudySettings
+from cosim.study.strategies import strategy_override
+from fuzzy_ctrl.params import default_controller_params, params_to_flat
+from fuzzy_ctrl.strategies import STRATEGIES, Strategy
+from hmcvt_plant import default_params
+
+__all__ = [
+    "OBJECTIVES",
+    "TUNE_SETTINGS",
+    "TuneCase",
+    "TuneResult",
+    "TuneSpec",
+    "defaults",
+    "load_cases",
+    "objectives",
+    "run_tuning",
+]
+
+TUNE_SETTINGS = StudySettings(step_size_s=COUPLING, until="complete", stop_time_s=60.0)
+"""Each case communicates at the coupling step and ends when its start completes, within 60 s."""
+
+PAPER_TARGET = tuple((pedal, time_s) for pedal, (time_s, _) in sorted(PAPER_RESULTS.items()))
+"""The target start time [s] against the pedal: the paper's 21 / 11 / 7 s, interpolated."""
+
+_DRAWBAR = "plant.vehicle_drawbar_force"
+_MASS = "plant.vehicle_mass"
+
+
+@dataclass(frozen=True)
+class TuneCase:
+    """One case of the scenario set: a pedal and the load as factors of the defaults."""
+
+    pedal: float
+    drawbar_factor: float = 1.0
+    mass_factor: float = 1.0
+
+    @property
+    def nominal(self) -> bool:
+        """Whether the load and the mass are the defaults (the target applies)."""
+        return self.drawbar_factor == 1.0 and self.mass_factor == 1.0
+
+    def overrides(self) -> dict[str, float]:
+        """Return the plant's load and mass of this case (SI)."""
+        v = default_params().vehicle
+        return {_DRAWBAR: self.drawbar_factor * v.drawbar_force, _MASS: self.mass_factor * v.mass}
+
+
+def _grid(pedals: Sequence[float], drawbar: Sequence[float], mass: Sequence[float]) -> tuple:
+    return tuple(TuneCase(p, d, m) for p in pedals for d in drawbar for m in mass)
+
+
+DEFAULT_CASES = _grid((0.25, 0.5, 0.75), (0.9, 1.0, 1.1), (0.8, 1.0, 1.2))
+"""The 27 cases: pedal 25 / 50 / 75 % x drawbar pull 0.9 / 1 / 1.1 x vehicle mass 0.8 / 1 / 1.2."""
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What a tuning searches and on what.
+
+    Parameters
+    ----------
+    strategy : str
+        ``fuzzy``, ``ramp`` or ``pi`` (:data:`fuzzy_ctrl.strategies.STRATEGIES`).
+    cases : tuple of TuneCase
+        Each pedal needs its nominal case (drawbar and mass factors 1).
+    target : tuple of (pedal, start time [s])
+        The target curve at nominal load and mass, interpolated linearly.
+    settings : StudySettings
+    population : int, >= 2
+        NSGA-II's population: the trials run as one batch.
+    seed : int
+    """
+
+    strategy: str
+    cases: tuple[TuneCase, ...] = DEFAULT_CASES
+    target: tuple[tuple[float, float], ...] = PAPER_TARGET
+    settings: StudySettings = TUNE_SETTINGS
+    population: int = 16
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        problems = []
+        names = [s.name for s in STRATEGIES]
+        if self.strategy not in names:
+            problems.append(f"strategy must be one of {', '.join(names)}, got {self.strategy!r}")
+        pedals = {c.pedal for c in self.cases}
+        missing = sorted(pedals - {c.pedal for c in self.cases if c.nominal})
+        if not self.cases or missing:
+            problems.append(f"every pedal needs its nominal case (factors 1), missing: {missing}")
+        if isinstance(self.population, bool) or not (
+            isinstance(self.population, int) and self.population >= 2
+        ):
+            problems.append(f"population must be an integer >= 2, got {self.population!r}")
+        if len(self.target) < 1 or any(t <= 0 for _, t in self.target):
+            problems.append(f"target start times must be > 0 s, got {self.target!r}")
+        if problems:
+            raise ConfigurationError(problems)
+
+    @property
+    def law(self) -> Strategy:
+        """Return the strategy searched."""
+        return next(s for s in STRATEGIES if s.name == self.strategy)
+
+    def target_s(self, pedal: float) -> float:
+        """Return the target start time at a pedal opening [s]."""
+        pedals, times = zip(*sorted(self.target), strict=True)
+        return float(np.interp(pedal, pedals, times))
+
+
+def load_cases(path: str | Path) -> dict[str, Any]:
+    """Return the :class:`TuneSpec` fields a TOML scenario file sets.
+
+    Keys: ``pedal``, ``drawbar``, ``mass`` (lists; the load as factors of the defaults),
+    ``target`` (list of [pedal, start time s]), ``stop_time`` [s], ``population``, ``seed``.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ConfigurationError([f"cannot read the scenario file {path}: {err.strerror}"]) from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigurationError([f"{path}: not valid TOML: {err}"]) from err
+    known = ("pedal", "drawbar", "mass", "target", "stop_time", "population", "seed")
+    unknown = [k for k in data if k not in known]
+    if unknown:
+        raise ConfigurationError(
+            [f"{path}: unknown key {unknown[0]!r}; allowed: {', '.join(known)}"]
+        )
+    fields: dict[str, Any] = {}
+    grid = [
+        tuple(data.get(k, default))
+        for k, default in zip(known[:3], ((0.25, 0.5, 0.75), (1.0,), (1.0,)), strict=True)
+    ]
+    fields["cases"] = _grid(*grid)
+    if "target" in data:
+        fields["target"] = tuple((float(p), float(t)) for p, t in data["target"])
+    if "stop_time" in data:
+        fields["settings"] = StudySettings(
+            step_size_s=COUPLING, until="complete", stop_time_s=data["stop_time"]
+        )
+    fields.update({k: data[k] for k in ("population", "seed") if k in data})
+    return fields
+
+
+def suggest(trial: Any, law: Strategy) -> dict[str, float]:
+    """Return a trial's controller parameters (flat FMU names) within the law's bounds."""
+    values: dict[str, float] = {}
+    for t in law.tunable:
+        drawn = trial.suggest_float(t.name, t.low, t.high, log=t.log, step=t.step)
+        values[t.name] = drawn + (values[t.above] if t.above else 0.0)
+    return values
+
+
+def defaults(law: Strategy) -> dict[str, float]:
+    """Return the law's default parameters as a trial draws them (a gap for an ordered one)."""
+    flat = params_to_flat(default_controller_params())
+    return {t.name: flat[t.name] - (flat[t.above] if t.above else 0.0) for t in law.tunable}
+
+
+def objectives(rows: Any, spec: TuneSpec) -> tuple[tuple[float, ...], int]:
+    """Return a trial's objectives (:data:`OBJECTIVES`) and its count of failed cases.
+
+    ``rows`` are the batch table's rows of its cases, in the order of ``spec.cases``. A
+    case that did not complete counts as failed (the constraint) and as the stop time.
+    """
+    stop = float(spec.settings.stop_time_s)
+    done = (rows["start_complete"] == 1.0) & (rows["stalled"] != 1.0) & (rows["error"] == "")
+    start = np.where(done, rows["start_time_s"].to_numpy(dtype=float), stop)
+    errors, spreads = [], []
+    for pedal in sorted({c.pedal for c in spec.cases}):
+        mine = np.array([c.pedal == pedal for c in spec.cases])
+        nominal = start[mine & np.array([c.nominal for c in spec.cases])][0]
+        target = spec.target_s(pedal)
+        errors.append((nominal - target) / target)
+        spreads.append((start[mine].max() - start[mine].min()) / nominal)
+    drop = np.nan_to_num(rows["engine_speed_drop_rpm"].to_numpy(dtype=float), nan=1e4)
+    jerk = np.nan_to_num(rows["max_jerk_mps3"].to_numpy(dtype=float), nan=1e4)
+    values = (
+        math.sqrt(float(np.mean(np.square(errors)))),
+        float(max(spreads)),
+        float(drop.max()),
+        float(jerk.max()),
+    )
+    return values, int((~done).sum())
+
+
+def run_tuning(
+    spec: TuneSpec,
+    trials: int,
+    out_dir: str | Path,
+    options: BatchOptions | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> TuneResult:
+    """Tune ``spec.strategy`` to ``trials`` trials in all (a journal in ``out_dir`` resumes).
+
+    Parameters
+    ----------
+    spec : TuneSpec
+    trials : int, >= 1
+        Trials in the study when this returns (those already in the journal count).
+    out_dir : path
+        Gets ``study.journal``, ``trials.csv``, ``pareto.csv``, ``pareto.png``,
+        ``chosen.txt`` (``--set-file``) and ``chosen.ssv`` (an SSP parameter set).
+    options : BatchOptions or None
+        The FMUs and the cluster (``workers`` or ``scheduler``), as for a sweep.
+    progress : callable or None
+        Gets one line per generation.
+    """
+    require_extra("optuna", extra="tune")
+    require_extra("distributed", "pandas")
+    import optuna  # lazy: optional extra tune
+    from optuna.storages import JournalStorage  # lazy: optional extra tune
+    from optuna.storages.journal import JournalFileBackend  # lazy: optional extra tune
+
+    from cosim.batch.cluster import local_cluster  # lazy: optional extra sweep (distributed)
+
+    if isinstance(trials, bool) or not (isinstance(trials, int) and trials >= 1):
+        raise ConfigurationError([f"trials must be an integer >= 1, got {trials!r}"])
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = JournalStorage(JournalFileBackend(str(out / "study.journal")))
+    sampler = optuna.samplers.NSGAIISampler(population_size=spec.population, seed=spec.seed)
+    study = optuna.create_study(
+        study_name=f"hmcvt-tune-{spec.strategy}",
+        storage=storage,
+        directions=["minimize"] * len(OBJECTIVES),
+        sampler=sampler,
+        load_if_exists=True,
+    )
+    if not study.trials:  # the hand calibration is the first trial: the front starts there
+        study.enqueue_trial(defaults(spec.law))
+    options = options or BatchOptions()
+    began = time.perf_counter()
+    cluster = None
+    if options.scheduler is None:
+        cluster = local_cluster(options.workers)
+        options = _with(options, workers=None, scheduler=cluster.scheduler_address)
+    try:
+        while (left := trials - _finished(study)) > 0:
+            batch = [study.ask() for _ in range(min(spec.population, left))]
+            _evaluate(study, batch, spec, options)
+            if progress is not None:
+                front = [t for t in study.best_trials if t.user_attrs.get("failed") == 0]
+                progress(f"{_finished(study)}/{trials} trials, {len(front)} on the feasible front")
+    finally:
+        if cluster is not None:
+            cluster.close()
+    return write_outputs(study, spec.law, out, time.perf_counter() - began)
+
+
+def _finished(study: Any) -> int:
+    import optuna  # lazy: optional extra tune
+
+    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+
+
+def _with(options: BatchOptions, **changes: Any) -> BatchOptions:
+    return dataclasses.replace(options, **changes)
+
+
+def _evaluate(study: Any, batch: Sequence[Any], spec: TuneSpec, options: BatchOptions) -> None:
+    """Run every case of every trial of ``batch`` as one batch; tell the study the results."""
+    law, strategy = spec.law, strategy_override(spec.strategy)
+    points, params = [], []
+    for trial in batch:
+        values = suggest(trial, law)
+        params.append(values)
+        controller = {**strategy, **{f"controller.{k}": v for k, v in values.items()}}
+        for case in spec.cases:
+            points.append({PEDAL: case.pedal, **case.overrides(), **controller})
+    scenarios = check_scenarios(points)
+    names = list(points[0])
+    table, _ = run_scenarios(scenarios, spec.settings, names=names, options=options)
+    n = len(spec.cases)
+    for i, (trial, values) in enumerate(zip(batch, params, strict=True)):
+        rows = table.iloc[i * n : (i + 1) * n].reset_index(drop=True)
+        scores, failed = objectives(rows, spec)
+        trial.set_constraint("failed_cases", float(failed))  # feasible at 0
+        trial.set_user_attr("failed", failed)
+        trial.set_user_attr("errors", sorted(set(rows["error"]) - {""})[:5])
+        trial.set_user_attr("parameters", values)
+        study.tell(trial, list(scores))
