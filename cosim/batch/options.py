@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.errors import ConfigurationError
 
-__all__ = ["OUT_SUFFIXES", "BatchOptions", "require_extra", "worker_count"]
+__all__ = ["OUT_SUFFIXES", "BatchOptions", "read_toml", "require_extra", "worker_count"]
 
 OUT_SUFFIXES = (".csv", ".parquet")
 """Output files a batch writes: the CSV journal itself, or Parquet written from it."""
@@ -23,6 +25,17 @@ def _missing_extra(modules: tuple[str, ...], extra: str) -> str | None:
         f"this needs the {extra} extra (missing: {', '.join(missing)}): "
         f"pip install 'hmcvt-cosim[{extra}]'"
     )
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Return a TOML file's table; a missing, unreadable or malformed file names itself."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ConfigurationError([f"cannot read the {what} {path}: {err.strerror}"]) from err
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigurationError([f"{path}: not valid TOML: {err}"]) from err
 
 
 def require_extra(*modules: str, extra: str = "sweep") -> None:

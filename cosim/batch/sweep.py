@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cosim.batch.options import BatchOptions
+from cosim.batch.options import BatchOptions, read_toml
 from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import (
     DEFAULT_PEDAL,
@@ -331,12 +330,7 @@ def load_study(path: str | Path) -> SweepSpec:
         the file and the key.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise ConfigurationError([f"cannot read the study file {path}: {err.strerror}"]) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigurationError([f"{path}: not valid TOML: {err}"]) from err
+    data = read_toml(path, "study file")
     problems = [
         f"{path}: unknown key {key!r}; allowed: {', '.join(_TOML_KEYS)}"
         for key in data

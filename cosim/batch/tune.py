@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.batch.options import BatchOptions, require_extra
+from cosim.batch.options import BatchOptions, read_toml, require_extra
 from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import PEDAL, check_scenarios
 from cosim.batch.tune_report import OBJECTIVES, TuneResult, write_outputs
@@ -63,6 +62,17 @@ class TuneCase:
     drawbar_factor: float = 1.0
     mass_factor: float = 1.0
 
+    def __post_init__(self) -> None:
+        problems = []
+        if not (_number(self.pedal) and 0.0 <= self.pedal <= 1.0):
+            problems.append(f"a case's pedal must be within [0, 1], got {self.pedal!r}")
+        for name in ("drawbar_factor", "mass_factor"):
+            value = getattr(self, name)
+            if not (_number(value) and value > 0.0):
+                problems.append(f"a case's {name} must be a number > 0, got {value!r}")
+        if problems:
+            raise ConfigurationError(problems)
+
     @property
     def nominal(self) -> bool:
         """Whether the load and the mass are the defaults (the target applies)."""
@@ -72,6 +82,10 @@ class TuneCase:
         """Return the plant's load and mass of this case (SI)."""
         v = default_params().vehicle
         return {_DRAWBAR: self.drawbar_factor * v.drawbar_force, _MASS: self.mass_factor * v.mass}
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _grid(pedals: Sequence[float], drawbar: Sequence[float], mass: Sequence[float]) -> tuple:
@@ -143,12 +157,7 @@ def load_cases(path: str | Path) -> dict[str, Any]:
     ``target`` (list of [pedal, start time s]), ``stop_time`` [s], ``population``, ``seed``.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise ConfigurationError([f"cannot read the scenario file {path}: {err.strerror}"]) from err
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigurationError([f"{path}: not valid TOML: {err}"]) from err
+    data = read_toml(path, "scenario file")
     known = ("pedal", "drawbar", "mass", "target", "stop_time", "population", "seed")
     unknown = [k for k in data if k not in known]
     if unknown:
@@ -156,13 +165,24 @@ def load_cases(path: str | Path) -> dict[str, Any]:
             [f"{path}: unknown key {unknown[0]!r}; allowed: {', '.join(known)}"]
         )
     fields: dict[str, Any] = {}
+    for key in known[:3]:
+        if key in data and not isinstance(data[key], list):
+            raise ConfigurationError([f"{path}: {key} must be a list, got {data[key]!r}"])
     grid = [
         tuple(data.get(k, default))
         for k, default in zip(known[:3], ((0.25, 0.5, 0.75), (1.0,), (1.0,)), strict=True)
     ]
     fields["cases"] = _grid(*grid)
     if "target" in data:
-        fields["target"] = tuple((float(p), float(t)) for p, t in data["target"])
+        target = data["target"]
+        if not (
+            isinstance(target, list)
+            and all(isinstance(x, list) and len(x) == 2 and all(map(_number, x)) for x in target)
+        ):
+            raise ConfigurationError(
+                [f"{path}: target must be a list of [pedal, start time s] pairs, got {target!r}"]
+            )
+        fields["target"] = tuple((float(p), float(t)) for p, t in target)
     if "stop_time" in data:
         fields["settings"] = StudySettings(
             step_size_s=COUPLING, until="complete", stop_time_s=data["stop_time"]

@@ -206,3 +206,23 @@ def test_a_small_tuning_writes_its_front_and_the_chosen_parameters_reproduce(
     assert len(lines) == 1 + 6 and lines[0].startswith("trial,ramp_rate_pedal_25,")
     first = [float(x) for x in lines[1].split(",")[1:4]]  # trial 0: the hand calibration
     assert first == pytest.approx([0.0467, 0.0938, 0.1353], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('pedal = "half"\n', "pedal must be a list"),
+        ("pedal = [1.5]\n", r"pedal must be within \[0, 1\], got 1.5"),
+        ("drawbar = [0.0]\n", "drawbar_factor must be a number > 0, got 0.0"),
+        ('mass = ["x"]\n', "mass_factor must be a number > 0, got 'x'"),
+        ("target = [[0.5]]\n", r"target must be a list of \[pedal, start time s\] pairs"),
+        ("pedal = [0.5\n", "not valid TOML"),
+    ],
+)
+def test_a_bad_scenario_file_is_one_clear_error(tmp_path, text, match):
+    path = tmp_path / "cases.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError, match=match):
+        TuneSpec("fuzzy", **load_cases(path))
+    with pytest.raises(ConfigurationError, match="cannot read the scenario file"):
+        load_cases(tmp_path / "missing.toml")
