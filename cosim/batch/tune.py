@@ -26,7 +26,7 @@ from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import PEDAL, check_scenarios
 from cosim.batch.tune_report import OBJECTIVES, TuneResult, write_outputs
 from cosim.errors import ConfigurationError
-from cosim.study.settings import COUPLING, PAPER_RESULTS, StudySettings
+from cosim.study.settings import PAPER_RESULTS, StudySettings
 from cosim.study.strategies import strategy_override
 from fuzzy_ctrl.params import default_controller_params, params_to_flat
 from fuzzy_ctrl.strategies import STRATEGIES, Strategy
@@ -44,7 +44,7 @@ __all__ = [
     "run_tuning",
 ]
 
-TUNE_SETTINGS = StudySettings(step_size_s=COUPLING, until="complete", stop_time_s=60.0)
+TUNE_SETTINGS = StudySettings.settled()
 """Each case communicates at the coupling step and ends when its start completes, within 60 s."""
 
 PAPER_TARGET = tuple((pedal, time_s) for pedal, (time_s, _) in sorted(PAPER_RESULTS.items()))
@@ -184,9 +184,7 @@ def load_cases(path: str | Path) -> dict[str, Any]:
             )
         fields["target"] = tuple((float(p), float(t)) for p, t in target)
     if "stop_time" in data:
-        fields["settings"] = StudySettings(
-            step_size_s=COUPLING, until="complete", stop_time_s=data["stop_time"]
-        )
+        fields["settings"] = StudySettings.settled(stop_time_s=data["stop_time"])
     fields.update({k: data[k] for k in ("population", "seed") if k in data})
     return fields
 

@@ -200,17 +200,18 @@ def add_experiment(parser: argparse.ArgumentParser, *, coupled: bool = False) ->
     )
 
 
-def add_until(parser: argparse.ArgumentParser) -> None:
-    """Add ``--until`` (how each run ends; the choices of StudySettings.until)."""
-    from cosim.study.settings import UNTIL  # lazy: start-up time
+def add_until(parser: argparse.ArgumentParser, *, settled: bool = False) -> None:
+    """Add ``--until`` (how each run ends; ``settled``: ``complete`` within 60 s by default)."""
+    from cosim.study.settings import SETTLE_LIMIT_S, UNTIL  # lazy: start-up time
 
+    default = f"complete, --stop-time {SETTLE_LIMIT_S:g}" if settled else "time"
     parser.add_argument(
         "--until",
         choices=UNTIL,
         default=None,
-        help="end each run at the stop time (time, the default) or as soon as its start "
-        "completes (complete: the plant in HM1; --stop-time is then the limit); a stall "
-        "ends every run",
+        help="end each run at the stop time (time) or as soon as its start completes "
+        "(complete: the plant in HM1; --stop-time is then the limit); a stall ends every "
+        f"run (default: {default})",
     )
 
 

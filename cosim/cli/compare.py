@@ -52,8 +52,8 @@ def _options(parser: argparse.ArgumentParser) -> None:
         default=list(PAPER_PEDALS),
         help="pedal openings (default: %(default)s)",
     )
-    add_experiment(parser)
-    add_until(parser)
+    add_experiment(parser, coupled=True)
+    add_until(parser, settled=True)
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument("--no-plots", action="store_true", help="skip compare.png")
 
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         bad = [v for v in values if not (v > 0 and v < 100)]
         if bad:
             raise UsageError(f"{name} factors must be within (0, 100), got {bad}")
-    settings = StudySettings.from_options(
+    settings = StudySettings.settled(
         stop_time_s=args.stop_time, step_size_s=args.step, until=args.until
     )
     print(

@@ -361,14 +361,16 @@ class Master:
         recorded = [(n, outputs.slots[n][v]) for n, _, v in (r.partition(".") for r in self.record)]
         sources = list(dict.fromkeys(name for name, _ in recorded))
 
-        watch = None if until is None else until.column(self.record)
+        watch = None if until is None else until.columns(self.record)
 
         def observe(t: int) -> bool:  # record the point; True: ``until`` ends the run there
             now = {name: outputs.current(name, t) for name in sources}
             row = [now[name][slot] for name, slot in recorded]
             for watcher in watchers:
                 watcher.observe(t / TICKS_PER_SECOND, row)
-            return watch is not None and bool(until.test(row[watch]))
+            return watch is not None and bool(
+                until.test(t / TICKS_PER_SECOND, *(row[i] for i in watch))
+            )
 
         plan = self._plan(incoming)
         delayed = self._delayed(plan, outputs)

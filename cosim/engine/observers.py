@@ -20,26 +20,36 @@ class Observer(Protocol):
 
 @dataclass(frozen=True)
 class StopWhen:
-    """End a run at the first communication point where a recorded variable passes a test.
+    """End a run at the first communication point where recorded variables pass a test.
 
     As FMPy's ``step_finished`` callback: the run then terminates there, and its recording
     ends with that point.
 
     Parameters
     ----------
-    variable : str
-        A recorded variable, ``instance.variable``.
+    variables : tuple of str
+        Recorded variables, ``instance.variable``.
     test : callable
-        value -> bool, true to end the run.
+        (time [s], their values in that order) -> bool, true to end the run.
     """
 
-    variable: str
-    test: Callable[[float | int | bool], bool]
+    variables: tuple[str, ...]
+    test: Callable[..., bool]
 
-    def column(self, record: Sequence[str]) -> int:
-        """Return the position of :attr:`variable` among the recorded ``record``."""
-        if self.variable not in record:
+    def __post_init__(self) -> None:
+        if isinstance(self.variables, str) or not all(isinstance(v, str) for v in self.variables):
             raise ConfigurationError(
-                [f"until: {self.variable!r} is not recorded; record it (instance.variable)"]
+                [
+                    "until: variables must be a tuple of instance.variable names, got "
+                    f"{self.variables!r}"
+                ]
             )
-        return list(record).index(self.variable)
+
+    def columns(self, record: Sequence[str]) -> list[int]:
+        """Return the positions of :attr:`variables` among the recorded ``record``."""
+        missing = [v for v in self.variables if v not in record]
+        if missing:
+            raise ConfigurationError(
+                [f"until: {', '.join(map(repr, missing))} not recorded; record them"]
+            )
+        return [list(record).index(v) for v in self.variables]

@@ -61,6 +61,8 @@ def compare_strategies(
         Drawbar pull and vehicle mass relative to the plant's defaults [1].
     pedals : sequence of float within [0, 1]
     settings : StudySettings or None
+        None: :meth:`StudySettings.settled` (each run ends when its start completes or
+        stalls, within 60 s, at the coupling step).
     progress : callable or None
         Called with one line per finished run.
 
@@ -71,6 +73,7 @@ def compare_strategies(
         :meth:`cosim.study.metrics.StartMetrics.display` (with ``stalled`` and ``stall_time_s``;
         after a stall the metrics are those up to it).
     """
+    settings = settings or StudySettings.settled()
     names = list(strategies() if strategy_names is None else strategy_names)
     for name in names:
         strategy_override(name)  # refuses unknown names

@@ -39,6 +39,7 @@ from cosim.study.settings import (
     COUPLING,
     PAPER_PEDALS,
     PEDAL_STEP_TIME_S,
+    SETTLE_HOLD_S,
     StudyResult,
     StudySettings,
 )
@@ -289,8 +290,8 @@ def run_to_stall(
     system : System
     algorithm : str
     until : {"time", "complete"}
-        ``complete``: end the run at the first point where the plant is in HM1
-        (:data:`cosim.study.settings.UNTIL`).
+        ``complete``: end the run once the start is complete, the plant held in HM1 for
+        :data:`cosim.study.settings.SETTLE_HOLD_S` (:data:`cosim.study.settings.UNTIL`).
 
     Returns
     -------
@@ -308,7 +309,7 @@ def run_to_stall(
     """
     stop = None
     if until == "complete":
-        stop = StopWhen(f"{PLANT}.{Plant.ports.transmission_range.name}", lambda v: v == 1)
+        stop = StopWhen((f"{PLANT}.{Plant.ports.transmission_range.name}",), _Settled())
     try:
         return run(system, algorithm=algorithm, until=stop), math.nan
     except CosimStepError as err:
@@ -316,6 +317,18 @@ def run_to_stall(
         if err.instance != PLANT or not found or err.recording is None:
             raise
         return err.recording, found[-1]
+
+
+class _Settled:
+    """The start is complete: the plant in HM1 for :data:`cosim.study.settings.SETTLE_HOLD_S`
+    without a downshift."""
+
+    def __init__(self) -> None:
+        self.since = math.inf  # when HM1 began (inf: not in HM1)
+
+    def __call__(self, t_s: float, hm1: int) -> bool:
+        self.since = min(self.since, t_s) if hm1 == 1 else math.inf
+        return t_s - self.since >= SETTLE_HOLD_S
 
 
 def stall_instant(message: str) -> float:

@@ -21,6 +21,8 @@ __all__ = [
     "PAPER_PEDALS",
     "PAPER_RESULTS",
     "PEDAL_STEP_TIME_S",
+    "SETTLE_HOLD_S",
+    "SETTLE_LIMIT_S",
     "UNTIL",
     "StudyResult",
     "StudySettings",
@@ -47,9 +49,17 @@ CONTROLLER_PERIOD_PARAMETER = "control_sample_period"
 """FuzzyStartController parameter holding its sample period [s]; the controller's step."""
 
 UNTIL = ("time", "complete")
-"""How a run ends: at the stop time, or (``complete``) as soon as its start completes (the
-plant in HM1: c1 locked, c0 without capacity), the stop time then the limit. A stall ends
-every run."""
+"""How a run ends: at the stop time, or (``complete``) as soon as its start is complete: the
+plant held in HM1 (c1 locked, c0 without capacity) for :data:`SETTLE_HOLD_S` without a
+downshift; the stop time is then the limit. A stall ends every run."""
+
+SETTLE_HOLD_S = 10.0
+"""How long HM1 must hold for a start to count as complete [s]: a start whose engine sags in
+HM1 until the stall protection downshifts (25 % pedal, +10 % drawbar pull: 5.8 s after the
+shift) is not complete; the engine back at its target is no proof, that start passes it."""
+
+SETTLE_LIMIT_S = 60.0
+"""The limit of a run that ends when its start completes (:meth:`StudySettings.settled`) [s]."""
 
 COUPLING = "coupling"
 """The step that means "the coupling step": each run communicates at its controller's sample
@@ -118,6 +128,17 @@ class StudySettings:
         None where the user gave none, and the defaults come from this class alone.
         """
         return cls(**_given(options))
+
+    @classmethod
+    def settled(cls, **options: float | str | None) -> StudySettings:
+        """Return runs long enough to settle: each ends when its start completes or stalls.
+
+        ``until="complete"`` within :data:`SETTLE_LIMIT_S`, at the coupling step, unless
+        given: the defaults of the claims about completion and stalls (``hmcvt compare``)
+        and of the tuner.
+        """
+        given = _given(options)
+        return cls.coupled(**{"until": "complete", "stop_time_s": SETTLE_LIMIT_S, **given})
 
     @classmethod
     def coupled(cls, **options: float | str | None) -> StudySettings:
