@@ -275,8 +275,13 @@ def run_tuning(
         sampler=sampler,
         load_if_exists=True,
     )
-    if not study.trials:  # the hand calibration is the first trial: the front starts there
-        study.enqueue_trial(defaults(spec.law))
+    state = optuna.trial.TrialState
+    for stale in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
+        study.tell(stale.number, state=state.FAIL)  # asked by a run that was interrupted
+    if not study.get_trials(deepcopy=False, states=(state.COMPLETE, state.WAITING)):
+        study.enqueue_trial(
+            defaults(spec.law)
+        )  # the hand calibration first: the front starts there
     options = options or BatchOptions()
     began = time.perf_counter()
     cluster = None

@@ -226,3 +226,33 @@ def test_a_bad_scenario_file_is_one_clear_error(tmp_path, text, match):
         TuneSpec("fuzzy", **load_cases(path))
     with pytest.raises(ConfigurationError, match="cannot read the scenario file"):
         load_cases(tmp_path / "missing.toml")
+
+
+@pytest.mark.integration
+def test_a_tuning_interrupted_mid_generation_resumes_to_the_trials_asked(
+    built_fmus, dask_cluster, tmp_path
+):
+    """Trials asked but never told (Ctrl-C during a generation) are failed, not counted."""
+    optuna = pytest.importorskip("optuna")
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    from cosim.batch.options import BatchOptions
+    from cosim.batch.tune import run_tuning
+
+    out = tmp_path / "t"
+    out.mkdir()
+    storage = JournalStorage(JournalFileBackend(str(out / "study.journal")))
+    study = optuna.create_study(
+        study_name="hmcvt-tune-ramp", storage=storage, directions=["minimize"] * 4
+    )
+    study.ask()  # the interrupted run's trial: RUNNING forever
+    spec = TuneSpec("ramp", cases=(TuneCase(0.75),), population=2)
+    options = BatchOptions(fmu_dir=built_fmus["HmcvtPlant"].parent, scheduler=dask_cluster)
+    result = run_tuning(spec, 2, out, options)
+    assert len(result.trials) == 2 and result.chosen is not None
+    states = [
+        t.state for t in optuna.load_study(study_name="hmcvt-tune-ramp", storage=storage).trials
+    ]
+    assert states.count(optuna.trial.TrialState.FAIL) == 1
+    assert result.trials[0]["parameters"]["ramp_rate_pedal_25"] == 0.0467  # the calibration
