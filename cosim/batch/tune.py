@@ -26,11 +26,11 @@ from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import PEDAL, check_scenarios
 from cosim.batch.tune_report import OBJECTIVES, TuneResult, write_outputs
 from cosim.errors import ConfigurationError
+from cosim.study.compare import load_overrides
 from cosim.study.settings import PAPER_RESULTS, StudySettings
 from cosim.study.strategies import strategy_override
 from fuzzy_ctrl.params import default_controller_params, params_to_flat
 from fuzzy_ctrl.strategies import STRATEGIES, Strategy
-from hmcvt_plant import default_params
 
 __all__ = [
     "OBJECTIVES",
@@ -49,9 +49,6 @@ TUNE_SETTINGS = StudySettings.settled()
 
 PAPER_TARGET = tuple((pedal, time_s) for pedal, (time_s, _) in sorted(PAPER_RESULTS.items()))
 """The target start time [s] against the pedal: the paper's 21 / 11 / 7 s, interpolated."""
-
-_DRAWBAR = "plant.vehicle_drawbar_force"
-_MASS = "plant.vehicle_mass"
 
 
 @dataclass(frozen=True)
@@ -80,8 +77,7 @@ class TuneCase:
 
     def overrides(self) -> dict[str, float]:
         """Return the plant's load and mass of this case (SI)."""
-        v = default_params().vehicle
-        return {_DRAWBAR: self.drawbar_factor * v.drawbar_force, _MASS: self.mass_factor * v.mass}
+        return load_overrides(self.drawbar_factor, self.mass_factor)
 
 
 def _number(value: object) -> bool:
@@ -279,15 +275,14 @@ def run_tuning(
     for stale in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
         study.tell(stale.number, state=state.FAIL)  # asked by a run that was interrupted
     if not study.get_trials(deepcopy=False, states=(state.COMPLETE, state.WAITING)):
-        study.enqueue_trial(
-            defaults(spec.law)
-        )  # the hand calibration first: the front starts there
+        # the hand calibration first: the front starts there
+        study.enqueue_trial(defaults(spec.law))
     options = options or BatchOptions()
     began = time.perf_counter()
     cluster = None
     if options.scheduler is None:
         cluster = local_cluster(options.workers)
-        options = _with(options, workers=None, scheduler=cluster.scheduler_address)
+        options = dataclasses.replace(options, workers=None, scheduler=cluster.scheduler_address)
     try:
         while (left := trials - _finished(study)) > 0:
             batch = [study.ask() for _ in range(min(spec.population, left))]
@@ -304,11 +299,8 @@ def run_tuning(
 def _finished(study: Any) -> int:
     import optuna  # lazy: optional extra tune
 
-    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-
-
-def _with(options: BatchOptions, **changes: Any) -> BatchOptions:
-    return dataclasses.replace(options, **changes)
+    complete = (optuna.trial.TrialState.COMPLETE,)
+    return len(study.get_trials(deepcopy=False, states=complete))
 
 
 def _evaluate(study: Any, batch: Sequence[Any], spec: TuneSpec, options: BatchOptions) -> None:

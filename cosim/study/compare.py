@@ -39,6 +39,12 @@ MASS_FACTORS = (0.8, 1.0, 1.2)
 _DRAWBAR, _MASS = "plant.vehicle_drawbar_force", "plant.vehicle_mass"
 
 
+def load_overrides(drawbar_factor: float, mass_factor: float) -> dict[str, float]:
+    """Return the plant's drawbar pull and vehicle mass as factors of its defaults (SI)."""
+    vehicle = default_params().vehicle
+    return {_DRAWBAR: drawbar_factor * vehicle.drawbar_force, _MASS: mass_factor * vehicle.mass}
+
+
 def compare_strategies(
     fmus: Mapping[str, Path],
     *,
@@ -78,15 +84,9 @@ def compare_strategies(
     for name in names:
         strategy_override(name)  # refuses unknown names
     pedals = check_pedals(pedals)
-    vehicle = default_params().vehicle
     cases = list(itertools.product(names, drawbar_factors, mass_factors, pedals))
     overrides = {
-        case: {
-            **strategy_override(case[0]),
-            _DRAWBAR: case[1] * vehicle.drawbar_force,
-            _MASS: case[2] * vehicle.mass,
-        }
-        for case in cases
+        case: {**strategy_override(case[0]), **load_overrides(*case[1:3])} for case in cases
     }
     for values in overrides.values():
         check_overrides(values)  # every case checked before the first run

@@ -9,10 +9,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from cosim.engine.system import CONTROLLER, PLANT
-from cosim.study.shift import end_mode, instant, shift_outcome
+from cosim.study.shift import end_mode, instant, output, shift_outcome
 from fuzzy_ctrl import StartController, rules_fired
 from hmcvt_plant import Plant
 from hmcvt_plant.units import pa_to_mpa, rad_s_to_rpm
+from hmcvt_ports import Port
 
 __all__ = [
     "SETTLING_BAND_FRAC",
@@ -331,11 +332,11 @@ def start_metrics(
         )
     last = recording[-1]
 
-    def plant(port: object) -> float:
-        return float(last[f"{PLANT}.{port.name}"])
+    def plant(port: Port) -> float:
+        return output(last, PLANT, port)
 
-    def controller(port: object) -> float:
-        return float(last[f"{CONTROLLER}.{port.name}"])
+    def controller(port: Port) -> float:
+        return output(last, CONTROLLER, port)
 
     before = float(recording[f"{PLANT}.{_P.engine_speed.name}"][t <= pedal_step_time_s][-1])
     minimum = plant(_P.start_min_engine_speed)

@@ -12,7 +12,7 @@ from fuzzy_ctrl import ShiftPhase, StartController
 from hmcvt_plant import Plant
 from hmcvt_ports import Port
 
-__all__ = ["END_MODES", "ShiftOutcome", "end_mode", "instant", "shift_outcome"]
+__all__ = ["END_MODES", "ShiftOutcome", "end_mode", "instant", "output", "shift_outcome"]
 
 #: How a run ends (``end_mode``): in HM1 (a complete start), still in HM0, in the middle of
 #: the shift, after an aborted shift (back in HM0), or with a stalled engine.
@@ -21,9 +21,13 @@ END_MODES = ("HM1", "HM0", "shifting", "aborted", "stalled")
 _P, _C = Plant.ports, StartController.ports
 
 
+def output(row: np.void, instance: str, port: Port) -> float:
+    """Return the output ``port`` of ``instance`` in a recording's row (e.g. its last)."""
+    return float(row[f"{instance}.{port.name}"])
+
+
 def _plant(last: np.void, port: Port) -> float:
-    """Return a plant output (a port of :data:`hmcvt_plant.model.PORTS`) of a recording's row."""
-    return float(last[f"{PLANT}.{port.name}"])
+    return output(last, PLANT, port)
 
 
 @dataclass(frozen=True)
