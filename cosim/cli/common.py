@@ -15,6 +15,7 @@ __all__ = [
     "RUN_FAILED",
     "Parser",
     "UsageError",
+    "add_cluster",
     "add_execution",
     "add_experiment",
     "add_fmi",
@@ -233,8 +234,8 @@ def progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def add_execution(parser: argparse.ArgumentParser) -> None:
-    """Add the cluster and output options of ``sweep`` and ``sensitivity``."""
+def add_cluster(parser: argparse.ArgumentParser) -> None:
+    """Add ``--workers`` or ``--scheduler``: where batch work runs (sweep, sensitivity, tune)."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
@@ -249,6 +250,11 @@ def add_execution(parser: argparse.ArgumentParser) -> None:
         metavar="ADDRESS",
         help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (docs/sweep.md)",
     )
+
+
+def add_execution(parser: argparse.ArgumentParser) -> None:
+    """Add the cluster and output options of ``sweep`` and ``sensitivity``."""
+    add_cluster(parser)
     parser.add_argument("--resume", action="store_true", help="skip the scenarios already in --out")
     parser.add_argument("--overwrite", action="store_true", help="start --out again if it exists")
     parser.add_argument(

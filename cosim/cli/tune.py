@@ -5,7 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from cosim.cli.common import DONE, RUN_FAILED, add_fmu_dir
+from cosim.cli.common import DONE, RUN_FAILED, add_cluster, add_fmu_dir
 
 __all__ = ["add", "run"]
 
@@ -52,13 +52,7 @@ def _options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of the sampler (0)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=int, default=None, metavar="N", help="local Dask workers (one per CPU)"
-    )
-    where.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS", help="an existing Dask cluster"
-    )
+    add_cluster(parser)
     parser.add_argument("--no-progress", action="store_true", help="no line per generation")
     add_fmu_dir(parser)
 
