@@ -144,7 +144,8 @@ class PiParams(_Group):
     """PI correction of the ramp rate on the relative engine-speed deviation.
 
     rate = ramp rate * (1 + K_p (dev + reset_rate * integral of dev dt)),
-    dev = (n_e - n_t) / n_t.
+    dev = (n_e - n_t) / n_t; the integral frozen while the rate saturates further and held
+    within +-``integral_limit`` (anti-windup).
     """
 
     _group = "pi"
@@ -154,6 +155,14 @@ class PiParams(_Group):
     )
     reset_rate: float = param(
         0.11, "1/s", "Integral action: repeats of the proportional action per second", 0.0, 1e3
+    )
+    integral_limit: float = param(
+        100.0,
+        "s",
+        "Anti-windup: the integral of the deviation is held within +-this (100 s never binds)",
+        0.0,
+        1e3,
+        exclusive_min=True,
     )
 
 

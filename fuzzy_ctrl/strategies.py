@@ -180,27 +180,30 @@ class Pi(Strategy):
     code = ControlStrategy.PI
     summary = "the ramp's rate times a PI correction on the engine-speed deviation"
     law = (
-        "`T * clip(r(pedal) (1 + K_p (dev + reset_rate * z)), r_lo, r_hi)`, z = integral of dev dt"
+        "`T * clip(r(pedal) (1 + K_p (dev + reset_rate * z)), r_lo, r_hi)`, z = integral of dev "
+        "dt within +-z_max"
     )
-    parameters = (*Ramp.parameters, "pi_proportional_gain", "pi_reset_rate")
+    parameters = (*Ramp.parameters, "pi_proportional_gain", "pi_reset_rate", "pi_integral_limit")
     state = MappingProxyType({"pi_integral": 0.0})
     tunable = (
         *Ramp.tunable,
         Tunable("pi_proportional_gain", 0.1, 10.0, log=True),
         Tunable("pi_reset_rate", 0.01, 1.0, log=True),
+        Tunable("pi_integral_limit", 0.1, 100.0, log=True),
     )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:
         """Return the PI-corrected ramp increment; integrate dev unless it saturates.
 
-        Conditional integration: the integral is frozen while the rate would saturate
-        further (and, as this is not called then, while protection or pedal release decide).
+        Anti-windup: the integral is frozen while the rate would saturate further (and, as
+        this is not called then, while protection or pedal release decide), and held within
+        +-``pi_integral_limit``.
         """
         p, period, deviation = host.params, host.sample_time_s, sample.deviation
         low, high = host.rate_limits
         feed_forward = ramp_rate(sample.pedal, p.ramp)
-        z = state["pi_integral"]
-        z_new = z + period * deviation
+        z, limit = state["pi_integral"], p.pi.integral_limit
+        z_new = clamp(z + period * deviation, -limit, limit)
         gain, reset = p.pi.proportional_gain, p.pi.reset_rate
         raw = feed_forward * (1.0 + gain * (deviation + reset * z_new))
         if (raw > high and deviation > 0.0) or (raw < low and deviation < 0.0):

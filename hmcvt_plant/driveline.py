@@ -2,7 +2,13 @@
 
 from hmcvt_plant.params import DrivelineParams, VehicleParams
 
-__all__ = ["motor_shaft_inertia", "resistance_torque", "vehicle_speed_per_motor_speed"]
+__all__ = [
+    "draft_share",
+    "draft_torque",
+    "motor_shaft_inertia",
+    "resistance_torque",
+    "vehicle_speed_per_motor_speed",
+]
 
 
 def motor_shaft_inertia(motor_inertia_kgm2: float, d: DrivelineParams, v: VehicleParams) -> float:
@@ -47,6 +53,22 @@ def resistance_torque(d: DrivelineParams, v: VehicleParams) -> float:
     force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
     t_out = force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) + v.bench_torque
     return t_out / d.gear_ratio
+
+
+def draft_torque(d: DrivelineParams, v: VehicleParams) -> float:
+    """Return the full draft rise ``draft_rise_force`` at the motor shaft [N*m].
+
+    F_rise r / (i_f eta) / i, referred as :func:`resistance_torque` refers the drawbar pull.
+    """
+    return v.draft_rise_force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) / d.gear_ratio
+
+
+def draft_share(distance_m: float, v: VehicleParams) -> float:
+    """Return the share of the draft rise acting after ``distance_m`` travelled [1].
+
+    0 before ``draft_rise_start``, rising linearly to 1 over ``draft_rise_distance``.
+    """
+    return min(1.0, max(0.0, (distance_m - v.draft_rise_start) / v.draft_rise_distance))
 
 
 def vehicle_speed_per_motor_speed(d: DrivelineParams, v: VehicleParams) -> float:

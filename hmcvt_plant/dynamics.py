@@ -28,6 +28,7 @@ class ModelConstants:
     inertia: float
     resistance: float
     speed_gain: float
+    draft: float  #: the full draft rise at the motor shaft [N*m] (0: the load is constant)
 
     @classmethod
     def from_params(cls, p: PlantParams) -> "ModelConstants":
@@ -50,11 +51,17 @@ class ModelConstants:
             ),
             resistance=driveline.resistance_torque(p.driveline, p.vehicle),
             speed_gain=driveline.vehicle_speed_per_motor_speed(p.driveline, p.vehicle),
+            draft=driveline.draft_torque(p.driveline, p.vehicle),
         )
 
 
 def derivatives(
-    t: float, x: tuple[float, ...], u: tuple[float, float], c: ModelConstants, mode: int
+    t: float,
+    x: tuple[float, ...],
+    u: tuple[float, float],
+    c: ModelConstants,
+    mode: int,
+    load_nm: float | None = None,
 ) -> tuple[float, float, float, float, float]:
     """Return dx/dt of the physical model.
 
@@ -69,6 +76,9 @@ def derivatives(
     c : ModelConstants
     mode : int
         0 = vehicle stuck (w_m held at 0), +1 / -1 = moving forward / backward.
+    load_nm : float or None
+        The load torque T_R at the motor shaft [N*m]; None: ``c.resistance`` (the load
+        without a draft rise).
 
     Returns
     -------
@@ -87,7 +97,8 @@ def derivatives(
         dw_m = 0.0
     else:
         loss = hydraulics.motor_loss_torque(dp, w_m, mode, h)
-        dw_m = (h.motor_displacement * dp - loss - c.resistance * mode) / c.inertia
+        load = c.resistance if load_nm is None else load_nm
+        dw_m = (h.motor_displacement * dp - loss - load * mode) / c.inertia
     return dw_e, dt_e, dsig, ddp, dw_m
 
 
@@ -130,7 +141,9 @@ def first_order_rates(
     return dt_e, dsig, ddp
 
 
-def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
+def breakaway_surplus(
+    x: tuple[float, ...], c: ModelConstants, load_nm: float | None = None
+) -> float:
     """Return the breakaway surplus torque at the motor shaft.
 
     (1 - C_f) q_m |dp| - T_R; a stuck vehicle breaks away when it becomes positive.
@@ -140,6 +153,8 @@ def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
     x : tuple of 5 float
         State, see STATE_NAMES (only dp [Pa] is used).
     c : ModelConstants
+    load_nm : float or None
+        The load torque T_R at the motor shaft [N*m]; None: ``c.resistance``.
 
     Returns
     -------
@@ -147,4 +162,5 @@ def breakaway_surplus(x: tuple[float, ...], c: ModelConstants) -> float:
         Surplus [N*m].
     """
     h = c.p.hydraulic
-    return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - c.resistance
+    load = c.resistance if load_nm is None else load_nm
+    return (1.0 - h.motor_torque_loss) * h.motor_displacement * abs(x[3]) - load

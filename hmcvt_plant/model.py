@@ -353,6 +353,11 @@ class IdentifiedPlant(Plant):
 
     def _prepare(self) -> None:
         p = self.params
+        if p.vehicle.draft_rise_force != 0.0:
+            raise ParameterError(
+                "the identified plant model has no load to raise: vehicle_draft_rise_force "
+                f"must be 0 with plant_model identified, got {p.vehicle.draft_rise_force!r} N"
+            )
         i = p.identified
         self._id_factors = identified.lag_factors(
             (i.a3, i.a2, i.a1, 1.0), p.hydraulic.actuator_time_constant
@@ -424,6 +429,7 @@ class IdentifiedPlant(Plant):
             "vehicle_speed": wheel * w_o,
             "vehicle_acceleration": accel,
             "vehicle_jerk": jerk,
+            "drawbar_pull": v.drawbar_force,
             "hm0_end_speed_ratio": p.identified.gain,
             **readout.clutch_outputs_hm0(w_e, w_o, self._u, p),
             **readout.metric_outputs(self._metrics),

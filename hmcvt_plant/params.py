@@ -193,6 +193,15 @@ class VehicleParams(_Group):
     drawbar_force: float = param(26500.0, "N", "drawbar pull resisting motion", 0.0)
     bench_torque: float = param(0.0, "N.m", "bench load torque at the output shaft", 0.0)
     gravity: float = _pos(9.81, "m/s2", "gravitational acceleration")
+    draft_rise_force: float = param(
+        0.0, "N", "draft an implement adds to drawbar_force as it enters the soil (0 = none)", 0.0
+    )
+    draft_rise_start: float = param(
+        0.0, "m", "travelled distance at which the implement starts to enter the soil", 0.0
+    )
+    draft_rise_distance: float = _pos(
+        5.0, "m", "travelled distance over which the added draft rises linearly to its full value"
+    )
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,12 @@ PORTS = Ports(
     Port("vehicle_speed", "output", "Tractor forward speed", "m/s"),
     Port("vehicle_acceleration", "output", "Tractor acceleration", "m/s2"),
     Port("vehicle_jerk", "output", "Tractor jerk", "m/s3"),
+    Port(
+        "drawbar_pull",
+        "output",
+        "Drawbar pull: vehicle_drawbar_force plus the draft rise at the travelled distance",
+        "N",
+    ),
     Port("hm0_end_speed_ratio", "output", "Speed ratio reached at sigma = 1 (end of HM0)"),
     Port(
         "c0_pressure_cmd",

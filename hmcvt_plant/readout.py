@@ -2,11 +2,12 @@
 
 from typing import Any
 
-from hmcvt_plant import engine, hydraulics, planetary
+from hmcvt_plant import driveline, engine, hydraulics, planetary
 from hmcvt_plant.params import PlantParams
 from hmcvt_plant.plant_ports import METRIC_OUTPUTS, PORTS
 from hmcvt_plant.run_metrics import RunMetrics
 from hmcvt_plant.transmission import (
+    DISTANCE,
     ENERGY_NAMES,
     LOCKED,
     Mode,
@@ -78,6 +79,8 @@ def outputs(
         "vehicle_speed": speed,
         "vehicle_acceleration": accel,
         "vehicle_jerk": jerk_v,
+        "drawbar_pull": p.vehicle.drawbar_force
+        + p.vehicle.draft_rise_force * driveline.draft_share(x[DISTANCE], p.vehicle),
         "hm0_end_speed_ratio": end_ratio,
         "c0_pressure": x[6],
         "c1_pressure": x[7],
@@ -113,7 +116,7 @@ def diagnostics(
     elif mode.vehicle == 0:
         load = sol.holding / p.driveline.gear_ratio
     else:
-        load = c.resistance * mode.vehicle
+        load = k.motor_load(x) * mode.vehicle
     j_e, j_m, j_o = k.inertias
     out = {
         "relief_flow": relief,

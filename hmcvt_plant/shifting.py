@@ -102,7 +102,7 @@ def _runner(
         return rk4(x, u, k, Mode(LOCKED, mode.c1, vehicle), h)
 
     def surplus(x: State, c: object) -> float:
-        return breakaway_surplus(x, k.base)
+        return breakaway_surplus(x, k.base, k.motor_load(x))
 
     def run(x: State, h: float) -> tuple[State, Mode, float | None]:
         x1, vehicle, broke = events.substep(x, uu, k, mode.vehicle, h, step, surplus)
@@ -139,7 +139,7 @@ def _event_value(
         return abs(sol.c0_torque) - sol.c0_capacity
     if kind == "break1":
         return abs(sol.c1_torque) - sol.c1_capacity
-    return abs(sol.holding) - k.output_resistance  # "breakaway"
+    return abs(sol.holding) - k.output_load(x)  # "breakaway"
 
 
 def _kinds(

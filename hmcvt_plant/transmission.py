@@ -14,6 +14,7 @@ from hmcvt_plant.errors import PlantError
 from hmcvt_plant.params import PlantParams
 
 __all__ = [
+    "DISTANCE",
     "ENERGY_NAMES",
     "LOCKED",
     "N_STATES",
@@ -34,7 +35,8 @@ __all__ = [
 
 #: States of the shift-capable model: the five of :mod:`hmcvt_plant.dynamics`, the output
 #: shaft speed, the two piston pressures (at the start of each integration step; inside
-#: it they follow the exact fill-lag solution), then the energy integrals.
+#: it they follow the exact fill-lag solution), the energy integrals, then the travelled
+#: distance.
 ENERGY_NAMES = (
     "engine_work",
     "bench_work",
@@ -57,9 +59,12 @@ STATE_NAMES = (
     "c0_pressure",
     "c1_pressure",
     *ENERGY_NAMES,
+    "travelled_distance",
 )
 N_STATES = len(STATE_NAMES)
 _P0, _P1 = 6, 7
+#: Index of the travelled distance [m]: the draft rise reads it.
+DISTANCE = N_STATES - 1
 
 #: Clutch state in :class:`Mode`: locked; +1 / -1 slipping with that sign of slip.
 LOCKED = 0
@@ -89,6 +94,7 @@ class TransmissionConstants:
     g1: tuple[float, float, float]
     kiss0: float
     kiss1: float
+    wheel: float  #: vehicle speed per output shaft speed r / i_f [m/rad]
 
     @classmethod
     def from_params(cls, p: PlantParams) -> "TransmissionConstants":
@@ -111,7 +117,33 @@ class TransmissionConstants:
             g1=planetary.c1_slip_gradient(p.planetary),
             kiss0=clutch.kiss_pressure(p.c0),
             kiss1=clutch.kiss_pressure(p.c1),
+            wheel=v.wheel_radius / d.final_drive_ratio,
         )
+
+    def motor_load(self, x: tuple[float, ...]) -> float:
+        """Return the load torque T_R at the motor shaft at state ``x`` [N*m].
+
+        The constant load plus the draft rise's share at the travelled distance
+        (:func:`hmcvt_plant.driveline.draft_share`).
+        """
+        c = self.base
+        if c.draft == 0.0:
+            return c.resistance
+        return c.resistance + c.draft * driveline.draft_share(x[DISTANCE], c.p.vehicle)
+
+    def output_load(self, x: tuple[float, ...]) -> float:
+        """Return the load torque at the output shaft at state ``x`` [N*m]."""
+        if self.base.draft == 0.0:
+            return self.output_resistance
+        return self.motor_load(x) * self.base.p.driveline.gear_ratio
+
+    def motor_load_rate(self, x: tuple[float, ...], f: tuple[float, ...]) -> float:
+        """Return dT_R/dt at the motor shaft along ``f`` = dX/dt at ``x`` [N*m/s]."""
+        c = self.base
+        v = c.p.vehicle
+        if c.draft == 0.0 or not 0.0 < driveline.draft_share(x[DISTANCE], v) < 1.0:
+            return 0.0
+        return c.draft * f[DISTANCE] / v.draft_rise_distance
 
 
 class Solution(NamedTuple):
@@ -219,14 +251,14 @@ def evaluate(
         cap0 = i * clutch.capacity(p0, 0.0, p.c0)
         cap1 = i_1 * clutch.capacity(p1, 0.0, p.c1)
     if hm0:
-        legacy = derivatives(t_rel, x[:5], (u[0], u[1]), c, mode.vehicle)
+        legacy = derivatives(t_rel, x[:5], (u[0], u[1]), c, mode.vehicle, k.motor_load(x))
         dw_e, dw_m = legacy[0], legacy[4]
         dw_o = dw_m / i
         if mode.vehicle == 0:
             t0 = i * (1.0 - h.motor_torque_loss) * h.motor_displacement * dp
             holding, loss_m = t0, 0.0
         else:
-            t0 = k.inertias[2] * dw_o + k.output_resistance * mode.vehicle
+            t0 = k.inertias[2] * dw_o + k.output_load(x) * mode.vehicle
             holding, loss_m = 0.0, hydraulics.motor_loss_torque(dp, w_m, mode.vehicle, h)
         t1 = 0.0
         bench = -engine_net_torque(x, c) if p.engine.bench_mode == 1 else 0.0
@@ -238,7 +270,7 @@ def evaluate(
         force = [
             engine_net_torque(x, c),
             h.motor_displacement * dp - loss_m,
-            -k.output_resistance * mode.vehicle,
+            -k.output_load(x) * mode.vehicle,
         ]
         t0 = t1 = 0.0
         if mode.c0 != LOCKED:
@@ -292,11 +324,11 @@ def evaluate(
         c.leakage * dp * dp,
         relief * dp,
         loss_m * w_m,
-        k.output_resistance * abs(w_o),
+        k.output_load(x) * abs(w_o),
         0.0 if mode.c0 == LOCKED else abs(t0 * s0),
         0.0 if mode.c1 == LOCKED else abs(t1 * s1),
     )
-    rates_ = (dw_e, *first, dw_m, dw_o, 0.0, 0.0, *energy)
+    rates_ = (dw_e, *first, dw_m, dw_o, 0.0, 0.0, *energy, k.wheel * w_o)
     return Solution(rates_, t0, t1, holding, bench, cap0, cap1)
 
 
@@ -345,6 +377,18 @@ def project(x: tuple[float, ...], k: TransmissionConstants, mode: Mode) -> tuple
     return tuple(out)
 
 
+def _stage(x: tuple[float, ...], f: tuple[float, ...], h_s: float) -> tuple[float, ...]:
+    """Return an RK4 stage's state: the six dynamic states moved, the pressures held."""
+    return (*(xi + h_s * fi for xi, fi in zip(x[:_P0], f, strict=False)), *x[_P0 : _P1 + 1])
+
+
+def _stage_with_distance(
+    x: tuple[float, ...], f: tuple[float, ...], h_s: float
+) -> tuple[float, ...]:
+    """Return :func:`_stage` followed by the energies (held) and the distance (moved)."""
+    return (*_stage(x, f, h_s), *x[_P1 + 1 : DISTANCE], x[DISTANCE] + h_s * f[DISTANCE])
+
+
 def rk4(
     x: tuple[float, ...],
     u: tuple[float, ...],
@@ -370,15 +414,15 @@ def rk4(
         Step [s].
     """
     # the stages need only the states the rates read: the six dynamic ones and the two
-    # pressures (whose rate is 0: the lag is exact); the energy integrals feed nothing back
-    # (zip stops at the six: the rates run on)
+    # pressures (whose rate is 0: the lag is exact), and the travelled distance where a
+    # draft rise reads it; the energy integrals feed nothing back (they are held)
     k1 = rates(0.0, x, u, k, mode)
-    held = x[_P0 : _P1 + 1]
-    x2 = (*(xi + 0.5 * h_s * ki for xi, ki in zip(x[:_P0], k1, strict=False)), *held)
+    stage = _stage if k.base.draft == 0.0 else _stage_with_distance
+    x2 = stage(x, k1, 0.5 * h_s)
     k2 = rates(0.5 * h_s, x2, u, k, mode)
-    x3 = (*(xi + 0.5 * h_s * ki for xi, ki in zip(x[:_P0], k2, strict=False)), *held)
+    x3 = stage(x, k2, 0.5 * h_s)
     k3 = rates(0.5 * h_s, x3, u, k, mode)
-    x4 = (*(xi + h_s * ki for xi, ki in zip(x[:_P0], k3, strict=False)), *held)
+    x4 = stage(x, k3, h_s)
     k4 = rates(h_s, x4, u, k, mode)
     out = [
         xi + h_s / 6.0 * (a + 2.0 * b + 2.0 * cc + d)
@@ -441,6 +485,8 @@ def vehicle_motion(
                 h.motor_displacement * f[3] * (1.0 - h.motor_torque_loss * vehicle * sgn_dp)
                 - h.motor_damping * f[4]
             )
+            if c.draft != 0.0:
+                ddw -= vehicle * k.motor_load_rate(x, f)
             jerk_m = ddw / c.inertia
         return c.speed_gain * x[4], c.speed_gain * f[4], c.speed_gain * jerk_m
     wheel = k.base.p.vehicle.wheel_radius / k.base.p.driveline.final_drive_ratio

@@ -27,6 +27,7 @@ from cosim.batch.scenarios import PEDAL, check_scenarios
 from cosim.batch.tune_report import OBJECTIVES, TuneResult, write_outputs
 from cosim.errors import ConfigurationError
 from cosim.study.compare import load_overrides
+from cosim.study.overrides import check_overrides
 from cosim.study.settings import PAPER_RESULTS, StudySettings
 from cosim.study.strategies import strategy_override
 from fuzzy_ctrl.params import default_controller_params, params_to_flat
@@ -108,6 +109,9 @@ class TuneSpec:
     population : int, >= 2
         NSGA-II's population: the trials run as one batch.
     seed : int
+    overrides : tuple of (str, value)
+        ``"component.variable"`` parameters every case runs with (e.g. a draft rise,
+        ``plant.vehicle_draft_rise_force``), under the case's load and mass.
     """
 
     strategy: str
@@ -116,6 +120,7 @@ class TuneSpec:
     settings: StudySettings = TUNE_SETTINGS
     population: int = 16
     seed: int = 0
+    overrides: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         problems = []
@@ -134,6 +139,7 @@ class TuneSpec:
             problems.append(f"target start times must be > 0 s, got {self.target!r}")
         if problems:
             raise ConfigurationError(problems)
+        check_overrides(dict(self.overrides))
 
     @property
     def law(self) -> Strategy:
@@ -150,11 +156,13 @@ def load_cases(path: str | Path) -> dict[str, Any]:
     """Return the :class:`TuneSpec` fields a TOML scenario file sets.
 
     Keys: ``pedal``, ``drawbar``, ``mass`` (lists; the load as factors of the defaults),
-    ``target`` (list of [pedal, start time s]), ``stop_time`` [s], ``population``, ``seed``.
+    ``target`` (list of [pedal, start time s]), ``stop_time`` [s], ``population``, ``seed``,
+    ``set`` (a table of component tables of parameters every case runs with:
+    ``set.plant.vehicle_draft_rise_force = 6000``).
     """
     path = Path(path)
     data = read_toml(path, "scenario file")
-    known = ("pedal", "drawbar", "mass", "target", "stop_time", "population", "seed")
+    known = ("pedal", "drawbar", "mass", "target", "stop_time", "population", "seed", "set")
     unknown = [k for k in data if k not in known]
     if unknown:
         raise ConfigurationError(
@@ -182,7 +190,18 @@ def load_cases(path: str | Path) -> dict[str, Any]:
     if "stop_time" in data:
         fields["settings"] = StudySettings.settled(stop_time_s=data["stop_time"])
     fields.update({k: data[k] for k in ("population", "seed") if k in data})
+    if "set" in data:
+        fields["overrides"] = _set_table(path, data["set"])
     return fields
+
+
+def _set_table(path: Path, table: Any) -> tuple[tuple[str, Any], ...]:
+    """Return a scenario file's ``set`` table as ("component.variable", value) pairs."""
+    if not (isinstance(table, dict) and all(isinstance(v, dict) for v in table.values())):
+        raise ConfigurationError(
+            [f"{path}: set must hold a table per component (set.plant.NAME = value), got {table!r}"]
+        )
+    return tuple((f"{c}.{n}", v) for c, values in table.items() for n, v in values.items())
 
 
 def suggest(trial: Any, law: Strategy) -> dict[str, float]:
@@ -271,6 +290,7 @@ def run_tuning(
         sampler=sampler,
         load_if_exists=True,
     )
+    _check_resumed(study, spec, out / "study.journal")
     state = optuna.trial.TrialState
     for stale in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
         study.tell(stale.number, state=state.FAIL)  # asked by a run that was interrupted
@@ -296,6 +316,27 @@ def run_tuning(
     return write_outputs(study, spec.law, out, time.perf_counter() - began)
 
 
+def _check_resumed(study: Any, spec: TuneSpec, journal: Path) -> None:
+    """Record what the study's trials are scored on; refuse to resume on something else."""
+    scored_on = {
+        "cases": [list(dataclasses.astuple(c)) for c in spec.cases],
+        "target": [list(t) for t in spec.target],
+        "overrides": [list(o) for o in spec.overrides],
+        "stop_time_s": spec.settings.stop_time_s,
+    }
+    before = study.user_attrs.get("scored_on")
+    if before is None:
+        study.set_user_attr("scored_on", scored_on)
+    elif before != scored_on:
+        changed = [k for k in scored_on if before.get(k) != scored_on[k]]
+        raise ConfigurationError(
+            [
+                f"{journal} holds trials scored on other {', '.join(changed)} "
+                f"({before}); tune into a new --out folder to change them"
+            ]
+        )
+
+
 def _finished(study: Any) -> int:
     import optuna  # lazy: optional extra tune
 
@@ -312,7 +353,9 @@ def _evaluate(study: Any, batch: Sequence[Any], spec: TuneSpec, options: BatchOp
         params.append(values)
         controller = {**strategy, **{f"controller.{k}": v for k, v in values.items()}}
         for case in spec.cases:
-            points.append({PEDAL: case.pedal, **case.overrides(), **controller})
+            points.append(
+                {PEDAL: case.pedal, **case.overrides(), **dict(spec.overrides), **controller}
+            )
     scenarios = check_scenarios(points)
     names = list(points[0])
     table, _ = run_scenarios(scenarios, spec.settings, names=names, options=options)

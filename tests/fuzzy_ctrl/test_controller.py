@@ -7,6 +7,7 @@ import pytest
 
 from fuzzy_ctrl import (
     ControllerError,
+    ParameterError,
     RampParams,
     StartController,
     default_controller_params,
@@ -351,6 +352,21 @@ def test_pi_strategy_freezes_the_integral_while_saturated():
     c.step(5 * T, 5 * T, inputs(n_e=0.8 * n_t(p=p)))  # dev -0.2: far below, clipped too
     assert c.outputs()["sigma_rate"] == pytest.approx(c.rate_limits[0])
     assert c.get_state()["pi_integral"] == 0.0
+
+
+def test_pi_strategy_holds_the_integral_within_its_limit():
+    """Anti-windup: z stays within +-pi_integral_limit; the law reads the held z."""
+    p = params_from_flat({"control_strategy": "pi", "pi_integral_limit": 0.01})
+    c = StartController(p)
+    target, ff = n_t(p=p), ramp_rate(0.5, p.ramp)
+    c.step(0.0, T, inputs(n_e=target))
+    for k in range(1, 6):  # dev -0.05: z would reach -0.05 * 5 T = -0.015 s
+        c.step(k * T, T, inputs(n_e=0.95 * target))
+    assert c.get_state()["pi_integral"] == -0.01
+    gain, reset = p.pi.proportional_gain, p.pi.reset_rate
+    assert c.outputs()["sigma_rate"] == pytest.approx(ff * (1 + gain * (-0.05 + reset * -0.01)))
+    with pytest.raises(ParameterError, match=r"pi_integral_limit must be within \(0, 1000"):
+        params_from_flat({"pi_integral_limit": 0.0})
 
 
 @pytest.mark.parametrize(

@@ -35,6 +35,7 @@ FLAT_NAMES = {
     "ramp_rate_pedal_75",
     "pi_proportional_gain",
     "pi_reset_rate",
+    "pi_integral_limit",
     "protection_hold_deviation",
     "protection_release_deviation",
     "protection_backoff_deviation",

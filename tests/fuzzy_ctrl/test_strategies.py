@@ -58,6 +58,8 @@ def _sigma(flat: dict) -> list[float]:
 
 def _changed(name: str) -> object:
     value = FLAT[name]
+    if name == "pi_integral_limit":  # 100 s never binds: a limit that does
+        return 1.0e-4 * value
     return 0 if name.endswith("lookup_mode") and value != 0 else 1.5 * value
 
 

@@ -73,7 +73,7 @@ def _energy_terms(p: PlantParams, r: dict[str, np.ndarray]) -> tuple[float, dict
     w_e, t_e = series("engine_speed", w0), series("engine_torque", e.accessory_torque)
     dp, w_m, w_o = series("pressure_difference"), series("motor_speed"), series("output_speed")
     speed, accel = series("vehicle_speed"), series("vehicle_acceleration")
-    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
+    force = v.rolling_resistance * v.mass * v.gravity + series("drawbar_pull", v.drawbar_force)
     trap = np.trapezoid
     supplied = trap((t_e + series("bench_engine_torque")) * w_e, t)
     terms = {

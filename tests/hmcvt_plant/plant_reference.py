@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 from hmcvt_plant import engine
 from hmcvt_plant.dynamics import ModelConstants, breakaway_surplus, derivatives
 
-__all__ = ["SCALE", "SEGMENT_S", "reference_solve_ivp", "staircase"]
+__all__ = ["SCALE", "SEGMENT_S", "load_torque", "reference_solve_ivp", "staircase"]
 
-SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0])
+SCALE = np.array([100.0, 100.0, 1.0, 1.0e7, 100.0, 10.0])
 """Typical magnitude of each state (STATE_NAMES, SI): atol = 1e-12 * SCALE."""
 SEGMENT_S = 0.5
 """The reference integrates segment by segment [s]: the staircase's hold time."""
@@ -19,6 +19,20 @@ SEGMENT_S = 0.5
 def staircase(t_s: float) -> float:
     """sigma_cmd rising by 0.05 every 0.5 s from 0.05, reaching 1 at 9.5 s."""
     return min(1.0, 0.05 * (np.floor(t_s / SEGMENT_S + 1e-9) + 1.0))
+
+
+def load_torque(p, distance_m: float) -> float:
+    """The load at the motor shaft after ``distance_m`` travelled, from README's table [N*m].
+
+    ((f_r m g + F_drawbar + F_rise clip((s - s_0) / L, 0, 1)) r / (i_f eta) + T_bench) / i.
+    """
+    d, v = p.driveline, p.vehicle
+    share = np.clip((distance_m - v.draft_rise_start) / v.draft_rise_distance, 0.0, 1.0)
+    force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
+    force += v.draft_rise_force * share
+    return (force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) + v.bench_torque) / (
+        d.gear_ratio
+    )
 
 
 def reference_solve_ivp(
@@ -46,17 +60,22 @@ def reference_solve_ivp(
     Notes
     -----
     The integration runs over 0.5 s segments; the breakaway is a terminal event after
-    which the motion mode switches to 1 (a start: the vehicle does not stop again).
+    which the motion mode switches to 1 (a start: the vehicle does not stop again). A
+    sixth state, the travelled distance, drives the draft rise (:func:`load_torque`).
     """
     c = ModelConstants.from_params(p)
-    x = np.array([engine.no_load_speed(pedal, p.engine, p.governor), 0.0, 0.0, 0.0, 0.0])
+    x = np.array([engine.no_load_speed(pedal, p.engine, p.governor), 0.0, 0.0, 0.0, 0.0, 0.0])
     x[1] = p.engine.accessory_torque
     mode = 0
     t_out = np.arange(1, round(t_end_s / h_s) + 1) * h_s
     rows = []
 
     def event(t, y):
-        return breakaway_surplus(tuple(y), c)
+        return breakaway_surplus(tuple(y[:5]), c, load_torque(p, y[5]))
+
+    def rhs(t, y, m, u):
+        rates = derivatives(t, tuple(y[:5]), u(t), c, m, load_torque(p, y[5]))
+        return (*rates, c.speed_gain * y[4])
 
     event.terminal = True
     event.direction = 1
@@ -75,7 +94,7 @@ def reference_solve_ivp(
         while True:
             sel = t_out[(t_out > t0 + 1e-12) & (t_out <= t1 + 1e-12)]
             sol = solve_ivp(
-                lambda t, y, m=mode, u=u: derivatives(t, tuple(y), u(t), c, m),
+                lambda t, y, m=mode, u=u: rhs(t, y, m, u),
                 (t0, t1), x, method="DOP853", rtol=1e-10, atol=1e-12 * SCALE,
                 t_eval=sel, events=event if mode == 0 else None, dense_output=True,
             )  # fmt: skip

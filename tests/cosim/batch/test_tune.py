@@ -68,6 +68,19 @@ def test_scenario_file_sets_the_grid_target_and_limit(tmp_path):
         load_cases(path)
 
 
+def test_scenario_file_sets_parameters_every_case_runs_with(tmp_path):
+    path = tmp_path / "cases.toml"
+    path.write_text("[set.plant]\nvehicle_draft_rise_force = 6000.0\n")
+    spec = TuneSpec("fuzzy", **load_cases(path))
+    assert spec.overrides == (("plant.vehicle_draft_rise_force", 6000.0),)
+    path.write_text("[set.plant]\nvehicle_draft_force = 6000.0\n")
+    with pytest.raises(ConfigurationError, match="vehicle_draft_force"):
+        TuneSpec("fuzzy", **load_cases(path))
+    path.write_text("set = 3\n")
+    with pytest.raises(ConfigurationError, match="set must hold a table per component"):
+        load_cases(path)
+
+
 class _Trial:
     """A stand-in for an optuna trial: draws the midpoint (a grid: the point below it)."""
 
@@ -256,3 +269,6 @@ def test_a_tuning_interrupted_mid_generation_resumes_to_the_trials_asked(
     ]
     assert states.count(optuna.trial.TrialState.FAIL) == 1
     assert result.trials[0]["parameters"]["ramp_rate_pedal_25"] == 0.0467  # the calibration
+    other = TuneSpec("ramp", cases=(TuneCase(0.5),), population=2)
+    with pytest.raises(ConfigurationError, match="trials scored on other cases"):
+        run_tuning(other, 4, out, options)
