@@ -1,5 +1,7 @@
 """Driving-intention FIS: pedal opening and pedal rate to intention."""
 
+import functools
+
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
 from fuzzy_ctrl.query_table import QueryTable, grid_table
@@ -12,6 +14,7 @@ __all__ = [
     "PEDAL_RATE_RANGE",
     "PEDAL_RATE_TERMS",
     "PEDAL_TERMS",
+    "S_PEAK",
     "VS_PLATEAU_END",
     "intention_fis",
     "intention_table",
@@ -24,10 +27,11 @@ PEDAL_RATE_TERMS = ("N", "Z", "P")
 #: End of the VS plateau of the pedal opening [1]; calibrated so that a steady
 #: 25 % pedal gives I = 1.00 (and, by symmetry, 75 % gives I = 7.00).
 VS_PLATEAU_END = 0.2422
-_S_PEAK = 1.0 / 3.0
+#: Peak of the S set of the pedal opening [1] (the default).
+S_PEAK = 1.0 / 3.0
 #: Even-grid spacing of the intention query table: pedal [1], pedal rate [1/s]. The
-#: corners of the pedal sets off that grid (0.2422, 1/3, 2/3, 0.7578) are added
-#: (105 x 41 points).
+#: corners of the pedal sets off that grid (by default 0.2422, 1/3, 2/3, 0.7578) are
+#: added (105 x 41 points).
 INTENTION_GRID_STEPS = (0.01, 0.1)
 
 #: ``INTENTION_TABLE[pedal term][rate term]`` -> intention term: the opening sets
@@ -41,21 +45,28 @@ INTENTION_TABLE = (
 )
 
 
-def intention_fis() -> MamdaniFis:
+def intention_fis(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEAK) -> MamdaniFis:
     """Return the driving-intention identification FIS.
 
     Inputs ``pedal`` (accelerator opening, 0..1) and ``pedal_rate`` (filtered
     opening rate, -2..2 1/s); output ``I`` on 0..8 with the paper's sets VS S M B
     VB (evenly spaced triangles, shoulders at the ends). The pedal sets peak at
-    0, 1/3, 1/2, 2/3 and 1 with plateaus at both ends, symmetric about 1/2, so a
+    0, ``small_peak``, 1/2, 1 - ``small_peak`` and 1 with plateaus up to
+    ``plateau_end`` at both ends, symmetric about 1/2; by default (0.2422, 1/3) a
     steady pedal of 25 / 50 / 75 % gives I = 1.00 / 4.00 / 7.00 (the levels that
     reproduce the paper's start times, see docs/controller.md).
+
+    Parameters
+    ----------
+    plateau_end, small_peak : float, 0 <= plateau_end < small_peak < 0.5
+        The corners of the pedal sets [1] (``intention_pedal_plateau_end``,
+        ``intention_pedal_small_peak``, checked by ``IntentionParams``).
 
     Returns
     -------
     MamdaniFis
     """
-    p1, p2 = VS_PLATEAU_END, _S_PEAK
+    p1, p2 = plateau_end, small_peak
     pedal = LinguisticVariable(
         "pedal",
         (0.0, 1.0),
@@ -81,8 +92,9 @@ def intention_fis() -> MamdaniFis:
     return MamdaniFis("driving_intention", (pedal, rate), out, rules)
 
 
-def intention_table() -> QueryTable:
-    """Return the query table of :func:`intention_fis` (read on line).
+@functools.lru_cache(maxsize=16)
+def intention_table(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEAK) -> QueryTable:
+    """Return the query table of :func:`intention_fis` (read on line; kept per corners).
 
     Rows: pedal opening 0..1 in steps of 0.01 plus the corners of the pedal sets;
     columns: pedal rate -2..2 1/s in steps of 0.1 (:data:`INTENTION_GRID_STEPS`,
@@ -92,4 +104,4 @@ def intention_table() -> QueryTable:
     -------
     QueryTable
     """
-    return grid_table(intention_fis(), INTENTION_GRID_STEPS)
+    return grid_table(intention_fis(plateau_end, small_peak), INTENTION_GRID_STEPS)

@@ -93,6 +93,28 @@ class IntentionParams(_Group):
         "1",
         "Intention lookup: 0 = table nearest, 1 = table bilinear, 2 = inference",
     )
+    pedal_plateau_end: float = param(
+        0.2422,
+        "1",
+        "Pedal opening where the VS set's plateau ends (and VB's begins at 1 - this)",
+        0.0,
+        0.5,
+    )
+    pedal_small_peak: float = param(
+        1.0 / 3.0,
+        "1",
+        "Pedal opening where the S set peaks (and B at 1 - this)",
+        0.0,
+        0.5,
+    )
+
+    def _check(self) -> None:
+        if not 0.0 <= self.pedal_plateau_end < self.pedal_small_peak < 0.5:
+            raise ParameterError(
+                "the pedal sets need 0 <= intention_pedal_plateau_end < "
+                "intention_pedal_small_peak < 0.5, got "
+                f"{self.pedal_plateau_end!r} and {self.pedal_small_peak!r}"
+            )
 
 
 @dataclass(frozen=True)

@@ -146,6 +146,8 @@ class Fuzzy(Strategy):
         Tunable("control_sample_period", 0.03, 0.09, step=0.005),  # a multiple of the plant's
         Tunable("reference_load_fraction_min", 0.2, 0.6),
         Tunable("reference_load_fraction_max", 0.0, 0.4, above="reference_load_fraction_min"),
+        Tunable("intention_pedal_plateau_end", 0.0, 0.3),
+        Tunable("intention_pedal_small_peak", 0.02, 0.19, above="intention_pedal_plateau_end"),
     )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:

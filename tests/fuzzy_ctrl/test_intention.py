@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 from fuzzy_refs import cpp_fuzzylite_evaluate
 
-from fuzzy_ctrl import intention_table, io_fcl
+from fuzzy_ctrl import (
+    ParameterError,
+    StartController,
+    intention_fis,
+    intention_table,
+    io_fcl,
+    params_from_flat,
+)
 
 
 @pytest.mark.parametrize(("pedal", "level"), [(0.25, 1.0), (0.5, 4.0), (0.75, 7.0)])
@@ -49,3 +56,26 @@ def test_intention_table_bilinear_is_within_stated_tolerance_of_inference(intent
     table = np.array([qt.bilinear(p, 0.0) for p in steady])
     assert np.max(np.abs(table - intention.evaluate(steady, 0.0))) < 0.015
     assert np.all(np.diff(table) >= 0.0)  # monotone in the pedal like the FIS
+
+
+def test_intention_with_moved_pedal_corners_loads_in_cpp_fuzzylite(tmp_path):
+    """The corners as parameters: another FIS, cross-checked as the default one."""
+    fis = intention_fis(0.0, 0.3)
+    path = tmp_path / "moved.fcl"
+    io_fcl.write(fis, path)
+    pedal, rate = np.meshgrid(np.linspace(0, 1, 11), np.linspace(-2, 2, 5))
+    ref = cpp_fuzzylite_evaluate(path, "fcl", ("pedal", "pedal_rate"), (pedal, rate), tmp_path)
+    np.testing.assert_allclose(fis.evaluate(pedal, rate), ref, atol=1e-3)
+    # no plateau: the intention rises from the first opening on
+    assert fis.evaluate(0.05, 0.0) > fis.evaluate(0.0, 0.0) + 0.1
+
+
+def test_the_controller_reads_its_intention_corners():
+    p = params_from_flat({"intention_pedal_plateau_end": 0.1, "intention_pedal_small_peak": 0.3})
+    c = StartController(p)
+    assert c.intention_table.bilinear(0.2, 0.0) == pytest.approx(
+        float(intention_fis(0.1, 0.3).evaluate(0.2, 0.0)), abs=0.015
+    )
+    assert c.intention_table.bilinear(0.2, 0.0) > intention_table().bilinear(0.2, 0.0) + 0.3
+    with pytest.raises(ParameterError, match=r"intention_pedal_plateau_end < .*got 0.3 and 0.3"):
+        params_from_flat({"intention_pedal_plateau_end": 0.3, "intention_pedal_small_peak": 0.3})

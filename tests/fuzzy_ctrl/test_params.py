@@ -27,6 +27,8 @@ FLAT_NAMES = {
     "control_max_step",
     "intention_pedal_filter_time_constant",
     "intention_lookup_mode",
+    "intention_pedal_plateau_end",
+    "intention_pedal_small_peak",
     "reference_droop",
     "reference_load_fraction_min",
     "reference_load_fraction_max",
