@@ -1,4 +1,4 @@
-"""Accelerator pedal profiles of the driver: step, ramp, table, tip-in."""
+"""Accelerator pedal profiles of the driver: step, ramp, table, tip-in, recorded trace."""
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -6,6 +6,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.trace import PedalTrace
 from hmcvt_ports import Coded, Port, Ports, Validated, check, flatten, param, unflatten
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "RAMP",
     "STEP",
     "TIP_IN",
+    "TRACE",
     "PedalParams",
     "PedalProfile",
     "Profile",
@@ -36,12 +38,19 @@ class Profile(Coded):
     RAMP = 1  #: a ramp from ``ramp_start_time`` over ``ramp_rise_time``
     PIECEWISE_LINEAR = 2  #: the table ``pwl_time``, ``pwl_opening``
     TIP_IN = 3  #: press, hold, partial release
+    TRACE = 4  #: a recorded trace (:class:`hmcvt_plant.trace.PedalTrace`), any number of rows
 
 
 #: The profiles as module constants, in code order, as :mod:`signal` has them.
-STEP, RAMP, PIECEWISE_LINEAR, TIP_IN = Profile
+STEP, RAMP, PIECEWISE_LINEAR, TIP_IN, TRACE = Profile
 
-PROFILE_NAMES = {STEP: "step", RAMP: "ramp", PIECEWISE_LINEAR: "pwl", TIP_IN: "tipin"}
+PROFILE_NAMES = {
+    STEP: "step",
+    RAMP: "ramp",
+    PIECEWISE_LINEAR: "pwl",
+    TIP_IN: "tipin",
+    TRACE: "trace",
+}
 """The name of each profile code: the prefix of the parameters it uses."""
 
 #: The output of :class:`PedalProfile`; the only place that names it.
@@ -54,8 +63,9 @@ class PedalParams(Validated):
 
     Parameters
     ----------
-    profile : Profile, its code in {0, 1, 2, 3} or its name
-        0 = step, 1 = ramp, 2 = piecewise linear, 3 = tip-in.
+    profile : Profile, its code in {0, 1, 2, 3, 4} or its name
+        0 = step, 1 = ramp, 2 = piecewise linear, 3 = tip-in, 4 = a recorded trace
+        (its table is not a parameter: :class:`PedalProfile` takes it).
     initial_opening : float within [0, 1]
         Opening before the step, the ramp or the tip-in.
     step_opening, step_time : float
@@ -81,7 +91,9 @@ class PedalParams(Validated):
 
     _error = ParameterError
 
-    profile: Profile = param(Profile.RAMP, "1", "Profile: 0 step, 1 ramp, 2 table, 3 tip-in")
+    profile: Profile = param(
+        Profile.RAMP, "1", "Profile: 0 step, 1 ramp, 2 table, 3 tip-in, 4 trace"
+    )
     initial_opening: float = param(0.0, "1", "Pedal opening before the profile acts", 0.0, 1.0)
     step_opening: float = param(0.6, "1", "Pedal opening after the step", 0.0, 1.0)
     step_time: float = param(1.0, "s", "Instant of the step", 0.0)
@@ -135,15 +147,24 @@ def _blend(y0: float, y1: float, frac: float) -> float:
     return float(y0) if frac <= 0.0 else y0 + (y1 - y0) * frac
 
 
-def profile_parameters(p: PedalParams) -> dict[str, float | int | list[float]]:
+def profile_parameters(
+    p: PedalParams, trace: PedalTrace | None = None
+) -> dict[str, float | int | str | list[float]]:
     """Return the parameters the selected profile uses, by field name.
 
-    ``initial_opening`` (except for the table, which starts at its first point) and the
+    ``initial_opening`` (except for the tables, which start at their first point) and the
     fields named after the profile (:data:`PROFILE_NAMES`); the table's breakpoints as
-    lists of its ``pwl_points`` used points.
+    lists of its ``pwl_points`` used points. The trace profile uses no field; with its
+    `trace`, it lists ``trace_name``, ``trace_points`` (the rows) and ``trace_sha256``
+    (:attr:`hmcvt_plant.trace.PedalTrace.digest`).
     """
     name = PROFILE_NAMES[p.profile]
-    found: dict[str, float | int | list[float]] = {}
+    found: dict[str, float | int | str | list[float]] = {}
+    if p.profile == TRACE:
+        if trace is not None:
+            found |= {"trace_name": trace.name, "trace_points": len(trace.time_s)}
+            found["trace_sha256"] = trace.digest
+        return found
     if p.profile != PIECEWISE_LINEAR:
         found["initial_opening"] = p.initial_opening
     for f in fields(p):
@@ -204,15 +225,27 @@ class PedalProfile:
     params : PedalParams
     start_time_s : float
         Time of the initial output [s].
+    trace : PedalTrace or None
+        The recorded trace the profile :data:`TRACE` plays (required for it; ignored by
+        the others).
     """
 
     #: The output (:data:`PORTS`).
     ports = PORTS
 
-    def __init__(self, params: PedalParams, start_time_s: float = 0.0) -> None:
+    def __init__(
+        self, params: PedalParams, start_time_s: float = 0.0, trace: PedalTrace | None = None
+    ) -> None:
         if not isinstance(params, PedalParams):
             raise ParameterError(f"params must be PedalParams, got {type(params).__name__}")
-        self.params = params
+        if trace is not None and not isinstance(trace, PedalTrace):
+            raise ParameterError(f"trace must be a PedalTrace or None, got {type(trace).__name__}")
+        if params.profile == TRACE and trace is None:
+            raise ParameterError(
+                "profile 4 (trace) plays a recorded pedal trace, and none was given "
+                "(hmcvt_plant.trace.read_pedal_trace reads one from CSV)"
+            )
+        self.params, self.trace = params, trace
         self.start_time_s = check("start_time_s", start_time_s, "s", error=ParameterError)
         self._time_s = self.start_time_s
 
@@ -226,6 +259,8 @@ class PedalProfile:
         if p.profile == PIECEWISE_LINEAR:
             n = p.pwl_points
             return float(np.interp(t_s, p.pwl_time[:n], p.pwl_opening[:n]))
+        if p.profile == TRACE:
+            return self.trace.value(t_s)
         release_start = p.tipin_start_time + p.tipin_rise_time + p.tipin_hold_time
         release = _fraction(t_s, release_start, p.tipin_release_time)
         if release > 0.0:

@@ -6,6 +6,7 @@ from hmcvt_plant.driver import (
     PROFILE_NAMES,
     PWL_MAX_POINTS,
     TIP_IN,
+    TRACE,
     PedalParams,
     PedalProfile,
     default_pedal_params,
@@ -14,6 +15,7 @@ from hmcvt_plant.driver import (
     profile_parameters,
 )
 from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.trace import PedalTrace
 
 
 def values(profile, times):
@@ -81,7 +83,7 @@ def test_pedal_profile_steps_to_the_end_of_the_step():
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        ({"profile": 4}, r"profile must be one of 0 = step, .*, 3 = tip_in; got 4"),
+        ({"profile": 5}, r"profile must be one of 0 = step, .*, 4 = trace; got 5"),
         ({"tipin_hold_time": -0.1}, r"tipin_hold_time must be within \[0, inf\)"),
         ({"tipin_release_opening": 0.8}, "tipin_release_opening must be below tipin_opening"),
         ({"step_opening": 1.2}, r"step_opening must be within \[0, 1\]"),
@@ -142,13 +144,14 @@ def test_profile_parameters_are_exactly_those_that_shape_the_profile(code):
     from dataclasses import fields
 
     params = PedalParams(profile=code)
+    trace = PedalTrace((0.5, 2.0, 5.0), (0.1, 0.7, 0.3)) if code == TRACE else None
     listed = profile_parameters(params)
     times = [k * 0.01 for k in range(1500)]
-    shape = values(PedalProfile(params), times)
+    shape = values(PedalProfile(params, trace=trace), times)
     for f in fields(PedalParams):
         if f.name == "profile":
             continue
-        moved = values(PedalProfile(_changed(params, f.name)), times) != shape
+        moved = values(PedalProfile(_changed(params, f.name), trace=trace), times) != shape
         assert moved == (f.name in listed), f"{PROFILE_NAMES[code]}: {f.name}"
     table = profile_parameters(PedalParams(profile=2, pwl_points=3))
     assert table["pwl_time"] == [0.0, 1.0, 3.0] and table["pwl_opening"] == [0.0, 0.0, 0.5]
