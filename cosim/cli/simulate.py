@@ -54,6 +54,14 @@ def _options(parser: argparse.ArgumentParser) -> None:
         help="run this .ssp archive (or .ssd) with our master instead of the study",
     )
     parser.add_argument(
+        "--pedal-trace",
+        type=Path,
+        default=None,
+        metavar="FILE.csv",
+        help="play this recorded pedal (CSV: header time,pedal; time [s], opening within [0, 1]; "
+        "docs/cosim.md) instead of the study's step",
+    )
+    parser.add_argument(
         "--out", type=Path, default=Path("results"), help="results folder (default: results/)"
     )
     add_fmu_dir(parser)
@@ -85,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         algorithm=args.algorithm,
         fmi_version=args.fmi,
         until=args.until,
+        pedal_trace=args.pedal_trace,
     )
     print(
         study_report(
@@ -111,6 +120,7 @@ def _simulate_ssp(args: argparse.Namespace) -> int:
     refused["--fmu-dir"] = args.fmu_dir is not None
     refused["--fmi"] = args.fmi is not None
     refused["--until"] = args.until is not None
+    refused["--pedal-trace"] = args.pedal_trace is not None
     for option, given in refused.items():
         if given:
             raise UsageError(f"{option} and --ssp exclude each other (the archive fixes it)")

@@ -20,6 +20,7 @@ __all__ = [
     "StartMetrics",
     "first_time_at_or_above",
     "first_true_time",
+    "intention_series",
     "settling_time",
     "start_metrics",
 ]
@@ -108,6 +109,23 @@ def settling_time(
     edge = target + half if x[i] > target else target - half
     frac = (edge - x[i]) / (x[i + 1] - x[i])
     return float(t[i] + frac * (t[i + 1] - t[i]))
+
+
+def intention_series(recording: np.ndarray) -> dict[str, list[float]]:
+    """Return the controller's driving intention I over a run, where it changes.
+
+    ``{"time_s": [...], "value": [...]}``: the recorded ``controller.intention`` at the
+    first row, at every row where it differs from the row before and at the last row; each
+    value holds until the next time (a step plot, ``drawstyle="steps-post"``). The
+    controller sets I at each sample from the pedal and the filtered pedal rate
+    (docs/controller.md), so a steady pedal gives a few points and a moving one a point
+    per sample.
+    """
+    t = np.asarray(recording["time"], dtype=float)
+    value = np.asarray(recording[f"{CONTROLLER}.{_C.intention.name}"], dtype=float)
+    keep = np.ones(t.size, dtype=bool)
+    keep[1:-1] = value[1:-1] != value[:-2]
+    return {"time_s": t[keep].tolist(), "value": value[keep].tolist()}
 
 
 @dataclass(frozen=True)

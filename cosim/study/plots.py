@@ -9,9 +9,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cosim.engine.system import CONTROLLER, PLANT
+from cosim.engine.system import CONTROLLER, PEDAL, PLANT
 from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
+from hmcvt_plant.driver import PORTS as PEDAL_PORTS
 from hmcvt_plant.units import m_s_to_kmh, pa_to_mpa, rad_s_to_rpm
 
 __all__ = [
@@ -29,6 +30,10 @@ _P, _C = Plant.ports, StartController.ports
 
 def _identity(x: np.ndarray) -> np.ndarray:
     return x
+
+
+def _percent(x: np.ndarray) -> np.ndarray:
+    return 100.0 * np.asarray(x)
 
 
 FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str | None]] = {
@@ -65,6 +70,20 @@ FIGURES: dict[str, tuple[str, str, Callable[[np.ndarray], np.ndarray], str, str 
         "vehicle speed [km/h]",
         m_s_to_kmh,
         "Vehicle speed",
+        None,
+    ),
+    PEDAL_PORTS.pedal.name: (
+        f"{PEDAL}.{PEDAL_PORTS.pedal.name}",
+        "accelerator pedal opening [%]",
+        _percent,
+        "Accelerator pedal (the pedal source's profile or trace)",
+        None,
+    ),
+    _C.intention.name: (
+        f"{CONTROLLER}.{_C.intention.name}",
+        "driving intention I [0..8]",
+        _identity,
+        "Driving intention I of the controller, from the pedal and its rate",
         None,
     ),
 }

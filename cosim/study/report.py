@@ -84,12 +84,13 @@ def simulate_study(
     list of StudyResult
     """
     checked, changes = check_pedals(pedals), check_overrides(overrides)
-    profiles = [profile_of(study_step(p), changes.get(PEDAL, {})) for p in checked]
+    settings = settings or StudySettings()
+    trace = settings.pedal_trace
+    profiles = [profile_of(study_step(p), changes.get(PEDAL, {}), trace) for p in checked]
     names = [run_file_name(p, profile_tag(p, *f)) for p, f in zip(checked, profiles, strict=True)]
     doubles = sorted({n for n in names if names.count(n) > 1})
     if doubles:
         raise ConfigurationError([f"each pedal opening once: {', '.join(doubles)} twice"])
-    settings = settings or StudySettings()
     fmus = find_fmus(fmu_dir, settings.fmi_version)
     folder = ResultsFolder(out_dir)
     results = []
@@ -103,7 +104,7 @@ def simulate_study(
     units = column_units(instances, results[0].recording.dtype.names[1:])
     for name, res in zip(names, results, strict=True):
         folder.write_csv(name, res.recording, units)
-    rows = json_rows([r.metrics for r in results], [r.provenance for r in results])
+    rows = json_rows(*_columns(results))
     folder.write_json("metrics.json", rows)
     folder.write_json("provenance.json", results[0].provenance)
     if plots:
@@ -111,6 +112,15 @@ def simulate_study(
             folder.save_figure(f"{stem}.png", figure)
     folder.commit()
     return results
+
+
+def _columns(results: Sequence[StudyResult]) -> tuple[list, list, list]:
+    """Return the metrics, provenances and recordings of `results` (:func:`json_rows`)."""
+    return (
+        [r.metrics for r in results],
+        [r.provenance for r in results],
+        [r.recording for r in results],
+    )
 
 
 def study_report(
@@ -159,7 +169,7 @@ def study_report(
     )
     metrics = [r.metrics for r in results]
     if as_json:
-        return json.dumps(json_rows(metrics, [r.provenance for r in results]), indent=2)
+        return json.dumps(json_rows(*_columns(results)), indent=2)
     written = "time series, metrics.json and figures" if plots else "time series and metrics.json"
     return f"{comparison_table(metrics)}\n({written} in {out_dir})"
 
@@ -244,7 +254,7 @@ def report_archive(
             pedal_profile_parameters=parameters,
         )
     ]
-    rows = json_rows(metrics, [made])
+    rows = json_rows(metrics, [made], [recording])
     folder.write_json("metrics.json", rows)
     if plots:
         label = f"pedal {100 * study[0]:g} %"

@@ -32,7 +32,7 @@ from cosim.errors import ConfigurationError, CosimStepError, RunError
 from cosim.study.locate import _controller_period_s
 from cosim.study.metrics import start_metrics
 from cosim.study.overrides import Overrides, _changed, check_overrides
-from cosim.study.profiles import pedal_profile, study_step
+from cosim.study.profiles import pedal_profile, study_step, trace_fmus
 from cosim.study.provenance import provenance
 from cosim.study.settings import (
     CONTROLLER_PERIOD_PARAMETER,
@@ -45,7 +45,7 @@ from cosim.study.settings import (
 )
 from cosim.study.strategies import strategy_name
 from hmcvt_plant import Plant
-from hmcvt_plant.driver import STEP, default_pedal_params, pedal_params_to_flat
+from hmcvt_plant.driver import STEP, TRACE, default_pedal_params, pedal_params_to_flat
 from hmcvt_plant.params import InitialParams, default_params, params_to_flat
 
 __all__ = [
@@ -116,9 +116,10 @@ def scenario_system(
 ) -> System:
     """Return the study's system for one pedal opening.
 
-    The pedal steps to ``pedal`` at :data:`PEDAL_STEP_TIME_S`; the plant starts at the
-    no-load governed speed of that pedal; the controller steps at its sample period,
-    the plant and the pedal at the macro step.
+    The pedal steps to ``pedal`` at :data:`PEDAL_STEP_TIME_S` (or plays the settings'
+    ``pedal_trace``: a copy of the pedal source carrying it, with ``profile = 4``); the
+    plant starts at the no-load governed speed of that pedal; the controller steps at its
+    sample period, the plant and the pedal at the macro step.
 
     Parameters
     ----------
@@ -157,6 +158,16 @@ def _scenario_system(
     }
     for instance, values in overrides.items():
         parameters[instance] = {**parameters.get(instance, {}), **values}
+    if settings.pedal_trace is not None:
+        if "profile" in overrides.get(PEDAL, {}):
+            raise ConfigurationError(
+                [
+                    f"{PEDAL}.profile: the pedal trace sets the profile ({TRACE.value}, trace); "
+                    f"leave it unset, got {overrides[PEDAL]['profile']!r}"
+                ]
+            )
+        fmus = trace_fmus(fmus, settings.pedal_trace)
+        parameters[PEDAL]["profile"] = TRACE.value
     period = overrides.get(CONTROLLER, {}).get(CONTROLLER_PERIOD_PARAMETER)
     controller_fmu = Path(fmus.get("FuzzyStartController", ""))
     if period is None and controller_fmu.is_file():
@@ -253,7 +264,7 @@ def _run_start(
     run = simulate if pool is None else pool.simulate
     recording, stall = run_to_stall(run, system, settings.algorithm, settings.until)
     flat = {f"{i}.{n}": v for i, values in overrides.items() for n, v in values.items()}
-    profile, parameters = pedal_profile(system)
+    profile, parameters = pedal_profile(system, settings.pedal_trace)
     metrics = start_metrics(
         recording,
         pedal,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -12,6 +13,8 @@ from cosim.engine.master import ALGORITHMS
 from cosim.errors import ConfigurationError
 from cosim.study.metrics import StartMetrics
 from fmus.models import FMI_VERSIONS
+from hmcvt_plant.errors import ParameterError
+from hmcvt_plant.trace import PedalTrace, read_pedal_trace
 
 __all__ = [
     "CLOSED_LOOP_PEDAL",
@@ -89,6 +92,12 @@ class StudySettings:
     fmi_version : {2, 3} or None
         FMI version of the FMUs that :func:`find_fmus` looks for; None: those of the
         given FMU folder, whichever version, or FMI 2.0 from ``fmus/`` or the user cache.
+    pedal_trace : PedalTrace, path of its CSV file or None
+        A recorded pedal every run plays instead of the study's step
+        (:class:`hmcvt_plant.trace.PedalTrace`; a path is read on construction by
+        :func:`hmcvt_plant.trace.read_pedal_trace`, its problems raised as
+        ConfigurationError): the pedal source is a copy carrying it
+        (:func:`fmus.trace_copy.pedal_trace_copy`) with ``profile = 4``.
     """
 
     stop_time_s: float = 30.0
@@ -96,8 +105,19 @@ class StudySettings:
     algorithm: str = "gauss-seidel"
     fmi_version: int | None = None
     until: str = "time"
+    pedal_trace: PedalTrace | None = None
 
     def __post_init__(self) -> None:
+        trace = self.pedal_trace
+        if isinstance(trace, str | os.PathLike):
+            try:
+                object.__setattr__(self, "pedal_trace", read_pedal_trace(trace))
+            except ParameterError as err:
+                raise ConfigurationError([str(err)]) from err
+        elif trace is not None and not isinstance(trace, PedalTrace):
+            raise ConfigurationError(
+                [f"pedal trace must be a PedalTrace or a CSV file's path, got {trace!r}"]
+            )
         problems = []
         for name, label in (("stop_time_s", "stop time"), ("step_size_s", "step")):
             value = getattr(self, name)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from cosim.study.metrics import StartMetrics
+import numpy as np
+
+from cosim.study.metrics import StartMetrics, intention_series
 from cosim.study.profiles import profile_tag
 from cosim.study.settings import PAPER_RESULTS
 
@@ -39,17 +41,24 @@ docs/cosim.md); raised when a key changes its meaning or is removed."""
 
 
 def json_rows(
-    metrics: Sequence[StartMetrics], provenances: Sequence[Mapping[str, object]]
+    metrics: Sequence[StartMetrics],
+    provenances: Sequence[Mapping[str, object]],
+    recordings: Sequence[np.ndarray] | None = None,
 ) -> list[dict[str, object]]:
     """Return the rows of ``hmcvt simulate --json`` and ``metrics.json``, one per run.
 
-    ``schema_version`` (:data:`JSON_SCHEMA_VERSION`), the keys of :func:`summary_rows` and
-    ``provenance`` (the run's :func:`cosim.study.provenance.provenance`).
+    ``schema_version`` (:data:`JSON_SCHEMA_VERSION`), the keys of :func:`summary_rows`,
+    with the runs' `recordings` ``intention`` (the driving intention over the run,
+    :func:`cosim.study.metrics.intention_series`) and ``provenance`` (the run's
+    :func:`cosim.study.provenance.provenance`).
     """
-    return [
-        {"schema_version": JSON_SCHEMA_VERSION, **row, "provenance": dict(made)}
-        for row, made in zip(summary_rows(metrics), provenances, strict=True)
-    ]
+    rows = []
+    for k, (row, made) in enumerate(zip(summary_rows(metrics), provenances, strict=True)):
+        series = {} if recordings is None else {"intention": intention_series(recordings[k])}
+        rows.append(
+            {"schema_version": JSON_SCHEMA_VERSION, **row, **series, "provenance": dict(made)}
+        )
+    return rows
 
 
 def _fmt(value: float | None, spec: str) -> str:

@@ -10,6 +10,7 @@ import zipfile
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cosim.cli.main import main
@@ -56,10 +57,15 @@ def test_json_keys_table_in_docs_lists_every_key_of_a_row_in_order(tmp_path):
     text = DOC.read_text()
     table = text[text.index("<!-- json-keys: begin -->") : text.index("<!-- json-keys: end -->")]
     documented = re.findall(r"^\| `([a-z_0-9.]+)` \|", table, flags=re.MULTILINE)
-    (row,) = json_rows([_metrics(0.5, study_step(0.5))], [provenance(_system(tmp_path))])
-    keys = [k for k in row if k != "provenance"]
-    keys[keys.index("paper_engine_speed_drop_rpm") + 1 : 0] = ["provenance"]
-    assert documented == [*keys, *(f"provenance.{k}" for k in row["provenance"])]
+    recording = np.zeros(3, dtype=[("time", float), ("controller.intention", float)])
+    recording["time"], recording["controller.intention"] = (0.0, 0.06, 0.12), (0.0, 4.0, 4.0)
+    metrics, made = [_metrics(0.5, study_step(0.5))], [provenance(_system(tmp_path))]
+    (row,) = json_rows(metrics, made, [recording])
+    assert row["intention"] == {"time_s": [0.0, 0.06, 0.12], "value": [0.0, 4.0, 4.0]}
+    assert list(row)[-2:] == ["intention", "provenance"]
+    assert documented == [*row, *(f"provenance.{k}" for k in row["provenance"])]
+    (plain,) = json_rows(metrics, made)  # without the recording: no series
+    assert list(plain) == [k for k in row if k != "intention"]
     assert row["schema_version"] == JSON_SCHEMA_VERSION == 3
     assert f"now {JSON_SCHEMA_VERSION}" in table
 
