@@ -28,6 +28,7 @@ _HOME = {
     "compare_strategies": "cosim.study.compare",
     "export_study_ssp": "cosim.study.export",
     "export_study_fmu": "cosim.study.export",
+    "export_pedal_fmu": "cosim.study.export",
     # a system of FMUs and the master
     "Component": "cosim.engine.system",
     "Connection": "cosim.engine.system",

@@ -1,10 +1,10 @@
-"""The study's system exported: as an SSP archive, or its closed loop as one FMU Container."""
+"""The study's system exported: an SSP archive, its closed loop as one FMU, a trace's pedal FMU."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.engine.system import CONTROLLER, PEDAL, PLANT
+from cosim.engine.system import CONTROLLER, PEDAL, PLANT, STUDY_INSTANCES
 from cosim.errors import ConfigurationError
 from cosim.exchange.container import (
     ContainerInterface,
@@ -17,14 +17,18 @@ from cosim.study.locate import find_fmus
 from cosim.study.overrides import Overrides, check_overrides
 from cosim.study.runs import _check_pedal, _scenario_system, scenario_system
 from cosim.study.settings import EXPORT_PEDAL, StudySettings
+from fmus.trace_copy import write_pedal_trace_fmu
 from fuzzy_ctrl import StartController
 from hmcvt_plant import Plant
+from hmcvt_plant.errors import ParameterError
 from hmcvt_plant.plant_ports import METRIC_OUTPUTS
+from hmcvt_plant.trace import read_pedal_trace
 
 __all__ = [
     "CONTAINER_OUTPUTS",
     "CONTAINER_PARAMETERS",
     "STUDY_CONTAINER",
+    "export_pedal_fmu",
     "export_study_fmu",
     "export_study_ssp",
 ]
@@ -160,3 +164,44 @@ def export_study_fmu(
         fmus, EXPORT_PEDAL if pedal is None else pedal, settings, overrides=overrides
     )
     return write_container(system, out_path, STUDY_CONTAINER)
+
+
+def export_pedal_fmu(
+    trace: str | Path,
+    out_path: str | Path,
+    *,
+    fmu_dir: str | Path | None = None,
+    fmi: int | None = None,
+) -> Path:
+    """Write a PedalSource FMU that plays a recorded pedal trace, for any FMI host.
+
+    The copy of the study's PedalSource (:func:`fmus.trace_copy.write_pedal_trace_fmu`)
+    carries the trace as ``resources/pedal_trace.csv`` and starts with ``profile = 4``.
+
+    Parameters
+    ----------
+    trace : path
+        The trace's CSV file (:func:`hmcvt_plant.trace.read_pedal_trace`).
+    out_path : path
+        The ``.fmu`` to write.
+    fmu_dir : path or None
+        Folder holding the study's FMUs; None: see :func:`find_fmus`.
+    fmi : {2, 3} or None
+        FMI version; None: that of `fmu_dir`'s FMUs, else 2.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ConfigurationError
+        For a bad trace (naming the file, line and value) or missing FMUs.
+    """
+    try:
+        played = read_pedal_trace(trace)
+    except ParameterError as err:
+        raise ConfigurationError([str(err)]) from err
+    settings = StudySettings.from_options(fmi_version=fmi)  # checks the version
+    fmus = find_fmus(fmu_dir, settings.fmi_version)
+    return write_pedal_trace_fmu(fmus[STUDY_INSTANCES[PEDAL]], played, out_path)

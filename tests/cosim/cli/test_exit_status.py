@@ -67,6 +67,13 @@ def _tune(f: Folders, faulty: bool = False) -> list[str]:
     return [*argv, "--out", str(f.out / "t"), *f.dask(local=faulty), *f.fmus(faulty)]
 
 
+def _pedal_fmu(f: Folders, opening: str = "0.5") -> list[str]:
+    """``export-pedal-fmu`` of a two-row trace ending at `opening`."""
+    trace = f.out / "trace.csv"
+    trace.write_text(f"time,pedal\n0,0\n1,{opening}\n")
+    return ["export-pedal-fmu", "--trace", str(trace), "--out", str(f.out / "p.fmu"), *f.fmus()]
+
+
 Case = Callable[[Folders], list[str]]
 RUNS: dict[tuple[int, str], Case] = {
     (0, "table"): lambda f: ["table", "--csv"],
@@ -78,6 +85,7 @@ RUNS: dict[tuple[int, str], Case] = {
     ],
     (0, "export-ssp"): lambda f: ["export-ssp", "--out", str(f.out / "s.ssp"), *f.fmus()],
     (0, "export-fmu"): lambda f: ["export-fmu", "--out", str(f.out / "s.fmu"), *f.fmus()],
+    (0, "export-pedal-fmu"): _pedal_fmu,
     (0, "identify"): lambda f: ["identify", "--out", str(f.out), *f.fmus()],
     (0, "compare"): lambda f: [
         *("compare", *ONE_CASE, "--pedal", "0.75", "--stop-time", "9"),
@@ -116,6 +124,7 @@ RUNS: dict[tuple[int, str], Case] = {
     (2, "simulate"): lambda f: ["simulate", "--pedal", "2", *f.fmus()],
     (2, "export-ssp"): lambda f: ["export-ssp", "--out", "s.ssp", "--pedal", "2", *f.fmus()],
     (2, "export-fmu"): lambda f: ["export-fmu", "--out", "s.fmu", "--pedal", "-1", *f.fmus()],
+    (2, "export-pedal-fmu"): lambda f: _pedal_fmu(f, "1.5"),
     (2, "identify"): lambda f: ["identify", "--pedal", "1.5", *f.fmus()],
     (2, "compare"): lambda f: ["compare", "--drawbar", "0", *f.fmus()],
     (2, "sweep"): lambda f: ["sweep", "--param", "plant.vehicle_mas=1:2:3", *f.fmus()],
