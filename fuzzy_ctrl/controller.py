@@ -207,10 +207,11 @@ class StartController:
         if not isinstance(params, ControllerParams):
             raise ControllerError(f"params must be ControllerParams, got {type(params).__name__}")
         self.params = params
-        corners = (params.intention.pedal_plateau_end, params.intention.pedal_small_peak)
-        self.intention_fis = intention_fis(*corners)
-        self.intention_table = intention_table(*corners)
-        self.rate_fis = rate_fis()
+        peaks = params.sets.peaks()
+        shape = (params.intention.pedal_plateau_end, params.intention.pedal_small_peak, peaks[0])
+        self.intention_fis = intention_fis(*shape)
+        self.intention_table = intention_table(*shape)
+        self.rate_fis = rate_fis(*peaks)
         self.table = QueryTable(
             query_table(self.rate_fis), int(INTENTION_RANGE[0]), int(DEVIATION_RANGE[0])
         )

@@ -16,7 +16,8 @@ def firing_strengths(intention: ArrayLike, deviation: ArrayLike) -> np.ndarray:
     """Return the firing strength of every Table 1 rule at every sample.
 
     Strength of rule (r, c) = min(mu_r(I), mu_c(E)) (AND = min), with I and E
-    clamped to their universes as the FIS does.
+    clamped to their universes as the FIS does, on the paper's evenly spaced sets
+    (:func:`~fuzzy_ctrl.rate.rate_fis` with its defaults, whatever ``sets_*`` a run had).
 
     Parameters
     ----------

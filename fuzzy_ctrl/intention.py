@@ -5,7 +5,7 @@ import functools
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
 from fuzzy_ctrl.query_table import QueryTable, grid_table
-from fuzzy_ctrl.rate import intention_variable
+from fuzzy_ctrl.rate import INTENTION_PEAKS, intention_variable
 from fuzzy_ctrl.rules import rules_from_table
 
 __all__ = [
@@ -45,7 +45,11 @@ INTENTION_TABLE = (
 )
 
 
-def intention_fis(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEAK) -> MamdaniFis:
+def intention_fis(
+    plateau_end: float = VS_PLATEAU_END,
+    small_peak: float = S_PEAK,
+    intention_peaks: tuple[float, ...] = INTENTION_PEAKS,
+) -> MamdaniFis:
     """Return the driving-intention identification FIS.
 
     Inputs ``pedal`` (accelerator opening, 0..1) and ``pedal_rate`` (filtered
@@ -61,6 +65,9 @@ def intention_fis(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEA
     plateau_end, small_peak : float, 0 <= plateau_end < small_peak < 0.5
         The corners of the pedal sets [1] (``intention_pedal_plateau_end``,
         ``intention_pedal_small_peak``, checked by ``IntentionParams``).
+    intention_peaks : tuple of 5 float
+        Peaks of the output sets (:func:`fuzzy_ctrl.rate.intention_variable`; the
+        controller's ``sets_intention_peaks_*``).
 
     Returns
     -------
@@ -87,14 +94,18 @@ def intention_fis(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEA
             MembershipFunction("P", "trapmf", (0.0, 1.0, 2.0, 2.0)),
         ),
     )
-    out = intention_variable()
+    out = intention_variable(intention_peaks)
     rules = rules_from_table(INTENTION_TABLE, pedal, rate, out)
     return MamdaniFis("driving_intention", (pedal, rate), out, rules)
 
 
 @functools.lru_cache(maxsize=16)
-def intention_table(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_PEAK) -> QueryTable:
-    """Return the query table of :func:`intention_fis` (read on line; kept per corners).
+def intention_table(
+    plateau_end: float = VS_PLATEAU_END,
+    small_peak: float = S_PEAK,
+    intention_peaks: tuple[float, ...] = INTENTION_PEAKS,
+) -> QueryTable:
+    """Return the query table of :func:`intention_fis` (read on line; kept per set shape).
 
     Rows: pedal opening 0..1 in steps of 0.01 plus the corners of the pedal sets;
     columns: pedal rate -2..2 1/s in steps of 0.1 (:data:`INTENTION_GRID_STEPS`,
@@ -104,4 +115,4 @@ def intention_table(plateau_end: float = VS_PLATEAU_END, small_peak: float = S_P
     -------
     QueryTable
     """
-    return grid_table(intention_fis(plateau_end, small_peak), INTENTION_GRID_STEPS)
+    return grid_table(intention_fis(plateau_end, small_peak, intention_peaks), INTENTION_GRID_STEPS)

@@ -8,7 +8,7 @@ import numpy as np
 
 from fuzzy_ctrl.errors import ControllerError
 
-__all__ = ["LinguisticVariable", "MembershipFunction", "evenly_spaced_terms"]
+__all__ = ["LinguisticVariable", "MembershipFunction", "evenly_spaced_terms", "triangle_terms"]
 
 _N_PARAMS = {"trimf": 3, "trapmf": 4}
 
@@ -179,11 +179,38 @@ def evenly_spaced_terms(
     Returns
     -------
     tuple of MembershipFunction
-        ``trimf`` sets; the end sets are half triangles (1 at the range end).
+        :func:`triangle_terms` with peaks ``numpy.linspace(low, high, len(names))``.
     """
     if len(names) < 2:
         raise ControllerError(f"evenly spaced terms need at least 2 names, got {len(names)}")
-    peaks = np.linspace(low, high, len(names)).tolist()
+    return triangle_terms(names, tuple(np.linspace(low, high, len(names)).tolist()))
+
+
+def triangle_terms(
+    names: tuple[str, ...], peaks: tuple[float, ...]
+) -> tuple[MembershipFunction, ...]:
+    """Return triangles peaking at `peaks`, each reaching 0 at its neighbours' peaks.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Term labels, at least two.
+    peaks : tuple of float
+        One peak per name, strictly increasing; the first and last are the range ends,
+        where the end sets are half triangles (shoulders, 1 at the end).
+
+    Returns
+    -------
+    tuple of MembershipFunction
+        ``trimf`` sets, a partition of unity over the range.
+    """
+    if len(names) < 2 or len(peaks) != len(names):
+        raise ControllerError(
+            f"triangle terms need at least 2 names and one peak per name, got {len(names)} "
+            f"names and {len(peaks)} peaks"
+        )
+    if any(b <= a for a, b in itertools.pairwise(peaks)):
+        raise ControllerError(f"the peaks of {names} must increase strictly, got {peaks}")
     ends = [peaks[0], *peaks, peaks[-1]]
     return tuple(
         MembershipFunction(name, "trimf", (ends[k], ends[k + 1], ends[k + 2]))

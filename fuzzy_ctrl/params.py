@@ -3,6 +3,14 @@
 from dataclasses import dataclass, field
 
 from fuzzy_ctrl.errors import ParameterError
+from fuzzy_ctrl.rate import (
+    DEVIATION_PEAKS,
+    DEVIATION_RANGE,
+    INTENTION_PEAKS,
+    INTENTION_RANGE,
+    RATE_PEAKS,
+    RATE_RANGE,
+)
 from hmcvt_ports import Coded, Validated, flatten, param, unflatten
 
 __all__ = [
@@ -16,6 +24,7 @@ __all__ = [
     "RampParams",
     "ReferenceParams",
     "ReleaseParams",
+    "SetsParams",
     "ShiftParams",
     "ShiftProtection",
     "default_controller_params",
@@ -115,6 +124,60 @@ class IntentionParams(_Group):
                 "intention_pedal_small_peak < 0.5, got "
                 f"{self.pedal_plateau_end!r} and {self.pedal_small_peak!r}"
             )
+
+
+@dataclass(frozen=True)
+class SetsParams(_Group):
+    """Peaks of the inner fuzzy sets of the rate FIS's I, E and U (docs/controller.md).
+
+    The sets are triangles reaching 0 at their neighbours' peaks, shoulders at the range
+    ends (:func:`fuzzy_ctrl.rate.rate_fis`); the I sets are also the intention system's
+    output. The defaults are the paper's evenly spaced sets.
+    """
+
+    _group = "sets"
+
+    intention_peaks: tuple[float, ...] = param(
+        INTENTION_PEAKS[1:-1],
+        "1",
+        "Peak of an inner set of the intention I (universe 0..8; 1 2 3 = S M B), number",
+        *INTENTION_RANGE,
+    )
+    deviation_peaks: tuple[float, ...] = param(
+        DEVIATION_PEAKS[1:-1],
+        "1",
+        "Peak of an inner set of the speed deviation E (universe -5..5; 1..5 = S LS M LB B), "
+        "number",
+        *DEVIATION_RANGE,
+    )
+    rate_peaks: tuple[float, ...] = param(
+        RATE_PEAKS[1:-1],
+        "1",
+        "Peak of an inner set of the rate output U (universe 0..10; 1..5 = S LS M LB B), number",
+        *RATE_RANGE,
+    )
+
+    def _check(self) -> None:
+        problems = [
+            f"sets_{name}_1..{len(inner)} must increase strictly inside {rng[0]:g}..{rng[1]:g}, "
+            f"got {', '.join(repr(v) for v in inner)}"
+            for name, inner, rng in (
+                ("intention_peaks", self.intention_peaks, INTENTION_RANGE),
+                ("deviation_peaks", self.deviation_peaks, DEVIATION_RANGE),
+                ("rate_peaks", self.rate_peaks, RATE_RANGE),
+            )
+            if any(b <= a for a, b in zip((rng[0], *inner), (*inner, rng[1]), strict=True))
+        ]
+        if problems:
+            raise ParameterError("; ".join(problems))
+
+    def peaks(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """Return all the peaks of I, E and U, the range ends included (for ``rate_fis``)."""
+        return (
+            (INTENTION_RANGE[0], *self.intention_peaks, INTENTION_RANGE[1]),
+            (DEVIATION_RANGE[0], *self.deviation_peaks, DEVIATION_RANGE[1]),
+            (RATE_RANGE[0], *self.rate_peaks, RATE_RANGE[1]),
+        )
 
 
 @dataclass(frozen=True)
@@ -322,6 +385,7 @@ class ControllerParams(_Group):
 
     control: ControlParams = field(default_factory=ControlParams)
     intention: IntentionParams = field(default_factory=IntentionParams)
+    sets: SetsParams = field(default_factory=SetsParams)
     reference: ReferenceParams = field(default_factory=ReferenceParams)
     ramp: RampParams = field(default_factory=RampParams)
     pi: PiParams = field(default_factory=PiParams)

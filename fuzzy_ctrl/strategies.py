@@ -148,6 +148,19 @@ class Fuzzy(Strategy):
         Tunable("reference_load_fraction_max", 0.0, 0.4, above="reference_load_fraction_min"),
         Tunable("intention_pedal_plateau_end", 0.0, 0.3),
         Tunable("intention_pedal_small_peak", 0.02, 0.19, above="intention_pedal_plateau_end"),
+        # the peaks of the sets of I, E and U, within disjoint intervals: ordered by design
+        *(
+            Tunable(f"sets_{name}_{k}", low, high)
+            for name, bounds in (
+                ("intention_peaks", ((1.0, 3.0), (3.1, 4.9), (5.0, 7.0))),
+                (
+                    "deviation_peaks",
+                    ((-4.5, -2.0), (-1.9, -0.3), (-0.2, 0.2), (0.3, 1.9), (2.0, 4.5)),
+                ),
+                ("rate_peaks", ((0.5, 2.5), (2.6, 4.4), (4.5, 5.5), (5.6, 7.4), (7.5, 9.5))),
+            )
+            for k, (low, high) in enumerate(bounds, 1)
+        ),
     )
 
     def increment(self, host: Host, state: dict[str, Any], sample: Sample) -> float:

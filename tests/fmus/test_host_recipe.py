@@ -82,7 +82,11 @@ def test_a_missing_numpy_is_named_in_the_log(recipe_dir, tmp_path):
     for entry in lib.iterdir():
         if entry.name != "site-packages":
             (home / entry.name).symlink_to(entry)
-    before = f"export PYTHONHOME={home.parents[1]}; unset PYTHONPATH; "
+    # an activated venv's python on PATH would give the embedded interpreter its site-packages
+    path = os.pathsep.join(
+        p for p in os.environ["PATH"].split(os.pathsep) if Path(p) != Path(sys.executable).parent
+    )
+    before = f"export PYTHONHOME={home.parents[1]} PATH={shlex.quote(path)}; unset PYTHONPATH; "
     done = _run_recipe(recipe_dir, before)
     assert "fmi2Instantiate failed" in done.stdout, done.stdout + done.stderr
     assert "Fatal py exception encountered: [ctor] findClass" in done.stdout  # as docs say

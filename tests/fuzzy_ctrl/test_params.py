@@ -16,7 +16,7 @@ from fuzzy_ctrl import (
     params_from_flat,
     params_to_flat,
 )
-from hmcvt_ports import UNITS
+from hmcvt_ports import UNITS, flat_fields
 
 FLAT_NAMES = {
     "control_sample_period",
@@ -29,6 +29,8 @@ FLAT_NAMES = {
     "intention_lookup_mode",
     "intention_pedal_plateau_end",
     "intention_pedal_small_peak",
+    *(f"sets_intention_peaks_{k}" for k in range(1, 4)),
+    *(f"sets_{v}_peaks_{k}" for v in ("deviation", "rate") for k in range(1, 6)),
     "reference_droop",
     "reference_load_fraction_min",
     "reference_load_fraction_max",
@@ -138,14 +140,11 @@ def test_controller_params_rejects_wrong_group_type():
 
 
 def test_params_table_in_docs_lists_every_default():
-    """docs/controller.md "Parameters (FMU names)": one row per field, default and metadata."""
+    """docs/controller.md "Parameters (FMU names)": one row per flat parameter and metadata."""
     doc = (Path(__file__).resolve().parents[2] / "docs" / "controller.md").read_text()
     flat = params_to_flat(default_controller_params())
-    for group in dataclasses.fields(ControllerParams):
-        for f in dataclasses.fields(group.default_factory):
-            name, m = f"{group.name}_{f.name}", f.metadata
-            row = (
-                f"| `{name}` | {flat[name]} | {m['unit']} | [{m['min']:g}, {m['max']:g}] | "
-                f"{m['description']} |"
-            )
-            assert row in doc, row
+    for name, f, _, item in flat_fields(default_controller_params()):
+        m = f.metadata
+        text = m["description"] + (f" {item}" if item else "")
+        row = f"| `{name}` | {flat[name]} | {m['unit']} | [{m['min']:g}, {m['max']:g}] | {text} |"
+        assert row in doc, row

@@ -136,6 +136,7 @@ HOMONYMS = {
         "pedal",
     ): "the pedal opening's name among a batch study's dimensions",
     ("cosim/batch/sensitivity.py", "sigma"): "the standard deviation of Morris' elementary effects",
+    ("cosim/study/tables.py", "intention"): "a key of the --json rows (schema 3), not the port",
 }
 
 
