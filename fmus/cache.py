@@ -1,7 +1,9 @@
 """The FMUs on demand: built once per version, FMI version and sources into the user cache."""
 
+import os
 import shutil
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -15,6 +17,9 @@ from hmcvt_ports.files import new_temporary
 __all__ = ["cache_dir", "cached_fmus"]
 
 _PREFIX = "fmus-"
+#: A folder of other sources is removed after a build once unused this long [s]: another
+#: checkout or version that runs at the same time keeps its FMUs (each use touches them).
+STALE_AFTER_S = 86400.0
 
 
 def _prefix(fmi: int) -> str:
@@ -32,9 +37,11 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     The FMUs of FMI version `fmi` live in ``<cache_dir>/fmus-fmi<fmi>-<source_key>/``
     (:func:`fmus.keys.source_key`): a build for another version or other sources has another
     folder, so a stale cache is never used; folders of other keys of the same FMI version
-    are removed after a build (and folders of the layout before FMI 3.0 variants existed,
-    ``fmus-<key>``). The build goes into a temporary folder that is renamed into place, so
-    concurrent processes never see a half-built cache.
+    are removed after a build once unused for :data:`STALE_AFTER_S` (and folders of the
+    layout before FMI 3.0 variants existed, ``fmus-<key>``), so that a process of another
+    checkout or version running at the same time keeps its FMUs; every use touches the
+    folder. The build goes into a temporary folder that is renamed into place, so concurrent
+    processes never see a half-built cache.
 
     Parameters
     ----------
@@ -51,6 +58,7 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     folder = root / f"{_prefix(fmi)}{source_key(fmi)}"
     fmus = {name: folder / f"{name}.fmu" for name in MODELS}
     if all(p.is_file() for p in fmus.values()):
+        os.utime(folder)  # in use: not stale for other sources' builds
         return fmus
     say = notify or (lambda line: print(line, file=sys.stderr, flush=True))
     say(f"building the FMI {fmi}.0 FMUs once into {folder} (reused by later runs)")
@@ -66,7 +74,13 @@ def cached_fmus(notify: Callable[[str], None] | None = None, *, fmi: int = 2) ->
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     others = {_prefix(v) for v in FMI_VERSIONS if v != fmi}
+    now = time.time()
     for old in root.glob(f"{_PREFIX}*"):
         if old != folder and not old.name.startswith(tuple(others)):
-            shutil.rmtree(old, ignore_errors=True)
+            try:
+                unused = now - old.stat().st_mtime > STALE_AFTER_S
+            except OSError:  # removed meanwhile
+                continue
+            if unused:
+                shutil.rmtree(old, ignore_errors=True)
     return fmus

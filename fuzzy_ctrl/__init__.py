@@ -8,6 +8,7 @@ from fuzzy_ctrl.intention import intention_fis, intention_table
 from fuzzy_ctrl.mamdani import MamdaniFis
 from fuzzy_ctrl.mf import LinguisticVariable, MembershipFunction
 from fuzzy_ctrl.params import (
+    PAPER_CALIBRATION,
     ControllerParams,
     ControlParams,
     ControlStrategy,
@@ -21,6 +22,7 @@ from fuzzy_ctrl.params import (
     ShiftParams,
     ShiftProtection,
     default_controller_params,
+    paper_calibration,
     params_from_flat,
     params_to_flat,
 )
@@ -40,6 +42,7 @@ from fuzzy_ctrl.strategies import STRATEGIES, Strategy, ramp_rate, strategy
 from fuzzy_ctrl.table_text import table_text
 
 __all__ = [
+    "PAPER_CALIBRATION",
     "SIGMA_FULL",
     "STRATEGIES",
     "ControlParams",
@@ -75,6 +78,7 @@ __all__ = [
     "io_fcl",
     "io_fis",
     "load_fraction",
+    "paper_calibration",
     "params_from_flat",
     "params_to_flat",
     "query_table",

@@ -14,6 +14,7 @@ from fuzzy_ctrl.rate import (
 from hmcvt_ports import Coded, Validated, flatten, param, unflatten
 
 __all__ = [
+    "PAPER_CALIBRATION",
     "ControlParams",
     "ControlStrategy",
     "ControllerParams",
@@ -28,6 +29,7 @@ __all__ = [
     "ShiftParams",
     "ShiftProtection",
     "default_controller_params",
+    "paper_calibration",
     "params_from_flat",
     "params_to_flat",
 ]
@@ -103,14 +105,14 @@ class IntentionParams(_Group):
         "Intention lookup: 0 = table nearest, 1 = table bilinear, 2 = inference",
     )
     pedal_plateau_end: float = param(
-        0.2422,
+        0.0,
         "1",
         "Pedal opening where the VS set's plateau ends (and VB's begins at 1 - this)",
         0.0,
         0.5,
     )
     pedal_small_peak: float = param(
-        1.0 / 3.0,
+        0.31,
         "1",
         "Pedal opening where the S set peaks (and B at 1 - this)",
         0.0,
@@ -132,13 +134,14 @@ class SetsParams(_Group):
 
     The sets are triangles reaching 0 at their neighbours' peaks, shoulders at the range
     ends (:func:`fuzzy_ctrl.rate.rate_fis`); the I sets are also the intention system's
-    output. The defaults are the paper's evenly spaced sets.
+    output. The defaults are tuned for a start time smooth in the pedal (docs/controller.md,
+    the defaults' provenance); the paper's evenly spaced sets are ``rate_fis()``'s.
     """
 
     _group = "sets"
 
     intention_peaks: tuple[float, ...] = param(
-        INTENTION_PEAKS[1:-1],
+        (2.1, 3.85, 5.54),
         "1",
         "Peak of an inner set of the intention I (universe 0..8; 1 2 3 = S M B), number",
         *INTENTION_RANGE,
@@ -151,7 +154,7 @@ class SetsParams(_Group):
         *DEVIATION_RANGE,
     )
     rate_peaks: tuple[float, ...] = param(
-        RATE_PEAKS[1:-1],
+        (1.15, *RATE_PEAKS[2:4], 6.63, 9.28),
         "1",
         "Peak of an inner set of the rate output U (universe 0..10; 1..5 = S LS M LB B), number",
         *RATE_RANGE,
@@ -219,9 +222,9 @@ class RampParams(_Group):
 
     _group = "ramp"
 
-    rate_pedal_25: float = param(0.0467, "1/s", "Ramp rate of sigma_cmd at 25 % pedal", 0.0, 100.0)
-    rate_pedal_50: float = param(0.0938, "1/s", "Ramp rate of sigma_cmd at 50 % pedal", 0.0, 100.0)
-    rate_pedal_75: float = param(0.1353, "1/s", "Ramp rate of sigma_cmd at 75 % pedal", 0.0, 100.0)
+    rate_pedal_25: float = param(0.0516, "1/s", "Ramp rate of sigma_cmd at 25 % pedal", 0.0, 100.0)
+    rate_pedal_50: float = param(0.0964, "1/s", "Ramp rate of sigma_cmd at 50 % pedal", 0.0, 100.0)
+    rate_pedal_75: float = param(0.1303, "1/s", "Ramp rate of sigma_cmd at 75 % pedal", 0.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -397,6 +400,26 @@ class ControllerParams(_Group):
 def default_controller_params() -> ControllerParams:
     """Return the documented default parameters (docs/controller.md)."""
     return ControllerParams()
+
+
+PAPER_CALIBRATION: dict[str, float] = {
+    "intention_pedal_plateau_end": 0.2422,
+    "intention_pedal_small_peak": 1.0 / 3.0,
+    **{f"sets_intention_peaks_{k}": v for k, v in enumerate(INTENTION_PEAKS[1:-1], 1)},
+    **{f"sets_rate_peaks_{k}": v for k, v in enumerate(RATE_PEAKS[1:-1], 1)},
+    "ramp_rate_pedal_25": 0.0467,
+    "ramp_rate_pedal_50": 0.0938,
+    "ramp_rate_pedal_75": 0.1353,
+}
+"""The hand calibration on the paper's evenly spaced sets that preceded the tuned defaults
+(flat names; docs/controller.md, the defaults' provenance): the intention corners that give
+I = 1.00 / 4.00 / 7.00 at a steady 25 / 50 / 75 % pedal, and the ramp rates matched to its
+start times."""
+
+
+def paper_calibration() -> ControllerParams:
+    """Return the defaults with :data:`PAPER_CALIBRATION`: the paper's sets, hand-calibrated."""
+    return params_from_flat(PAPER_CALIBRATION)
 
 
 def params_to_flat(p: ControllerParams) -> dict[str, float | int]:

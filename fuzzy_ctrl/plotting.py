@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fuzzy_ctrl.intention import intention_fis
+from fuzzy_ctrl.params import default_controller_params
 from fuzzy_ctrl.query_table import surface
 from fuzzy_ctrl.rate import rate_fis
 
@@ -17,7 +18,7 @@ __all__ = ["main", "plot_surfaces", "surface_data"]
 
 
 def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Return the control surfaces of both fuzzy systems.
+    """Return the control surfaces of both fuzzy systems with the controller's default sets.
 
     Parameters
     ----------
@@ -30,7 +31,10 @@ def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndar
         ``"intention"``: (pedal [1], pedal rate [1/s], I); ``"rate"``: (I, E, U),
         each array of shape (n, n), exact centroid.
     """
-    return {"intention": surface(intention_fis(), n), "rate": surface(rate_fis(), n)}
+    p = default_controller_params()
+    peaks = p.sets.peaks()
+    pedal = intention_fis(p.intention.pedal_plateau_end, p.intention.pedal_small_peak, peaks[0])
+    return {"intention": surface(pedal, n), "rate": surface(rate_fis(*peaks), n)}
 
 
 def plot_surfaces(fig: "Figure", n: int = 41) -> None:

@@ -146,9 +146,10 @@ class Fuzzy(Strategy):
         Tunable("control_sample_period", 0.03, 0.09, step=0.005),  # a multiple of the plant's
         Tunable("reference_load_fraction_min", 0.2, 0.6),
         Tunable("reference_load_fraction_max", 0.0, 0.4, above="reference_load_fraction_min"),
-        Tunable("intention_pedal_plateau_end", 0.0, 0.3),
-        Tunable("intention_pedal_small_peak", 0.02, 0.19, above="intention_pedal_plateau_end"),
-        # the peaks of the sets of I, E and U, within disjoint intervals: ordered by design
+        # the pedal-set corners and the peaks of the sets of I, E and U, within disjoint
+        # intervals: ordered by design
+        Tunable("intention_pedal_plateau_end", 0.0, 0.25),
+        Tunable("intention_pedal_small_peak", 0.26, 0.45),
         *(
             Tunable(f"sets_{name}_{k}", low, high)
             for name, bounds in (

@@ -3,6 +3,7 @@
 from fuzzy_ctrl import io_fcl, io_fis
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.mamdani import CENTROID_MODES
+from fuzzy_ctrl.params import ControllerParams, default_controller_params
 from fuzzy_ctrl.query_table import format_table, query_table
 from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
 
@@ -12,8 +13,10 @@ __all__ = ["TABLE_FORMATS", "table_text"]
 TABLE_FORMATS = ("text", "csv", "fis", "fcl")
 
 
-def table_text(fmt: str = "text", centroid: str = "exact") -> str:
-    """Return the query table or the FIS definition as text.
+def table_text(
+    fmt: str = "text", centroid: str = "exact", params: ControllerParams | None = None
+) -> str:
+    """Return the query table or the FIS definition of a controller's rate system as text.
 
     Parameters
     ----------
@@ -22,6 +25,9 @@ def table_text(fmt: str = "text", centroid: str = "exact") -> str:
         0..10), CSV, MATLAB ``.fis`` or IEC 61131-7 FCL.
     centroid : {"exact", "discrete"}
         Centroid of the table (``"discrete"``: MATLAB's 101 points).
+    params : ControllerParams or None
+        Whose sets (``sets_*``); None: the defaults (the paper's Table 1 on the tuned sets;
+        ``paper_calibration()`` gives the paper's evenly spaced ones).
 
     Returns
     -------
@@ -34,7 +40,7 @@ def table_text(fmt: str = "text", centroid: str = "exact") -> str:
         raise ControllerError(
             f"centroid mode must be one of {list(CENTROID_MODES)}, got {centroid!r}"
         )
-    fis = rate_fis()
+    fis = rate_fis(*(params or default_controller_params()).sets.peaks())
     if fmt == "fis":
         return io_fis.to_text(fis)
     if fmt == "fcl":

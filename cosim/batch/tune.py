@@ -112,6 +112,9 @@ class TuneSpec:
     overrides : tuple of (str, value)
         ``"component.variable"`` parameters every case runs with (e.g. a draft rise,
         ``plant.vehicle_draft_rise_force``), under the case's load and mass.
+    max_start_error : float, >= 0
+        The compromise is chosen among the front's trials whose start-time error is at most
+        this (relative RMS), when there are any (:func:`cosim.batch.tune_report.compromise`).
     """
 
     strategy: str
@@ -121,6 +124,7 @@ class TuneSpec:
     population: int = 16
     seed: int = 0
     overrides: tuple[tuple[str, Any], ...] = ()
+    max_start_error: float = 0.05
 
     def __post_init__(self) -> None:
         problems = []
@@ -135,6 +139,8 @@ class TuneSpec:
             isinstance(self.population, int) and self.population >= 2
         ):
             problems.append(f"population must be an integer >= 2, got {self.population!r}")
+        if not (_number(self.max_start_error) and self.max_start_error >= 0.0):
+            problems.append(f"max_start_error must be a number >= 0, got {self.max_start_error!r}")
         if len(self.target) < 1 or any(t <= 0 for _, t in self.target):
             problems.append(f"target start times must be > 0 s, got {self.target!r}")
         if problems:
@@ -157,12 +163,23 @@ def load_cases(path: str | Path) -> dict[str, Any]:
 
     Keys: ``pedal``, ``drawbar``, ``mass`` (lists; the load as factors of the defaults),
     ``target`` (list of [pedal, start time s]), ``stop_time`` [s], ``population``, ``seed``,
+    ``max_start_error`` (the compromise's bound on the start-time error),
     ``set`` (a table of component tables of parameters every case runs with:
     ``set.plant.vehicle_draft_rise_force = 6000``).
     """
     path = Path(path)
     data = read_toml(path, "scenario file")
-    known = ("pedal", "drawbar", "mass", "target", "stop_time", "population", "seed", "set")
+    known = (
+        "pedal",
+        "drawbar",
+        "mass",
+        "target",
+        "stop_time",
+        "population",
+        "seed",
+        "set",
+        "max_start_error",
+    )
     unknown = [k for k in data if k not in known]
     if unknown:
         raise ConfigurationError(
@@ -189,7 +206,7 @@ def load_cases(path: str | Path) -> dict[str, Any]:
         fields["target"] = tuple((float(p), float(t)) for p, t in target)
     if "stop_time" in data:
         fields["settings"] = StudySettings.settled(stop_time_s=data["stop_time"])
-    fields.update({k: data[k] for k in ("population", "seed") if k in data})
+    fields.update({k: data[k] for k in ("population", "seed", "max_start_error") if k in data})
     if "set" in data:
         fields["overrides"] = _set_table(path, data["set"])
     return fields
@@ -313,7 +330,7 @@ def run_tuning(
     finally:
         if cluster is not None:
             cluster.close()
-    return write_outputs(study, spec.law, out, time.perf_counter() - began)
+    return write_outputs(study, spec.law, out, time.perf_counter() - began, spec.max_start_error)
 
 
 def _check_resumed(study: Any, spec: TuneSpec, journal: Path) -> None:

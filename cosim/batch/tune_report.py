@@ -44,15 +44,28 @@ def pareto_front(scores: np.ndarray) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-def compromise(scores: np.ndarray) -> int:
-    """Return the row of a front closest to its ideal point, each objective scaled to [0, 1]."""
-    low, high = scores.min(axis=0), scores.max(axis=0)
-    scaled = (scores - low) / np.where(high > low, high - low, 1.0)
-    return int(np.argmin(np.linalg.norm(scaled, axis=1)))
+def compromise(scores: np.ndarray, max_start_error: float | None = None) -> int:
+    """Return the row of a front closest to its ideal point, each objective scaled to [0, 1].
+
+    With `max_start_error` only the rows whose start-time error (column 0) is at most that are
+    candidates (scaled among themselves), when there are any: the tuning's target first.
+    """
+    rows = np.arange(len(scores))
+    if max_start_error is not None and np.any(scores[:, 0] <= max_start_error):
+        rows = rows[scores[:, 0] <= max_start_error]
+    mine = scores[rows]
+    low, high = mine.min(axis=0), mine.max(axis=0)
+    scaled = (mine - low) / np.where(high > low, high - low, 1.0)
+    return int(rows[np.argmin(np.linalg.norm(scaled, axis=1))])
 
 
-def write_outputs(study: Any, law: Strategy, out: Path, seconds: float) -> TuneResult:
-    """Write the files of a tuning of ``law`` into ``out``; return its :class:`TuneResult`."""
+def write_outputs(
+    study: Any, law: Strategy, out: Path, seconds: float, max_start_error: float | None = None
+) -> TuneResult:
+    """Write the files of a tuning of ``law`` into ``out``; return its :class:`TuneResult`.
+
+    The compromise is :func:`compromise` of the front with `max_start_error`.
+    """
     import optuna  # lazy: optional extra tune
 
     trials = [
@@ -72,7 +85,7 @@ def write_outputs(study: Any, law: Strategy, out: Path, seconds: float) -> TuneR
         scores = np.array([[t["objectives"][k] for k in OBJECTIVES] for t in feasible])
         front = pareto_front(scores)
         pareto = [feasible[i] for i in front]
-        chosen = pareto[compromise(scores[front])]
+        chosen = pareto[compromise(scores[front], max_start_error)]
     names = [t.name for t in law.tunable]
     files = {"journal": out / "study.journal", "trials": out / "trials.csv"}
     _write_csv(files["trials"], trials, names)

@@ -51,6 +51,14 @@ def _options(parser: argparse.ArgumentParser) -> None:
         "--population", type=int, default=None, metavar="N", help="NSGA-II population (16)"
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of the sampler (0)")
+    parser.add_argument(
+        "--max-start-error",
+        type=float,
+        default=None,
+        metavar="E",
+        help="choose the compromise among the front's trials whose start-time error is at most "
+        "E (relative RMS; default 0.05), when there are any",
+    )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     add_cluster(parser)
     parser.add_argument("--no-progress", action="store_true", help="no line per generation")
@@ -64,7 +72,11 @@ def run(args: argparse.Namespace) -> int:
     from cosim.batch.tune_report import OBJECTIVES  # lazy: start-up time
 
     fields = load_cases(args.cases) if args.cases is not None else {}
-    given = {"population": args.population, "seed": args.seed}
+    given = {
+        "population": args.population,
+        "seed": args.seed,
+        "max_start_error": args.max_start_error,
+    }
     fields |= {k: v for k, v in given.items() if v is not None}
     spec = TuneSpec(args.strategy, **fields)
     options = BatchOptions(fmu_dir=args.fmu_dir, workers=args.workers, scheduler=args.scheduler)

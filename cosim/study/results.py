@@ -168,6 +168,10 @@ class ResultsFolder:
         text = json.dumps(value, indent=2) + "\n"
         return self._write(name, lambda p: p.write_text(text, encoding="utf-8"))
 
+    def write_text(self, name: str, text: str) -> Path:
+        """Write ``text`` (UTF-8), e.g. a table's CSV."""
+        return self._write(name, lambda p: p.write_text(text, encoding="utf-8"))
+
     def save_figure(self, name: str, figure: Any, *, dpi: int = 120) -> Path:
         """Save a matplotlib figure as PNG."""
         return self._write(name, lambda p: figure.savefig(p, dpi=dpi, format="png"))

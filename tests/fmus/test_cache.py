@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -49,15 +50,20 @@ def test_a_stale_cache_is_rebuilt_and_removed(tmp_path, monkeypatch):
     stale = cache_dir() / "fmus-0.0.1-py311-pythonfmu0.7.0-000000000000"  # before FMI 3
     stale_fmi2 = cache_dir() / "fmus-fmi2-0.0.1-py311-pythonfmu0.7.0-000000000000"
     fmi3 = cache_dir() / f"fmus-fmi3-{source_key(3)}"  # another FMI version: kept
-    for folder in (stale, stale_fmi2, fmi3):
+    recent = cache_dir() / "fmus-fmi2-0.0.2-py311-pythonfmu0.7.0-111111111111"  # in use
+    for folder in (stale, stale_fmi2, fmi3, recent):
         folder.mkdir(parents=True)
         for name in MODELS:
             (folder / f"{name}.fmu").write_bytes(b"old")
-    from fmus.cache import cached_fmus
+    from fmus.cache import STALE_AFTER_S, cached_fmus
 
+    day_ago = time.time() - STALE_AFTER_S - 60.0
+    for folder in (stale, stale_fmi2):
+        os.utime(folder, (day_ago, day_ago))
     lines = []
     fmus = cached_fmus(notify=lines.append)
     assert len(lines) == 1 and not stale.exists() and not stale_fmi2.exists()
+    assert recent.is_dir()  # another checkout's, used within the day: kept
     assert fmi3.is_dir() and source_key(3) != source_key(2)
     assert all(
         p.stat().st_size > 10_000 and p.parent.name.endswith(source_key()) for p in fmus.values()

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from fuzzy_ctrl import (
+    PAPER_CALIBRATION,
     ControllerError,
     ParameterError,
     RampParams,
     StartController,
-    default_controller_params,
+    paper_calibration,
     params_from_flat,
     ramp_rate,
     reference_speed,
@@ -18,7 +19,7 @@ from fuzzy_ctrl import (
 from hmcvt_plant.driver import RAMP, PedalParams, PedalProfile
 
 N_SET = 1640 * math.pi / 30  # governor set point at 50 % pedal [rad/s]
-P = default_controller_params()
+P = paper_calibration()
 T = P.control.sample_period
 BAND = P.reference.droop * N_SET  # the droop band: E = 10 (n_e - n_t) / BAND
 
@@ -48,7 +49,7 @@ def run(c, pedal, t_end, h=0.005, e=0.0, ratio_gain=0.25):
 
 @pytest.fixture
 def ctrl():
-    return StartController(default_controller_params())
+    return StartController(paper_calibration())
 
 
 def test_controller_outputs_names_and_initial_values(ctrl):
@@ -87,9 +88,9 @@ def test_controller_deviation_takes_both_signs_around_the_target(ctrl):
 
 @pytest.mark.parametrize("h", [0.001, 0.005, 0.012, 0.06, 0.2, 1.2])
 def test_controller_samples_independent_of_step_size(h):
-    ref = StartController(default_controller_params())
+    ref = StartController(paper_calibration())
     ref.step(0.0, 2.4, inputs())  # samples k = 0..39
-    c = StartController(default_controller_params())
+    c = StartController(paper_calibration())
     t = 0.0
     for _ in range(round(2.4 / h)):
         c.step(t, h, inputs())
@@ -110,7 +111,7 @@ def test_controller_small_step_holds_output_between_samples(ctrl):
 def test_controller_state_round_trip_is_bit_identical(ctrl):
     run(ctrl, 0.5, 3.0)
     state = pickle.loads(pickle.dumps(ctrl.get_state()))
-    other = StartController(default_controller_params())
+    other = StartController(paper_calibration())
     other.set_state(state)
     for k in range(200):
         t = 3.0 + 0.005 * k
@@ -130,7 +131,7 @@ def test_controller_reset_restores_initial_state(ctrl):
 @pytest.mark.parametrize(("pedal", "u"), [(0.25, 2.500), (0.5, 5.000), (0.75, 7.637)])
 def test_controller_time_base_is_per_period(pedal, u):
     """E held at -1: sigma_cmd rises by 0.001 U(I, -1) per period (query table rows 1/4/7)."""
-    c = StartController(default_controller_params())
+    c = StartController(paper_calibration())
     t = run(c, pedal, 40.0, e=-1.0)
     out = c.outputs()
     assert out["sigma_cmd"] == 1.0 and out["start_complete"] and out["c1_engage"]
@@ -240,7 +241,7 @@ def test_controller_pedal_released_from_start_keeps_sigma_zero(ctrl):
 
 
 def test_controller_fast_press_raises_intention():
-    c = StartController(default_controller_params())
+    c = StartController(paper_calibration())
     c.step(0.0, T, inputs(pedal=0.0))
     c.step(T, T, inputs(pedal=0.5))
     assert c.outputs()["intention"] > 5.0
@@ -253,7 +254,7 @@ def _intentions(rise_time_s, t_end=4.0, h=0.005):
     pedal = PedalProfile(
         PedalParams(profile=RAMP, ramp_opening=0.5, ramp_start_time=0.5, ramp_rise_time=rise_time_s)
     )
-    c = StartController(default_controller_params())
+    c = StartController(paper_calibration())
     out = []
     for k in range(round(t_end / h)):
         pedal.step(k * h, h)
@@ -278,14 +279,14 @@ def test_controller_faster_press_to_the_same_opening_raises_early_intention():
 
 @pytest.mark.parametrize("mode", [0, 1, 2])
 def test_controller_lookup_modes_agree_on_integer_points(mode):
-    c = StartController(params_from_flat({"control_lookup_mode": mode}))
+    c = StartController(params_from_flat({**PAPER_CALIBRATION, "control_lookup_mode": mode}))
     c.step(0.0, T, inputs(pedal=0.5, n_e=n_t() + 0.2 * BAND))  # I = 4, E = 2
     assert c.outputs()["sigma_cmd"] == pytest.approx(0.001 * c.table.rows[4][7])
 
 
 @pytest.mark.parametrize("mode", [0, 1, 2])
 def test_controller_intention_lookup_modes_agree_on_grid_points(mode):
-    c = StartController(params_from_flat({"intention_lookup_mode": mode}))
+    c = StartController(params_from_flat({**PAPER_CALIBRATION, "intention_lookup_mode": mode}))
     c.step(0.0, T, inputs(pedal=0.62))
     assert c.outputs()["intention"] == pytest.approx(float(c.intention_fis.evaluate(0.62, 0.0)))
 
@@ -308,21 +309,23 @@ def test_ramp_rate_is_piecewise_linear_through_the_three_openings():
 def test_ramp_strategy_is_open_loop(pedal):
     rates = []
     for n_e in (0.8, 0.9, 1.0):  # the engine speed does not matter (above the protection)
-        c = StartController(params_from_flat({"control_strategy": "ramp"}))
+        c = StartController(params_from_flat({**PAPER_CALIBRATION, "control_strategy": "ramp"}))
         c.step(0.0, 10 * T, inputs(pedal=pedal, n_e=n_e * N_SET))
         rates.append(c.outputs()["sigma_rate"])
     assert rates == pytest.approx([ramp_rate(pedal, P.ramp)] * 3, rel=1e-12)
 
 
 def test_ramp_strategy_is_clipped_to_the_common_rate_limits():
-    c = StartController(params_from_flat({"control_strategy": 1, "ramp_rate_pedal_50": 50.0}))
+    c = StartController(
+        params_from_flat({**PAPER_CALIBRATION, "control_strategy": 1, "ramp_rate_pedal_50": 50.0})
+    )
     c.step(0.0, T, inputs())
     assert c.outputs()["sigma_rate"] == pytest.approx(c.rate_limits[1])
     assert c.rate_limits == pytest.approx((0.001 * 10 / 18 / T, 0.001 * 85 / 9 / T))  # 0.556, 9.444
 
 
 def test_ramp_strategy_shares_the_stall_protection():
-    c = StartController(params_from_flat({"control_strategy": 1}))
+    c = StartController(params_from_flat({**PAPER_CALIBRATION, "control_strategy": 1}))
     c.step(0.0, 1.2, inputs())
     sigma = c.outputs()["sigma_cmd"]
     c.step(1.2, T, inputs(n_e=0.65 * n_t()))  # relative deviation -0.35: hold
@@ -331,7 +334,14 @@ def test_ramp_strategy_shares_the_stall_protection():
 
 def test_pi_strategy_law_and_integral():
     """rate = ramp (1 + K_p (dev + reset * integral dev dt)), dev = (n_e - n_t)/n_t."""
-    p = params_from_flat({"control_strategy": 2, "pi_proportional_gain": 4.0, "pi_reset_rate": 0.5})
+    p = params_from_flat(
+        {
+            **PAPER_CALIBRATION,
+            "control_strategy": 2,
+            "pi_proportional_gain": 4.0,
+            "pi_reset_rate": 0.5,
+        }
+    )
     c = StartController(p)
     target, ff = n_t(p=p), ramp_rate(0.5, p.ramp)
     c.step(0.0, T, inputs(n_e=target))  # dev = 0: the feed-forward alone
@@ -344,7 +354,9 @@ def test_pi_strategy_law_and_integral():
 
 
 def test_pi_strategy_freezes_the_integral_while_saturated():
-    p = params_from_flat({"control_strategy": "pi", "pi_proportional_gain": 50.0})
+    p = params_from_flat(
+        {**PAPER_CALIBRATION, "control_strategy": "pi", "pi_proportional_gain": 50.0}
+    )
     c = StartController(p)
     c.step(0.0, 5 * T, inputs(n_e=1.1 * n_t(p=p)))  # dev +0.1: rate far above the limit
     assert c.outputs()["sigma_rate"] == pytest.approx(c.rate_limits[1])
@@ -356,7 +368,7 @@ def test_pi_strategy_freezes_the_integral_while_saturated():
 
 def test_pi_strategy_holds_the_integral_within_its_limit():
     """Anti-windup: z stays within +-pi_integral_limit; the law reads the held z."""
-    p = params_from_flat({"control_strategy": "pi", "pi_integral_limit": 0.01})
+    p = params_from_flat({**PAPER_CALIBRATION, "control_strategy": "pi", "pi_integral_limit": 0.01})
     c = StartController(p)
     target, ff = n_t(p=p), ramp_rate(0.5, p.ramp)
     c.step(0.0, T, inputs(n_e=target))
@@ -366,7 +378,7 @@ def test_pi_strategy_holds_the_integral_within_its_limit():
     gain, reset = p.pi.proportional_gain, p.pi.reset_rate
     assert c.outputs()["sigma_rate"] == pytest.approx(ff * (1 + gain * (-0.05 + reset * -0.01)))
     with pytest.raises(ParameterError, match=r"pi_integral_limit must be within \(0, 1000"):
-        params_from_flat({"pi_integral_limit": 0.0})
+        params_from_flat({**PAPER_CALIBRATION, "pi_integral_limit": 0.0})
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@ import pytest
 from fuzzy_refs import cpp_fuzzylite_evaluate
 
 from fuzzy_ctrl import (
+    PAPER_CALIBRATION,
     ParameterError,
     StartController,
     intention_fis,
@@ -71,7 +72,8 @@ def test_intention_with_moved_pedal_corners_loads_in_cpp_fuzzylite(tmp_path):
 
 
 def test_the_controller_reads_its_intention_corners():
-    p = params_from_flat({"intention_pedal_plateau_end": 0.1, "intention_pedal_small_peak": 0.3})
+    corners = {"intention_pedal_plateau_end": 0.1, "intention_pedal_small_peak": 0.3}
+    p = params_from_flat(PAPER_CALIBRATION | corners)
     c = StartController(p)
     assert c.intention_table.bilinear(0.2, 0.0) == pytest.approx(
         float(intention_fis(0.1, 0.3).evaluate(0.2, 0.0)), abs=0.015

@@ -10,6 +10,7 @@ from fuzzy_ctrl import (
     format_table,
     grid_points,
     grid_table,
+    paper_calibration,
     query_table,
     surface,
     table_text,
@@ -125,3 +126,5 @@ def test_surface_grid(rate):
 @pytest.mark.parametrize("doc", [DOC, ROOT / "README.md"], ids=lambda p: p.name)
 def test_query_table_in_docs_is_generated_text(doc):
     assert_printed_in(table_text(), doc.read_text(), doc.name)
+    if doc == DOC:  # docs/controller.md also shows the paper's sets
+        assert_printed_in(table_text(params=paper_calibration()), DOC.read_text(), DOC.name)

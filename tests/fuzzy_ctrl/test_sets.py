@@ -10,6 +10,7 @@ from fuzzy_ctrl import (
     default_controller_params,
     intention_fis,
     io_fcl,
+    paper_calibration,
     params_from_flat,
     query_table,
     rate_fis,
@@ -33,8 +34,9 @@ MOVED = {
 }
 
 
-def test_default_sets_are_the_papers_evenly_spaced_ones():
-    assert rate_fis(*default_controller_params().sets.peaks()) == rate_fis()
+def test_the_paper_calibration_has_the_papers_evenly_spaced_sets():
+    assert rate_fis(*paper_calibration().sets.peaks()) == rate_fis()
+    assert rate_fis(*default_controller_params().sets.peaks()) != rate_fis()  # tuned
 
 
 def test_triangle_terms_are_a_partition_of_unity():

@@ -10,19 +10,20 @@ import pytest
 from fmpy.util import read_csv
 
 from fuzzy_ctrl import (
+    PAPER_CALIBRATION,
     ControllerError,
     ParameterError,
     ShiftParams,
     ShiftPhase,
     StartController,
-    default_controller_params,
+    paper_calibration,
     params_from_flat,
     ramp_rate,
 )
 from fuzzy_ctrl.shift import UNWIRED_NOTICE
 
 N_SET = 1640 * math.pi / 30  # governor set point at 50 % pedal [rad/s]
-P = default_controller_params()
+P = paper_calibration()
 T = P.control.sample_period
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -62,7 +63,7 @@ class Drive:
 
 
 def _controller(**shift):
-    p = default_controller_params()
+    p = paper_calibration()
     return StartController(dataclasses.replace(p, shift=dataclasses.replace(p.shift, **shift)))
 
 
@@ -93,7 +94,7 @@ def test_shift_phases_and_pressures_at_every_sample():
 
 def test_shift_sample_counts_round_up_at_another_period():
     """T = 50 ms: pulse ceil(0.07/T) = 2, fill ceil(0.16/T) = 4, torque 0.2 s = 4, step."""
-    p = default_controller_params()
+    p = paper_calibration()
     p = dataclasses.replace(
         p,
         control=dataclasses.replace(p.control, sample_period=0.05),
@@ -174,7 +175,7 @@ def _in_hm1(c):
 @pytest.mark.parametrize("strategy", ["fuzzy", "ramp", "pi"])
 def test_shift_hm1_reverses_the_increment_of_each_strategy(strategy):
     """E = 0, pedal 0.5 (I = 4): fuzzy -0.001 U(4, 0) = -0.005; ramp and PI -T r(0.5)."""
-    c = StartController(params_from_flat({"control_strategy": strategy}))
+    c = StartController(params_from_flat({**PAPER_CALIBRATION, "control_strategy": strategy}))
     d = _in_hm1(c)
     assert d.rows[-1]["sigma_cmd"] == 1.0
     expected = 0.001 * 5.0 if strategy == "fuzzy" else T * ramp_rate(0.5, P.ramp)
@@ -189,7 +190,7 @@ def test_shift_hm1_reverses_the_increment_of_each_strategy(strategy):
 
 def test_shift_hm1_pi_reverses_its_correction():
     """Engine 2 % above n_t in HM1: -T r (1 + K_p (dev + reset z)), z the state's integral."""
-    c = StartController(params_from_flat({"control_strategy": "pi"}))
+    c = StartController(params_from_flat({**PAPER_CALIBRATION, "control_strategy": "pi"}))
     d = _in_hm1(c)
     z, sigma = c.get_state()["pi_integral"], c.outputs()["sigma_cmd"]
     out = d.step(slip=0.0, engine=1.02)

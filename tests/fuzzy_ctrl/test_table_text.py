@@ -1,6 +1,14 @@
 import pytest
 
-from fuzzy_ctrl import ControllerError, io_fcl, io_fis, rate_fis, table_text
+from fuzzy_ctrl import (
+    ControllerError,
+    default_controller_params,
+    io_fcl,
+    io_fis,
+    paper_calibration,
+    rate_fis,
+    table_text,
+)
 
 
 def test_table_text_formats(rate):
@@ -8,9 +16,13 @@ def test_table_text_formats(rate):
     assert text.splitlines()[0].split()[:3] == ["I\\E", "-5", "-4"]
     assert len(text.splitlines()) == 10
     csv = table_text("csv").splitlines()
-    assert csv[1].startswith("0,0.556,0.619,")
-    assert io_fis.from_text(table_text("fis")) == rate_fis()
-    assert io_fcl.from_text(table_text("fcl")) == rate
+    assert csv[1].startswith("0,0.383,0.427,")  # the tuned sets; the paper's start 0.556
+    assert io_fis.from_text(table_text("fis")) == rate_fis(
+        *default_controller_params().sets.peaks()
+    )
+    paper = table_text("fis", params=paper_calibration())
+    assert io_fis.from_text(paper) == rate_fis()
+    assert io_fcl.from_text(table_text("fcl", params=paper_calibration())) == rate
 
 
 def test_table_text_discrete_centroid_differs():

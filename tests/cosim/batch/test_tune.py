@@ -20,6 +20,7 @@ from cosim.batch.tune import (
 )
 from cosim.batch.tune_report import compromise, pareto_front
 from cosim.errors import ConfigurationError
+from fuzzy_ctrl.params import default_controller_params, params_to_flat
 from fuzzy_ctrl.strategies import STRATEGIES, Tunable
 
 pd = pytest.importorskip("pandas")
@@ -155,6 +156,19 @@ def test_pareto_front_and_compromise_against_brute_force():
     assert compromise(pts) == 2 and len(OBJECTIVES) == 4
 
 
+def test_the_compromise_meets_the_start_time_target_first():
+    """A 2 % better drop does not buy a 32 % start-time error (the fuzzy front measured)."""
+    front = np.array(
+        [[0.038, 0.10, 351.7, 6.5], [0.322, 0.05, 343.8, 5.3], [0.11, 0.03, 357.1, 7.2]]
+    )
+    assert compromise(front) == 1  # closest to the ideal point with every objective scaled
+    assert compromise(front, max_start_error=0.05) == 0
+    assert compromise(front, max_start_error=0.2) == 0  # of rows 0 and 2, scaled between them
+    assert compromise(front, max_start_error=0.01) == 1  # none meets it: the whole front
+    with pytest.raises(ConfigurationError, match="max_start_error must be a number >= 0"):
+        TuneSpec("fuzzy", max_start_error=-1.0)
+
+
 @pytest.mark.integration
 def test_a_small_tuning_writes_its_front_and_the_chosen_parameters_reproduce(
     built_fmus, dask_cluster, tmp_path, capsys
@@ -217,8 +231,9 @@ def test_a_small_tuning_writes_its_front_and_the_chosen_parameters_reproduce(
     assert more["trials"] == 6
     lines = (tmp_path / "t" / "trials.csv").read_text().splitlines()
     assert len(lines) == 1 + 6 and lines[0].startswith("trial,ramp_rate_pedal_25,")
-    first = [float(x) for x in lines[1].split(",")[1:4]]  # trial 0: the hand calibration
-    assert first == pytest.approx([0.0467, 0.0938, 0.1353], rel=1e-12)
+    first = [float(x) for x in lines[1].split(",")[1:4]]  # trial 0: the defaults
+    flat = params_to_flat(default_controller_params())
+    assert first == pytest.approx([flat[f"ramp_rate_pedal_{p}"] for p in (25, 50, 75)], rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -268,7 +283,7 @@ def test_a_tuning_interrupted_mid_generation_resumes_to_the_trials_asked(
         t.state for t in optuna.load_study(study_name="hmcvt-tune-ramp", storage=storage).trials
     ]
     assert states.count(optuna.trial.TrialState.FAIL) == 1
-    assert result.trials[0]["parameters"]["ramp_rate_pedal_25"] == 0.0467  # the calibration
+    assert result.trials[0]["parameters"]["ramp_rate_pedal_25"] == 0.0516  # the defaults
     other = TuneSpec("ramp", cases=(TuneCase(0.5),), population=2)
     with pytest.raises(ConfigurationError, match="trials scored on other cases"):
         run_tuning(other, 4, out, options)

@@ -242,6 +242,19 @@ def test_unknown_option_value_is_one_line_naming_the_choices(capsys, argv, allow
     assert "usage:" not in err
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["compare", "--held-out", "2"], "held-out scenarios must be an integer >= 3, got 2"),
+        (["compare", "--held-out", "9", "--mass", "1.1"], "--mass sets the grid; --held-out"),
+        (["compare", "--workers", "2"], "--workers needs --held-out N"),
+        (["compare", "--held-out", "9", "--tuned", "nowhere.txt"], "nowhere.txt: cannot be read"),
+    ],
+)
+def test_compare_held_out_refusals_name_the_value(capsys, argv, message):
+    _fails(capsys, argv, message)
+
+
 # -- data and parameter files -------------------------------------------------------------------
 def _step_csv(path: Path, edit=None) -> Path:
     lines = ["t,u,y"] + [f"{0.01 * k:.2f},{float(k >= 10)},0.0" for k in range(40)]

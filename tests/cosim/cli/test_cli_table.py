@@ -1,5 +1,5 @@
 from cosim.cli.main import main
-from fuzzy_ctrl import io_fcl, io_fis, rate_fis
+from fuzzy_ctrl import default_controller_params, io_fcl, io_fis, rate_fis
 
 
 def test_cli_table_prints_query_table(capsys):
@@ -20,7 +20,9 @@ def test_cli_table_writes_fis_and_fcl(tmp_path, capsys):
     assert main(["table", "--format", "fis", "--out", str(fis)]) == 0
     assert main(["table", "--format", "fcl", "--out", str(fcl)]) == 0
     assert capsys.readouterr().out == ""
-    assert io_fis.read(fis) == rate_fis() == io_fcl.read(fcl)
+    assert (
+        io_fis.read(fis) == rate_fis(*default_controller_params().sets.peaks()) == io_fcl.read(fcl)
+    )
 
 
 def test_cli_table_fcl_to_stdout(capsys):

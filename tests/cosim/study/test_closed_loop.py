@@ -51,11 +51,16 @@ def test_closed_loop_fires_at_least_12_rules_over_the_three_starts():
     assert len(set().union(*fired)) >= 12  # measured 35
 
 
+@pytest.mark.slow
 def test_closed_loop_start_time_is_smooth_in_the_pedal():
-    """40-60 % pedal in 2 % steps: non-increasing, neighbours within 8 % (max 5.8 %)."""
-    times = np.array([start(p).start_time_s for p in np.round(np.arange(0.40, 0.601, 0.02), 2)])
-    assert np.all(np.isfinite(times)) and np.all(np.diff(times) <= 0.0)
-    assert np.max(np.abs(times[1:] / times[:-1] - 1.0)) <= 0.08
+    """Issue 22's aim for the defaults, pedal 20-100 % in 1 % steps: every start completes,
+    from one step to the next the start time never rises by more than the larger of 1 % and
+    one controller period, never falls by more than 5 % (measured: -4.65 % at 49 -> 50 %)."""
+    times = np.array([start(p).start_time_s for p in np.round(np.arange(0.20, 1.001, 0.01), 2)])
+    assert np.all(np.isfinite(times))
+    rise = np.diff(times)
+    assert np.all(rise <= np.maximum(0.01 * times[:-1], PERIOD) + 1e-9)
+    assert np.min(rise / times[:-1]) >= -0.05
 
 
 @pytest.mark.parametrize("pedal", PAPER_PEDALS)

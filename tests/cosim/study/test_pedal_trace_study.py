@@ -12,8 +12,8 @@ from cosim.study.report import simulate_study
 from cosim.study.runs import run_start
 from cosim.study.settings import StudySettings
 from cosim.study.tables import json_rows
-from fuzzy_ctrl import default_controller_params
-from fuzzy_ctrl.intention import PEDAL_RATE_RANGE, intention_fis, intention_table
+from fuzzy_ctrl import StartController, default_controller_params
+from fuzzy_ctrl.intention import PEDAL_RATE_RANGE
 from fuzzy_ctrl.query_table import lookup
 from hmcvt_plant.driver import PedalParams
 from hmcvt_plant.trace import PedalTrace
@@ -48,7 +48,8 @@ def _intention_truth(recording: np.ndarray, rate_acts: bool = True) -> np.ndarra
     p = default_controller_params()
     period, tau = p.control.sample_period, p.intention.pedal_filter_time_constant
     alpha = 1.0 if tau == 0.0 else -math.expm1(-period / tau)
-    table, fis = intention_table(), intention_fis()
+    controller = StartController(p)  # its intention sets (the defaults)
+    table, fis = controller.intention_table, controller.intention_fis
     truth, filtered = [], None
     for pedal in recording["pedal.pedal"][1:]:
         previous = pedal if filtered is None else filtered

@@ -71,7 +71,7 @@ def test_a_start_that_downshifts_in_hm1_is_not_complete(built_fmus):
 
 def test_until_complete_runs_to_the_limit_without_a_complete_start(built_fmus):
     settings = StudySettings(step_size_s="coupling", until="complete", stop_time_s=6.0)
-    result = run_start(built_fmus, 0.25, settings)  # the 25 % start needs 21 s
+    result = run_start(built_fmus, 0.25, settings)  # the 25 % start needs 19 s
     assert result.recording["time"][-1] == 6.0 and result.metrics.end_mode == "HM0"
 
 
@@ -81,7 +81,8 @@ def test_cli_until_complete_and_its_refusals(built_fmus, tmp_path, capsys):
     argv += ["--until", "complete", "--stop-time", "60", "--step", "coupling"]
     assert main([*argv, "--out", str(tmp_path / "r")]) == 0
     (row,) = json.loads(capsys.readouterr().out)
-    assert row["end_mode"] == "HM1" and row["start_time_s"] == pytest.approx(7.38)
+    full_run = run_start(built_fmus, 0.75, StudySettings()).metrics  # 30 s at 5 ms
+    assert row["end_mode"] == "HM1" and row["start_time_s"] == pytest.approx(full_run.start_time_s)
     assert json.loads((tmp_path / "r" / "metrics.json").read_text())[0]["end_mode"] == "HM1"
     with pytest.raises(SystemExit) as info:
         main(["simulate", "--until", "forever"])
