@@ -1,12 +1,14 @@
-"""Atomic file writes every layer shares: a new file appears whole or not at all."""
+"""File helpers every layer shares: atomic writes (a new file appears whole or not at all)
+and an advisory lock."""
 
+import contextlib
 import errno
 import os
 import secrets
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
-__all__ = ["new_temporary", "replace_atomically"]
+__all__ = ["held_lock", "new_temporary", "replace_atomically"]
 
 
 def new_temporary(folder: Path, prefix: str, suffix: str = "", *, directory: bool = False) -> Path:
@@ -46,3 +48,27 @@ def replace_atomically(path: Path, write: Callable[[Path], None]) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def held_lock(path: Path) -> Iterator[bool]:
+    """Hold an exclusive advisory lock on `path` (created) while the block runs.
+
+    Yields False, without waiting, when another process holds it. Where ``fcntl`` is
+    missing (Windows) it yields True without locking.
+    """
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks: nothing to hold
+        yield True
+        return
+    with open(path, "a+b") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

@@ -32,6 +32,7 @@ from cosim.study.settings import PAPER_RESULTS, StudySettings
 from cosim.study.strategies import strategy_override
 from fuzzy_ctrl.params import default_controller_params, params_to_flat
 from fuzzy_ctrl.strategies import STRATEGIES, Strategy
+from hmcvt_ports.files import held_lock
 
 __all__ = [
     "OBJECTIVES",
@@ -287,16 +288,35 @@ def run_tuning(
     """
     require_extra("optuna", extra="tune")
     require_extra("distributed", "pandas")
+    if isinstance(trials, bool) or not (isinstance(trials, int) and trials >= 1):
+        raise ConfigurationError([f"trials must be an integer >= 1, got {trials!r}"])
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with held_lock(out / "study.lock") as mine:
+        if not mine:
+            raise ConfigurationError(
+                [
+                    f"{out} is being tuned by another process (it holds {out / 'study.lock'}); "
+                    "wait for it or tune into another --out folder"
+                ]
+            )
+        return _tune(spec, trials, out, options, progress)
+
+
+def _tune(
+    spec: TuneSpec,
+    trials: int,
+    out: Path,
+    options: BatchOptions | None,
+    progress: Callable[[str], None] | None,
+) -> TuneResult:
+    """:func:`run_tuning` in its folder, which this process holds."""
     import optuna  # lazy: optional extra tune
     from optuna.storages import JournalStorage  # lazy: optional extra tune
     from optuna.storages.journal import JournalFileBackend  # lazy: optional extra tune
 
     from cosim.batch.cluster import local_cluster  # lazy: optional extra sweep (distributed)
 
-    if isinstance(trials, bool) or not (isinstance(trials, int) and trials >= 1):
-        raise ConfigurationError([f"trials must be an integer >= 1, got {trials!r}"])
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = JournalStorage(JournalFileBackend(str(out / "study.journal")))
     sampler = optuna.samplers.NSGAIISampler(population_size=spec.population, seed=spec.seed)

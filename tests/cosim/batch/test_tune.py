@@ -287,3 +287,20 @@ def test_a_tuning_interrupted_mid_generation_resumes_to_the_trials_asked(
     other = TuneSpec("ramp", cases=(TuneCase(0.5),), population=2)
     with pytest.raises(ConfigurationError, match="trials scored on other cases"):
         run_tuning(other, 4, out, options)
+
+
+def test_a_folder_another_process_tunes_is_refused(tmp_path):
+    """Two tuners on one journal fail each other's trials: the second is refused at once."""
+    pytest.importorskip("optuna")
+    from cosim.batch.tune import run_tuning
+    from hmcvt_ports.files import held_lock
+
+    out = tmp_path / "t"
+    out.mkdir()
+    with held_lock(out / "study.lock") as mine:  # as the other process holds it
+        assert mine
+        with pytest.raises(ConfigurationError, match=r"t is being tuned by another process"):
+            run_tuning(TuneSpec("ramp", cases=(TuneCase(0.5),), population=2), 2, out)
+    assert not (out / "study.journal").exists()
+    with held_lock(out / "study.lock") as again:  # released
+        assert again
