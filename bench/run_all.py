@@ -53,6 +53,7 @@ BENCHMARKS = (
     "bench_coupling",
     "bench_master",
     "bench_sweep",
+    "bench_tune",
     "bench_accuracy",
     "bench_plant",
     "bench_fuzzy",
