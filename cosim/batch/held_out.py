@@ -23,11 +23,12 @@ import numpy as np
 from cosim.batch.options import BatchOptions
 from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import PEDAL, check_scenarios
+from cosim.batch.tune import PAPER_TARGET, target_start_s
 from cosim.errors import ConfigurationError
 from cosim.study.compare import load_overrides
 from cosim.study.overrides import read_overrides
 from cosim.study.results import ResultsFolder
-from cosim.study.settings import PAPER_RESULTS, StudySettings
+from cosim.study.settings import StudySettings
 from cosim.study.strategies import STRATEGY_PARAMETER, strategy_override
 from fuzzy_ctrl.strategies import STRATEGIES
 from hmcvt_plant import default_params
@@ -52,8 +53,6 @@ within 60 s."""
 
 PROFILES = ("step", "ramp", "tipin")
 """The pedal profiles of the scenarios, in turn."""
-
-_TARGET = tuple((pedal, time_s) for pedal, (time_s, _) in sorted(PAPER_RESULTS.items()))
 
 
 @dataclass(frozen=True)
@@ -156,11 +155,6 @@ def _profile(point: Mapping[str, Any]) -> str:
     return PROFILE_NAMES[Profile(point["pedal.profile"])]
 
 
-def _target_s(pedal: float) -> float:
-    pedals, times = zip(*_TARGET, strict=True)
-    return float(np.interp(pedal, pedals, times))
-
-
 def held_out_summary(table: Any) -> list[dict[str, Any]]:
     """Return per law: runs, completed starts, stalls, the worst drop of the runs without a
     stall and of the completed starts [r/min], the stall margin (least minimum engine speed
@@ -173,10 +167,8 @@ def held_out_summary(table: Any) -> list[dict[str, Any]]:
         ok = rows["error"] == ""
         done = ok & (rows["start_complete"] == 1.0) & (rows["stalled"] != 1.0)
         steps = rows[done & (rows["profile"] == "step")]
-        errors = [
-            (t - _target_s(p)) / _target_s(p)
-            for p, t in zip(steps[PEDAL], steps["start_time_s"], strict=True)
-        ]
+        targets = [target_start_s(PAPER_TARGET, p) for p in steps[PEDAL]]
+        errors = [(t - g) / g for t, g in zip(steps["start_time_s"], targets, strict=True)]
         summary.append(
             {
                 "law": label,

@@ -44,6 +44,7 @@ __all__ = [
     "load_cases",
     "objectives",
     "run_tuning",
+    "target_start_s",
 ]
 
 TUNE_SETTINGS = StudySettings.settled()
@@ -155,8 +156,13 @@ class TuneSpec:
 
     def target_s(self, pedal: float) -> float:
         """Return the target start time at a pedal opening [s]."""
-        pedals, times = zip(*sorted(self.target), strict=True)
-        return float(np.interp(pedal, pedals, times))
+        return target_start_s(self.target, pedal)
+
+
+def target_start_s(target: Sequence[tuple[float, float]], pedal: float) -> float:
+    """Return a target curve's start time at a pedal opening [s], interpolated linearly."""
+    pedals, times = zip(*sorted(target), strict=True)
+    return float(np.interp(pedal, pedals, times))
 
 
 def load_cases(path: str | Path) -> dict[str, Any]:
