@@ -8,6 +8,11 @@ import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+try:
+    import fcntl
+except ImportError:  # Windows: no advisory locks (held_lock then holds none)
+    fcntl = None
+
 __all__ = ["held_lock", "new_temporary", "replace_atomically"]
 
 
@@ -57,9 +62,7 @@ def held_lock(path: Path) -> Iterator[bool]:
     Yields False, without waiting, when another process holds it. Where ``fcntl`` is
     missing (Windows) it yields True without locking.
     """
-    try:
-        import fcntl
-    except ImportError:  # no advisory locks: nothing to hold
+    if fcntl is None:
         yield True
         return
     with open(path, "a+b") as handle:

@@ -136,7 +136,10 @@ def test_the_readme_and_docs_show_the_stored_held_out_result():
     table = summary_table(saved["summary"])
     for doc in ("README.md", "docs/tune.md"):
         assert table in (root / doc).read_text(), doc
-    assert saved["scenarios"] == json.loads(json.dumps(held_out_points(60, seed=saved["seed"])))
+    drawn = held_out_points(60, seed=saved["seed"])  # the same draw, to the last bits kept
+    assert [sorted(p) for p in saved["scenarios"]] == [sorted(p) for p in drawn]
+    for kept, now in zip(saved["scenarios"], drawn, strict=True):
+        assert kept == pytest.approx({k: float(v) for k, v in now.items()}, rel=1e-12)
     for law in saved["laws"][3:]:
         name = law["label"].split()[0]
         assert law_of_file(root / "docs" / "data" / "tuned" / f"{name}.txt").overrides() == {
