@@ -6,10 +6,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fuzzy_ctrl.intention import intention_fis
+from fuzzy_ctrl.controller import StartController
 from fuzzy_ctrl.params import default_controller_params
 from fuzzy_ctrl.query_table import surface
-from fuzzy_ctrl.rate import rate_fis
 
 if TYPE_CHECKING:  # fuzzy_ctrl never imports matplotlib at run time
     from matplotlib.figure import Figure
@@ -31,10 +30,8 @@ def surface_data(n: int = 41) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndar
         ``"intention"``: (pedal [1], pedal rate [1/s], I); ``"rate"``: (I, E, U),
         each array of shape (n, n), exact centroid.
     """
-    p = default_controller_params()
-    peaks = p.sets.peaks()
-    pedal = intention_fis(p.intention.pedal_plateau_end, p.intention.pedal_small_peak, peaks[0])
-    return {"intention": surface(pedal, n), "rate": surface(rate_fis(*peaks), n)}
+    c = StartController(default_controller_params())  # its two systems
+    return {"intention": surface(c.intention_fis, n), "rate": surface(c.rate_fis, n)}
 
 
 def plot_surfaces(fig: "Figure", n: int = 41) -> None:

@@ -1,11 +1,12 @@
 """Text of the ``hmcvt table`` command: query table or controller files."""
 
 from fuzzy_ctrl import io_fcl, io_fis
+from fuzzy_ctrl.controller import StartController
 from fuzzy_ctrl.errors import ControllerError
 from fuzzy_ctrl.mamdani import CENTROID_MODES
 from fuzzy_ctrl.params import ControllerParams, default_controller_params
 from fuzzy_ctrl.query_table import format_table, query_table
-from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE, rate_fis
+from fuzzy_ctrl.rate import DEVIATION_RANGE, INTENTION_RANGE
 
 __all__ = ["TABLE_FORMATS", "table_text"]
 
@@ -40,7 +41,7 @@ def table_text(
         raise ControllerError(
             f"centroid mode must be one of {list(CENTROID_MODES)}, got {centroid!r}"
         )
-    fis = rate_fis(*(params or default_controller_params()).sets.peaks())
+    fis = StartController(params or default_controller_params()).rate_fis
     if fmt == "fis":
         return io_fis.to_text(fis)
     if fmt == "fcl":

@@ -25,11 +25,12 @@ from cosim.batch.runner import run_scenarios
 from cosim.batch.scenarios import PEDAL, check_scenarios
 from cosim.batch.tune import PAPER_TARGET, target_start_s
 from cosim.errors import ConfigurationError
-from cosim.study.compare import load_overrides
+from cosim.study.compare import least, load_overrides, worst
 from cosim.study.overrides import read_overrides
 from cosim.study.results import ResultsFolder
 from cosim.study.settings import StudySettings
 from cosim.study.strategies import STRATEGY_PARAMETER, strategy_override
+from cosim.study.tables import aligned
 from fuzzy_ctrl.strategies import STRATEGIES
 from hmcvt_plant import default_params
 from hmcvt_plant.driver import PROFILE_NAMES, RAMP, STEP, TIP_IN, Profile
@@ -165,7 +166,8 @@ def held_out_summary(table: Any) -> list[dict[str, Any]]:
     for label in dict.fromkeys(table["law"]):
         rows = table[table["law"] == label]
         ok = rows["error"] == ""
-        done = ok & (rows["start_complete"] == 1.0) & (rows["stalled"] != 1.0)
+        ran = ok & (rows["stalled"] != 1.0)
+        done = ran & (rows["start_complete"] == 1.0)
         steps = rows[done & (rows["profile"] == "step")]
         targets = [target_start_s(PAPER_TARGET, p) for p in steps[PEDAL]]
         errors = [(t - g) / g for t, g in zip(steps["start_time_s"], targets, strict=True)]
@@ -176,31 +178,17 @@ def held_out_summary(table: Any) -> list[dict[str, Any]]:
                 "completed": int(done.sum()),
                 "stalls": int((rows["stalled"] == 1.0).sum()),
                 "failed_runs": int((~ok).sum()),
-                "worst_drop_rpm": _max(
-                    rows["engine_speed_drop_rpm"][ok & (rows["stalled"] != 1.0)]
-                ),
-                "worst_drop_completed_rpm": _max(rows["engine_speed_drop_rpm"][done]),
-                "stall_margin": _min(rows["min_engine_speed_rpm"][ok]) / stall_rpm,
+                "worst_drop_rpm": worst(rows["engine_speed_drop_rpm"][ran]),
+                "worst_drop_completed_rpm": worst(rows["engine_speed_drop_rpm"][done]),
+                "stall_margin": least(rows["min_engine_speed_rpm"][ok]) / stall_rpm,
                 "start_time_error_rms": math.sqrt(np.mean(np.square(errors)))
                 if errors
                 else math.nan,
                 "start_time_error_worst": max(map(abs, errors)) if errors else math.nan,
-                "worst_jerk_mps3": _max(rows["max_jerk_mps3"][ok & (rows["stalled"] != 1.0)]),
+                "worst_jerk_mps3": worst(rows["max_jerk_mps3"][ran]),
             }
         )
     return summary
-
-
-def _max(values: Any) -> float:
-    finite = values.to_numpy(dtype=float)
-    finite = finite[np.isfinite(finite)]
-    return float(finite.max()) if finite.size else math.nan
-
-
-def _min(values: Any) -> float:
-    finite = values.to_numpy(dtype=float)
-    finite = finite[np.isfinite(finite)]
-    return float(finite.min()) if finite.size else math.nan
 
 
 _COLUMNS = (
@@ -224,10 +212,7 @@ def summary_table(summary: Sequence[Mapping[str, Any]]) -> str:
         lines.append(
             ["-" if row[c] is None else f.format(row[c]).replace("%", "") for c, _, f in _COLUMNS]
         )
-    widths = [max(len(line[i]) for line in lines) for i in range(len(_COLUMNS))]
-    return "\n".join(
-        "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines
-    )
+    return aligned(lines)
 
 
 def held_out_report(

@@ -11,7 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from cosim.study.results import ResultsFolder
 from cosim.study.runs import check_pedals, run_start
 from cosim.study.settings import PAPER_PEDALS, StudySettings
 from cosim.study.strategies import strategies, strategy_override
+from cosim.study.tables import aligned
 from hmcvt_plant import default_params
 
 __all__ = [
@@ -29,6 +30,8 @@ __all__ = [
     "compare_strategies",
     "comparison_report",
     "comparison_summary",
+    "least",
+    "worst",
 ]
 
 DRAWBAR_FACTORS = (0.8, 0.9, 1.0, 1.1, 1.2)
@@ -115,12 +118,14 @@ def _nominal(rows: Sequence[dict], strategy: str, pedal: float) -> dict | None:
     return None
 
 
-def _worst(values: Sequence[float | None]) -> float:
+def worst(values: Iterable[float | None]) -> float:
+    """Return the largest finite value (None and NaN left out), NaN if there is none."""
     finite = [v for v in values if v is not None and math.isfinite(v)]
     return max(finite) if finite else math.nan
 
 
-def _least(values: Sequence[float | None]) -> float:
+def least(values: Iterable[float | None]) -> float:
+    """Return the smallest finite value (None and NaN left out), NaN if there is none."""
     finite = [v for v in values if v is not None and math.isfinite(v)]
     return min(finite) if finite else math.nan
 
@@ -166,21 +171,18 @@ def comparison_summary(rows: Sequence[dict]) -> str:
                 str(len(mine)),
                 str(sum(r["stalled"] for r in mine)),
                 str(len(done)),
-                f"{_worst([r['engine_speed_drop_rpm'] for r in ran]):.1f}",
-                f"{_worst([r['engine_speed_drop_rpm'] for r in done]):.1f}",
+                f"{worst([r['engine_speed_drop_rpm'] for r in ran]):.1f}",
+                f"{worst([r['engine_speed_drop_rpm'] for r in done]):.1f}",
                 *ratios,
-                f"{_worst([r['start_time_s'] for r in done]):.2f}",
-                f"{_worst([r['max_jerk_mps3'] for r in ran]):.2f}",
-                f"{_least([r['torque_interruption_ratio'] for r in shifted]):.2f}",
-                f"{_worst([r['shift_peak_jerk_mps3'] for r in shifted]):.1f}",
-                f"{_worst([r['shift_engine_speed_drop_rpm'] for r in shifted]):.1f}",
-                f"{_worst([r['slip_energy_c0_j'] + r['slip_energy_c1_j'] for r in shifted]):.0f}",
+                f"{worst([r['start_time_s'] for r in done]):.2f}",
+                f"{worst([r['max_jerk_mps3'] for r in ran]):.2f}",
+                f"{least([r['torque_interruption_ratio'] for r in shifted]):.2f}",
+                f"{worst([r['shift_peak_jerk_mps3'] for r in shifted]):.1f}",
+                f"{worst([r['shift_engine_speed_drop_rpm'] for r in shifted]):.1f}",
+                f"{worst([r['slip_energy_c0_j'] + r['slip_energy_c1_j'] for r in shifted]):.0f}",
             ]
         )
-    widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
-    return "\n".join(
-        "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines
-    )
+    return aligned(lines)
 
 
 def comparison_report(

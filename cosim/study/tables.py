@@ -12,6 +12,7 @@ from cosim.study.settings import PAPER_RESULTS
 
 __all__ = [
     "JSON_SCHEMA_VERSION",
+    "aligned",
     "comparison_table",
     "json_rows",
     "summary_rows",
@@ -59,6 +60,14 @@ def json_rows(
             {"schema_version": JSON_SCHEMA_VERSION, **row, **series, "provenance": dict(made)}
         )
     return rows
+
+
+def aligned(lines: Sequence[Sequence[str]]) -> str:
+    """Return rows of cells as text, each column right-aligned to its widest cell."""
+    widths = [max(len(line[i]) for line in lines) for i in range(len(lines[0]))]
+    return "\n".join(
+        "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines
+    )
 
 
 def _fmt(value: float | None, spec: str) -> str:
