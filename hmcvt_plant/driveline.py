@@ -51,8 +51,12 @@ def resistance_torque(d: DrivelineParams, v: VehicleParams) -> float:
         Load torque T_R [N*m], >= 0.
     """
     force = v.rolling_resistance * v.mass * v.gravity + v.drawbar_force
-    t_out = force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) + v.bench_torque
-    return t_out / d.gear_ratio
+    return (_output_torque(force, d, v) + v.bench_torque) / d.gear_ratio
+
+
+def _output_torque(force_n: float, d: DrivelineParams, v: VehicleParams) -> float:
+    """Return a force at the wheels as torque at the output shaft: F r / (i_f eta) [N*m]."""
+    return force_n * v.wheel_radius / (d.final_drive_ratio * d.efficiency)
 
 
 def draft_torque(d: DrivelineParams, v: VehicleParams) -> float:
@@ -60,7 +64,7 @@ def draft_torque(d: DrivelineParams, v: VehicleParams) -> float:
 
     F_rise r / (i_f eta) / i, referred as :func:`resistance_torque` refers the drawbar pull.
     """
-    return v.draft_rise_force * v.wheel_radius / (d.final_drive_ratio * d.efficiency) / d.gear_ratio
+    return _output_torque(v.draft_rise_force, d, v) / d.gear_ratio
 
 
 def draft_share(distance_m: float, v: VehicleParams) -> float:
